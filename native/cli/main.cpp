@@ -1,0 +1,448 @@
+// The `paragraph` command. Each subcommand is one entry of kCommands (name, summary, usage,
+// run); a later stage (unwrap, skeleton, remesh) adds a function pair and a table row.
+//
+// Exit status: 0 success, 1 bad input or failed computation (paragraph::Error), 2 usage error.
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "paragraph/errors.h"
+#include "paragraph/mesh/io.h"
+#include "paragraph/mesh/mesh.h"
+#include "paragraph/reeb/reeb_graph.h"
+#include "paragraph/report/json.h"
+#include "paragraph/report/render.h"
+#include "paragraph/segment/segmentation.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kVersion = "0.1.0";
+
+// Bad command line: reported with a hint to --help, exit status 2.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// --- Argument parsing --------------------------------------------------------------------------
+
+// Options of a subcommand: flags (no value) and valued options, "--name value" or "--name=value";
+// everything else is positional. "--" ends the options.
+struct ParsedArgs {
+  std::map<std::string, std::string> values;
+  std::vector<std::string> flags;
+  std::vector<std::string> positional;
+  bool has(const std::string& name) const {
+    return values.count(name) || std::find(flags.begin(), flags.end(), name) != flags.end();
+  }
+  std::optional<std::string> get(const std::string& name) const {
+    auto it = values.find(name);
+    if (it == values.end()) return std::nullopt;
+    return it->second;
+  }
+};
+
+ParsedArgs parse_args(const std::vector<std::string>& args, const std::vector<std::string>& valued,
+                      const std::vector<std::string>& flags) {
+  ParsedArgs out;
+  bool options_done = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (options_done || a.size() < 2 || a[0] != '-' || a == "-") {
+      out.positional.push_back(a);
+      continue;
+    }
+    if (a == "--") {
+      options_done = true;
+      continue;
+    }
+    std::string name = a, value;
+    bool inline_value = false;
+    if (const auto eq = a.find('='); eq != std::string::npos && a.rfind("--", 0) == 0) {
+      name = a.substr(0, eq);
+      value = a.substr(eq + 1);
+      inline_value = true;
+    }
+    if (name == "-h") name = "--help";
+    if (std::find(valued.begin(), valued.end(), name) != valued.end()) {
+      if (!inline_value) {
+        if (i + 1 >= args.size()) throw UsageError("option " + name + " needs a value");
+        value = args[++i];
+      }
+      if (out.values.count(name)) throw UsageError("option " + name + " given twice");
+      out.values[name] = value;
+    } else if (std::find(flags.begin(), flags.end(), name) != flags.end()) {
+      if (inline_value) throw UsageError("option " + name + " takes no value");
+      out.flags.push_back(name);
+    } else {
+      throw UsageError("unknown option '" + a + "'");
+    }
+  }
+  return out;
+}
+
+int parse_int(const std::string& option, const std::string& text, int lo, int hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || errno != 0 || v < lo || v > hi)
+    throw UsageError(option + " expects an integer in [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "], got '" + text + "'");
+  return static_cast<int>(v);
+}
+
+// --- paragraph segment -------------------------------------------------------------------------
+
+void segment_usage(std::ostream& os) {
+  os << "usage: paragraph segment MESH [options]\n"
+        "\n"
+        "Segments MESH (OBJ, OFF, PLY, STL) into cones, cylinders and bodies along the contours\n"
+        "of a mapping function, and prints the mesh, its Extended Reeb graph and the primitives.\n"
+        "\n"
+        "options:\n"
+        "  --field KIND       height (default) | distance | geodesic | integral-geodesic |\n"
+        "                     curvature-extrema\n"
+        "  --axis A           height direction: x | y | z, or 'ax,ay,az' (default: the longest\n"
+        "                     side of the bounding box); --field height only\n"
+        "  --levels N         contour levels per component (default 16)\n"
+        "  --boundary MODE    edges (default): primitive borders follow mesh edges;\n"
+        "                     exact: contours are inserted and triangles split\n"
+        "  --json FILE        write the JSON report (docs/report.md)\n"
+        "  --labels FILE      write the primitive id of every face of the input file, one per\n"
+        "                     line, in file order\n"
+        "  --out DIR          create DIR with report.json, labels.txt, segmentation.ply (faces\n"
+        "                     colored by primitive) and segmentation.png\n"
+        "  --quiet            print nothing on success\n"
+        "  -h, --help         show this help\n"
+        "\n"
+        "Files are written atomically, and only after the segmentation succeeded.\n"
+        "\n"
+        "example:\n"
+        "  paragraph segment tests/data/fertility.off --field height --out out/demo\n";
+}
+
+paragraph::FieldKind parse_field(const std::string& s) {
+  using paragraph::FieldKind;
+  if (s == "height") return FieldKind::Height;
+  if (s == "distance") return FieldKind::Distance;
+  if (s == "geodesic") return FieldKind::Geodesic;
+  if (s == "integral-geodesic") return FieldKind::IntegralGeodesic;
+  if (s == "curvature-extrema") return FieldKind::CurvatureExtrema;
+  throw UsageError("--field: unknown field '" + s +
+                   "' (height, distance, geodesic, integral-geodesic, curvature-extrema)");
+}
+
+Eigen::Vector3d parse_axis(const std::string& s) {
+  if (s == "x" || s == "X") return Eigen::Vector3d::UnitX();
+  if (s == "y" || s == "Y") return Eigen::Vector3d::UnitY();
+  if (s == "z" || s == "Z") return Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d v;
+  std::stringstream ss(s);
+  std::string part;
+  int n = 0;
+  while (std::getline(ss, part, ',')) {
+    char* end = nullptr;
+    const double d = std::strtod(part.c_str(), &end);
+    if (n >= 3 || part.empty() || *end != '\0' || !std::isfinite(d))
+      throw UsageError("--axis expects x, y, z or 'ax,ay,az', got '" + s + "'");
+    v[n++] = d;
+  }
+  if (n != 3 || !(v.norm() > 0)) throw UsageError("--axis expects x, y, z or a non-zero 'ax,ay,az', got '" + s + "'");
+  return v.normalized();
+}
+
+std::string fmt(const char* format, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+template <class T>
+std::string plural(T n, const std::string& one, const std::string& many = "") {
+  return std::to_string(n) + " " + (n == 1 ? one : (many.empty() ? one + "s" : many));
+}
+
+void print_summary(std::ostream& os, const std::string& path, const paragraph::TriMesh& input,
+                   const paragraph::Segmentation& seg, double load_ms, double segment_ms) {
+  using namespace paragraph;
+  int genus = 0, boundary = 0;
+  for (const ComponentSummary& c : seg.components) {
+    genus += c.genus;
+    boundary += c.boundary_loops;
+  }
+  const int faces = report::polygon_count(input);
+  os << "paragraph segment " << path << "\n\n";
+  os << "mesh        " << plural(input.num_vertices(), "vertex", "vertices") << ", "
+     << plural(faces, "face");
+  if (faces != input.num_faces()) os << " (" << plural(input.num_faces(), "triangle") << ")";
+  os << ", " << plural(seg.components.size(), "component") << ", "
+     << plural(boundary, "boundary loop") << ", genus " << genus << "\n";
+  if (seg.components.size() > 1) {
+    os << "            genus per component:";
+    for (const ComponentSummary& c : seg.components) os << " " << c.genus;
+    os << "\n";
+  }
+  if (seg.reoriented_faces) os << "            " << plural(seg.reoriented_faces, "face") << " reoriented\n";
+  if (seg.mesh.num_faces() != input.num_faces())
+    os << "            " << plural(seg.mesh.num_faces(), "triangle") << " after inserting contours\n";
+
+  std::map<std::string, int> kinds;
+  int nodes = 0, arcs = 0, cycles = 0;
+  for (const ComponentSummary& c : seg.components) {
+    for (const reeb::ReebNode& n : c.reeb.nodes) ++kinds[reeb::to_string(n.kind)];
+    nodes += static_cast<int>(c.reeb.nodes.size());
+    arcs += static_cast<int>(c.reeb.arcs.size());
+    cycles += c.reeb.cycles;
+  }
+  os << "\nreeb graph  " << plural(nodes, "node") << " (";
+  bool first = true;
+  for (const auto& [k, n] : kinds) {
+    os << (first ? "" : ", ") << n << " " << k;
+    first = false;
+  }
+  os << "), " << plural(arcs, "arc") << ", " << plural(cycles, "cycle") << "\n";
+  bool all_match = cycles == genus;
+  for (const ComponentSummary& c : seg.components) all_match = all_match && c.reeb.cycles == c.genus;
+  os << "            cycles == genus: " << (all_match ? "yes" : "NO") << " (" << cycles
+     << " == " << genus << ")\n";
+  if (!all_match && seg.components.size() > 1) {
+    for (const ComponentSummary& c : seg.components)
+      if (c.reeb.cycles != c.genus)
+        os << "            component " << c.component << ": " << c.reeb.cycles << " cycles, genus "
+           << c.genus << "\n";
+  }
+
+  int counts[3] = {0, 0, 0};
+  for (const Primitive& p : seg.primitives)
+    ++counts[p.type == PrimitiveType::Cone ? 0 : p.type == PrimitiveType::Cylinder ? 1 : 2];
+  os << "\nprimitives  " << seg.primitives.size() << ": " << plural(counts[0], "cone") << ", "
+     << plural(counts[1], "cylinder") << ", " << plural(counts[2], "body", "bodies") << "\n";
+  int adjacencies = 0;
+  for (const BoundaryLoop& l : seg.loops) adjacencies += l.primitive_b >= 0;
+  os << "            " << plural(adjacencies, "shared contour") << ", "
+     << plural(static_cast<int>(seg.loops.size()) - adjacencies, "mesh-boundary loop") << "\n";
+  double total_area = 0;
+  for (const Primitive& p : seg.primitives) total_area += p.area;
+  constexpr size_t kMaxRows = 40;
+  char line[160];
+  std::snprintf(line, sizeof line, "   %5s  %-9s %9s %6s %6s %12s %7s\n", "id", "type", "faces", "loops",
+                "genus", "area", "area%");
+  os << "\n" << line;
+  for (size_t i = 0; i < seg.primitives.size() && i < kMaxRows; ++i) {
+    const Primitive& p = seg.primitives[i];
+    std::snprintf(line, sizeof line, "   %5d  %-9s %9zu %6zu %6d %12.6g %6.1f%%\n", p.id, to_string(p.type),
+                  p.faces.size(), p.loops.size(), p.genus, p.area,
+                  total_area > 0 ? 100.0 * p.area / total_area : 0.0);
+    os << line;
+  }
+  if (seg.primitives.size() > kMaxRows)
+    os << "   ... " << seg.primitives.size() - kMaxRows << " more (see the JSON report)\n";
+
+  if (!seg.notes.empty()) {
+    os << "\nnotes\n";
+    for (const std::string& n : seg.notes) os << "  - " << n << "\n";
+  }
+  const StageTimings& t = seg.timings;
+  os << "\ntimings     load " << fmt("%.1f", load_ms) << " ms, validate " << fmt("%.1f", t.validate_ms)
+     << " ms, field " << fmt("%.1f", t.field_ms) << " ms, reeb " << fmt("%.1f", t.reeb_ms)
+     << " ms, primitives " << fmt("%.1f", t.primitives_ms) << " ms; segment_mesh total "
+     << fmt("%.1f", segment_ms) << " ms\n";
+}
+
+std::string labels_text(const std::vector<int>& labels) {
+  std::string out;
+  out.reserve(labels.size() * 4);
+  for (const int l : labels) {
+    out += std::to_string(l);
+    out.push_back('\n');
+  }
+  return out;
+}
+
+int run_segment(const std::vector<std::string>& args) {
+  using namespace paragraph;
+  const ParsedArgs a = parse_args(args, {"--field", "--axis", "--levels", "--boundary", "--json", "--labels", "--out"},
+                                  {"--quiet", "--help"});
+  if (a.has("--help")) {
+    segment_usage(std::cout);
+    return 0;
+  }
+  if (a.positional.empty()) throw UsageError("segment: missing MESH argument");
+  if (a.positional.size() > 1) throw UsageError("segment: one MESH expected, got '" + a.positional[1] + "' too");
+  const std::string path = a.positional[0];
+
+  SegmentOptions options;
+  if (auto v = a.get("--field")) options.field.kind = parse_field(*v);
+  if (auto v = a.get("--axis")) {
+    if (options.field.kind != FieldKind::Height) throw UsageError("--axis applies to --field height only");
+    options.field.axis = parse_axis(*v);
+  }
+  if (auto v = a.get("--levels")) options.levels = parse_int("--levels", *v, 1, 100000);
+  if (auto v = a.get("--boundary")) {
+    if (*v == "edges") options.boundary = BoundaryMode::AlongEdges;
+    else if (*v == "exact") options.boundary = BoundaryMode::Exact;
+    else throw UsageError("--boundary expects edges or exact, got '" + *v + "'");
+  }
+  const bool quiet = a.has("--quiet");
+  const std::optional<std::string> json_path = a.get("--json"), labels_path = a.get("--labels"),
+                                   out_dir = a.get("--out");
+  if (out_dir && fs::exists(*out_dir) && !fs::is_directory(*out_dir))
+    throw IOError("--out: '" + *out_dir + "' exists and is not a directory");
+
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw IOError("cannot read '" + path + "': no such file");
+  if (fs::is_directory(path, ec)) throw IOError("cannot read '" + path + "': it is a directory");
+
+  auto t0 = std::chrono::steady_clock::now();
+  const TriMesh input = read_mesh(path);
+  const double load_ms = ms_since(t0);
+  t0 = std::chrono::steady_clock::now();
+  const Segmentation seg = segment_mesh(input, options);
+  const double segment_ms = ms_since(t0);
+
+  // Everything is computed before anything is written, so a failure leaves no partial outputs.
+  report::ReportContext ctx;
+  ctx.options = options;
+  ctx.source = path;
+  ctx.load_ms = load_ms;
+  ctx.total_ms = segment_ms;
+  const bool need_report = json_path || out_dir;
+  const bool need_labels = labels_path || out_dir;
+  const std::string report_json = need_report ? report::segmentation_report_json(seg, input, ctx) : "";
+  const std::string labels = need_labels ? labels_text(report::polygon_labels(seg, input)) : "";
+  std::vector<report::Color> colors;
+  std::string png;
+  if (out_dir) {
+    colors = report::face_colors(seg, report::primitive_colors(seg));
+    report::RenderOptions ro;
+    if (options.field.kind == FieldKind::Height && options.field.axis) ro.up = options.field.axis;
+    png = report::encode_png(report::render_image(seg.mesh, colors, ro));
+  }
+
+  std::vector<std::string> written;
+  if (json_path) {
+    write_file_atomic(*json_path, report_json);
+    written.push_back(*json_path);
+  }
+  if (labels_path) {
+    write_file_atomic(*labels_path, labels);
+    written.push_back(*labels_path);
+  }
+  if (out_dir) {
+    fs::create_directories(*out_dir, ec);
+    if (ec) throw IOError("cannot create directory '" + *out_dir + "': " + ec.message());
+    const fs::path dir(*out_dir);
+    write_file_atomic((dir / "report.json").string(), report_json);
+    write_file_atomic((dir / "labels.txt").string(), labels);
+    write_colored_ply((dir / "segmentation.ply").string(), seg.mesh, colors);
+    write_file_atomic((dir / "segmentation.png").string(), png);
+    for (const char* name : {"report.json", "labels.txt", "segmentation.ply", "segmentation.png"})
+      written.push_back((dir / name).string());
+  }
+
+  if (!quiet) {
+    print_summary(std::cout, path, input, seg, load_ms, segment_ms);
+    if (!written.empty()) {
+      std::cout << "\n";
+      for (size_t i = 0; i < written.size(); ++i)
+        std::cout << (i ? "            " : "written     ") << written[i] << "\n";
+    }
+  }
+  return 0;
+}
+
+// --- The command table -------------------------------------------------------------------------
+
+struct Command {
+  const char* name;
+  const char* summary;
+  void (*usage)(std::ostream&);
+  int (*run)(const std::vector<std::string>& args);
+};
+
+const Command kCommands[] = {
+    {"segment", "segment a mesh into cones, cylinders and bodies (Extended Reeb graph)", segment_usage,
+     run_segment},
+};
+
+void main_usage(std::ostream& os) {
+  os << "usage: paragraph COMMAND [options]\n"
+        "\n"
+        "Graph-based parameterization of triangle meshes of arbitrary genus (Patane et al.).\n"
+        "\n"
+        "commands:\n";
+  for (const Command& c : kCommands) {
+    char line[160];
+    std::snprintf(line, sizeof line, "  %-10s %s\n", c.name, c.summary);
+    os << line;
+  }
+  os << "\n"
+        "options:\n"
+        "  -h, --help     show this help ('paragraph COMMAND --help' for a command's options)\n"
+        "  --version      print the version\n"
+        "\n"
+        "exit status: 0 success, 1 bad input or failed computation, 2 usage error\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  const Command* command = nullptr;
+  try {
+    if (args.empty()) {
+      main_usage(std::cerr);
+      return 2;
+    }
+    const std::string& name = args[0];
+    if (name == "-h" || name == "--help" || name == "help") {
+      if (args.size() > 1) {
+        for (const Command& c : kCommands)
+          if (args[1] == c.name) {
+            c.usage(std::cout);
+            return 0;
+          }
+        throw UsageError("unknown command '" + args[1] + "'");
+      }
+      main_usage(std::cout);
+      return 0;
+    }
+    if (name == "--version") {
+      std::cout << "paragraph " << kVersion << "\n";
+      return 0;
+    }
+    for (const Command& c : kCommands)
+      if (name == c.name) command = &c;
+    if (!command) throw UsageError("unknown command '" + name + "'");
+    return command->run(std::vector<std::string>(args.begin() + 1, args.end()));
+  } catch (const UsageError& e) {
+    std::cerr << "paragraph: error: " << e.what() << "\n";
+    std::cerr << "(see 'paragraph " << (command ? std::string(command->name) + " " : std::string()) << "--help')\n";
+    return 2;
+  } catch (const paragraph::Error& e) {
+    std::cerr << "paragraph: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "paragraph: error: out of memory\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "paragraph: error: " << e.what() << "\n";
+    return 1;
+  }
+}

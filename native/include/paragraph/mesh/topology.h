@@ -1,0 +1,52 @@
+#pragma once
+// Half-edge connectivity over a TriMesh, stored as flat arrays. Half-edge h = 3*f + c runs from
+// triangles(f, c) to triangles(f, (c+1) % 3), so face, next and prev are arithmetic.
+#include <vector>
+
+#include "paragraph/mesh/mesh.h"
+
+namespace paragraph {
+
+struct Topology {
+  int num_vertices = 0;
+  int num_faces = 0;
+  std::vector<int> tail;             // 3F: start vertex of each half-edge
+  std::vector<int> twin;             // 3F: opposite half-edge, -1 on the mesh boundary
+  std::vector<int> vertex_halfedge;  // #V: an outgoing half-edge, -1 for unreferenced vertices.
+                                     // On the boundary it is the first one counter-clockwise,
+                                     // so turning clockwise from it (he_rotate_cw) sweeps the
+                                     // whole star.
+};
+
+inline int he_face(int h) { return h / 3; }
+inline int he_next(int h) { return h - h % 3 + (h % 3 + 1) % 3; }
+inline int he_prev(int h) { return h - h % 3 + (h % 3 + 2) % 3; }
+inline int he_head(const Topology& t, int h) { return t.tail[he_next(h)]; }
+
+// Next outgoing half-edge around the tail vertex of h, turning clockwise (towards the face on
+// the right of h); -1 when the boundary is reached.
+inline int he_rotate_cw(const Topology& t, int h) {
+  const int o = t.twin[h];
+  return o < 0 ? -1 : he_next(o);
+}
+// Counter-clockwise counterpart; -1 when the boundary is reached.
+inline int he_rotate_ccw(const Topology& t, int h) { return t.twin[he_prev(h)]; }
+
+// Builds connectivity in O(V + F). Precondition: the mesh is edge-manifold and consistently
+// oriented (validate_mesh guarantees it); otherwise throws InvalidInputError.
+Topology build_topology(const TriMesh& mesh);
+
+// Connected components over shared edges: component id per face, and their count.
+struct FaceComponents {
+  std::vector<int> component_of_face;
+  int count = 0;
+};
+FaceComponents face_components(const Topology& topology);
+
+// Mesh boundary loops as ordered vertex lists, each oriented like the faces beside it.
+std::vector<std::vector<int>> mesh_boundary_loops(const Topology& topology);
+
+// Euler characteristic V - E + F over referenced vertices.
+int euler_characteristic(const Topology& topology);
+
+}  // namespace paragraph

@@ -1,0 +1,297 @@
+#include "paragraph/mesh/io.h"
+
+#include <OpenMesh/Core/IO/IOManager.hh>
+#include <OpenMesh/Core/IO/importer/BaseImporter.hh>
+#include <OpenMesh/Core/IO/reader/OBJReader.hh>
+#include <OpenMesh/Core/IO/reader/OFFReader.hh>
+#include <OpenMesh/Core/IO/reader/PLYReader.hh>
+#include <OpenMesh/Core/IO/reader/STLReader.hh>
+
+#include <atomic>
+#include <chrono>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "paragraph/errors.h"
+
+namespace paragraph {
+namespace {
+
+namespace om = OpenMesh;
+
+// Records vertices and polygons as the reader reports them, without building connectivity, so
+// that non-manifold or otherwise broken input reaches validate_mesh intact.
+class SoupImporter : public om::IO::BaseImporter {
+ public:
+  std::vector<om::Vec3d> points;
+  std::vector<int> corner_start{0};  // polygon p has corners [corner_start[p], corner_start[p+1])
+  std::vector<int> corners;
+
+  om::VertexHandle add_vertex(const om::Vec3f& p) override {
+    return add_vertex(om::Vec3d(p[0], p[1], p[2]));
+  }
+  om::VertexHandle add_vertex(const om::Vec3d& p) override {
+    points.push_back(p);
+    return om::VertexHandle(static_cast<int>(points.size()) - 1);
+  }
+  om::VertexHandle add_vertex() override { return add_vertex(om::Vec3d(0, 0, 0)); }
+  om::HalfedgeHandle add_edge(om::VertexHandle, om::VertexHandle) override {
+    return om::HalfedgeHandle();
+  }
+  om::FaceHandle add_face(const VHandles& indices) override {
+    for (const auto& vh : indices) corners.push_back(vh.idx());
+    corner_start.push_back(static_cast<int>(corners.size()));
+    return om::FaceHandle(static_cast<int>(corner_start.size()) - 2);
+  }
+  om::FaceHandle add_face(om::HalfedgeHandle) override { return om::FaceHandle(); }
+  void set_point(om::VertexHandle vh, const om::Vec3f& p) override {
+    if (vh.idx() >= 0 && vh.idx() < static_cast<int>(points.size()))
+      points[vh.idx()] = om::Vec3d(p[0], p[1], p[2]);
+  }
+
+  // Attributes are not needed.
+  void add_face_texcoords(om::FaceHandle, om::VertexHandle, const std::vector<om::Vec2f>&) override {}
+  void add_face_texcoords(om::FaceHandle, om::VertexHandle, const std::vector<om::Vec3f>&) override {}
+  void set_face_texindex(om::FaceHandle, int) override {}
+  void set_halfedge(om::VertexHandle, om::HalfedgeHandle) override {}
+  void set_normal(om::VertexHandle, const om::Vec3f&) override {}
+  void set_normal(om::VertexHandle, const om::Vec3d&) override {}
+  void set_color(om::VertexHandle, const om::Vec3uc&) override {}
+  void set_color(om::VertexHandle, const om::Vec4uc&) override {}
+  void set_color(om::VertexHandle, const om::Vec3f&) override {}
+  void set_color(om::VertexHandle, const om::Vec4f&) override {}
+  void set_texcoord(om::VertexHandle, const om::Vec2f&) override {}
+  void set_status(om::VertexHandle, const om::Attributes::StatusInfo&) override {}
+  void set_next(om::HalfedgeHandle, om::HalfedgeHandle) override {}
+  void set_face(om::HalfedgeHandle, om::FaceHandle) override {}
+  void request_face_texcoords2D() override {}
+  void set_texcoord(om::HalfedgeHandle, const om::Vec2f&) override {}
+  void set_texcoord(om::VertexHandle, const om::Vec3f&) override {}
+  void set_texcoord(om::HalfedgeHandle, const om::Vec3f&) override {}
+  void set_status(om::HalfedgeHandle, const om::Attributes::StatusInfo&) override {}
+  void set_color(om::EdgeHandle, const om::Vec3uc&) override {}
+  void set_color(om::EdgeHandle, const om::Vec4uc&) override {}
+  void set_color(om::EdgeHandle, const om::Vec3f&) override {}
+  void set_color(om::EdgeHandle, const om::Vec4f&) override {}
+  void set_status(om::EdgeHandle, const om::Attributes::StatusInfo&) override {}
+  void set_normal(om::FaceHandle, const om::Vec3f&) override {}
+  void set_normal(om::FaceHandle, const om::Vec3d&) override {}
+  void set_color(om::FaceHandle, const om::Vec3uc&) override {}
+  void set_color(om::FaceHandle, const om::Vec4uc&) override {}
+  void set_color(om::FaceHandle, const om::Vec3f&) override {}
+  void set_color(om::FaceHandle, const om::Vec4f&) override {}
+  void set_status(om::FaceHandle, const om::Attributes::StatusInfo&) override {}
+  void add_texture_information(int, std::string) override {}
+
+  void reserve(unsigned int nv, unsigned int, unsigned int nf) override {
+    points.reserve(nv);
+    corner_start.reserve(static_cast<size_t>(nf) + 1);
+    corners.reserve(3 * static_cast<size_t>(nf));
+  }
+  size_t n_vertices() const override { return points.size(); }
+  size_t n_faces() const override { return corner_start.size() - 1; }
+  size_t n_edges() const override { return 0; }
+};
+
+// Triangulates one polygon (corner indices poly, positions pts) by ear clipping in the plane of
+// its Newell normal; appends triangles as index triples. Falls back to a fan when the polygon is
+// degenerate or no ear can be found (self-intersecting input).
+void triangulate_polygon(const std::vector<int>& poly, const std::vector<om::Vec3d>& pts,
+                         std::vector<std::array<int, 3>>& out) {
+  const size_t n = poly.size();
+  if (n < 3) {
+    const int a = n > 0 ? poly[0] : 0;
+    const int b = n > 1 ? poly[1] : a;
+    out.push_back({a, b, b});
+    return;
+  }
+  if (n == 3) {
+    out.push_back({poly[0], poly[1], poly[2]});
+    return;
+  }
+  auto pos = [&](int v) -> om::Vec3d {
+    return v >= 0 && v < static_cast<int>(pts.size()) ? pts[v] : om::Vec3d(0, 0, 0);
+  };
+  auto fan = [&](const std::vector<int>& p) {
+    for (size_t i = 1; i + 1 < p.size(); ++i) out.push_back({p[0], p[i], p[i + 1]});
+  };
+  om::Vec3d normal(0, 0, 0);
+  for (size_t i = 0; i < n; ++i) {
+    const om::Vec3d a = pos(poly[i]), b = pos(poly[(i + 1) % n]);
+    normal += om::Vec3d((a[1] - b[1]) * (a[2] + b[2]), (a[2] - b[2]) * (a[0] + b[0]),
+                        (a[0] - b[0]) * (a[1] + b[1]));
+  }
+  const double len = normal.norm();
+  if (!(len > 0) || !std::isfinite(len)) {
+    fan(poly);
+    return;
+  }
+  normal /= len;
+  // Orthonormal basis (u, w) of the plane with u x w = normal, so the polygon is ccw in 2D.
+  om::Vec3d u = std::abs(normal[0]) < 0.9 ? om::Vec3d(1, 0, 0) : om::Vec3d(0, 1, 0);
+  u = (u - normal * (u | normal)).normalized();
+  const om::Vec3d w = normal % u;
+  std::vector<double> x(n), y(n);
+  for (size_t i = 0; i < n; ++i) {
+    const om::Vec3d p = pos(poly[i]);
+    x[i] = p | u;
+    y[i] = p | w;
+  }
+  auto cross = [&](size_t a, size_t b, size_t c) {
+    return (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a]);
+  };
+  std::vector<size_t> ring(n);
+  for (size_t i = 0; i < n; ++i) ring[i] = i;
+  while (ring.size() > 3) {
+    const size_t m = ring.size();
+    size_t best = m;
+    for (size_t k = 0; k < m && best == m; ++k) {
+      const size_t a = ring[(k + m - 1) % m], b = ring[k], c = ring[(k + 1) % m];
+      if (cross(a, b, c) <= 0) continue;  // reflex or flat corner
+      bool empty = true;
+      for (size_t j = 0; j < m && empty; ++j) {
+        const size_t p = ring[j];
+        if (p == a || p == b || p == c) continue;
+        if (cross(a, b, p) >= 0 && cross(b, c, p) >= 0 && cross(c, a, p) >= 0) empty = false;
+      }
+      if (empty) best = k;
+    }
+    if (best == m) {  // no ear: give up on geometry for the rest
+      std::vector<int> rest;
+      for (size_t i : ring) rest.push_back(poly[i]);
+      fan(rest);
+      return;
+    }
+    const size_t a = ring[(best + m - 1) % m], b = ring[best], c = ring[(best + 1) % m];
+    out.push_back({poly[a], poly[b], poly[c]});
+    ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(best));
+  }
+  out.push_back({poly[ring[0]], poly[ring[1]], poly[ring[2]]});
+}
+
+std::string format_double(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+TriMesh read_mesh(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw IOError("cannot read mesh '" + path + "': no such file");
+  // Touch the reader singletons so they are registered even in a static OpenMesh build.
+  (void)om::IO::OBJReader();
+  (void)om::IO::OFFReader();
+  (void)om::IO::PLYReader();
+  (void)om::IO::STLReader();
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext != ".obj" && ext != ".off" && ext != ".ply" && ext != ".stl")
+    throw IOError("cannot read mesh '" + path + "': unsupported format (use OBJ, OFF, PLY or STL)");
+  SoupImporter soup;
+  om::IO::Options options;
+  if (!om::IO::IOManager().read(path, soup, options))
+    throw IOError("cannot read mesh '" + path + "': the file is malformed or unreadable");
+
+  TriMesh mesh;
+  const int nv = static_cast<int>(soup.points.size());
+  mesh.positions.resize(nv, 3);
+  for (int v = 0; v < nv; ++v)
+    for (int k = 0; k < 3; ++k) mesh.positions(v, k) = soup.points[v][k];
+  std::vector<std::array<int, 3>> tris;
+  std::vector<int> ids;
+  tris.reserve(soup.corners.size());
+  ids.reserve(soup.corners.size());
+  std::vector<int> poly;
+  const int np = static_cast<int>(soup.corner_start.size()) - 1;
+  for (int p = 0; p < np; ++p) {
+    poly.assign(soup.corners.begin() + soup.corner_start[p], soup.corners.begin() + soup.corner_start[p + 1]);
+    const size_t before = tris.size();
+    triangulate_polygon(poly, soup.points, tris);
+    ids.insert(ids.end(), tris.size() - before, p);
+  }
+  mesh.triangles.resize(static_cast<Eigen::Index>(tris.size()), 3);
+  mesh.polygon_ids.resize(static_cast<Eigen::Index>(tris.size()));
+  for (size_t f = 0; f < tris.size(); ++f) {
+    for (int k = 0; k < 3; ++k) mesh.triangles(static_cast<Eigen::Index>(f), k) = tris[f][k];
+    mesh.polygon_ids[static_cast<Eigen::Index>(f)] = ids[f];
+  }
+  return mesh;
+}
+
+void write_file_atomic(const std::string& path, const std::string& contents) {
+  namespace fs = std::filesystem;
+  static std::atomic<unsigned> counter{0};
+  const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
+  const fs::path target(path);
+  fs::path temp = target;
+  temp += ".tmp" + std::to_string(stamp) + "_" + std::to_string(counter++);
+  {
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    if (!out) throw IOError("cannot write '" + path + "': cannot create a temporary file beside it");
+    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
+    out.flush();
+    if (!out) {
+      out.close();
+      std::error_code ignored;
+      fs::remove(temp, ignored);
+      throw IOError("cannot write '" + path + "': write failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  fs::rename(temp, target, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(temp, ignored);
+    throw IOError("cannot write '" + path + "': " + ec.message());
+  }
+}
+
+void write_colored_ply(const std::string& path, const TriMesh& mesh,
+                       const std::vector<std::array<unsigned char, 3>>& face_colors) {
+  if (static_cast<int>(face_colors.size()) != mesh.num_faces())
+    throw InvalidInputError("write_colored_ply: " + std::to_string(face_colors.size()) +
+                            " face colors for " + std::to_string(mesh.num_faces()) + " faces");
+  std::string s;
+  s.reserve(static_cast<size_t>(mesh.num_vertices()) * 60 + static_cast<size_t>(mesh.num_faces()) * 40);
+  s += "ply\nformat ascii 1.0\ncomment written by paragraph\n";
+  s += "element vertex " + std::to_string(mesh.num_vertices()) + "\n";
+  s += "property double x\nproperty double y\nproperty double z\n";
+  s += "element face " + std::to_string(mesh.num_faces()) + "\n";
+  s += "property list uchar int vertex_indices\n";
+  s += "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    s += format_double(mesh.positions(v, 0)) + ' ' + format_double(mesh.positions(v, 1)) + ' ' +
+         format_double(mesh.positions(v, 2)) + '\n';
+  }
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    s += "3 " + std::to_string(mesh.triangles(f, 0)) + ' ' + std::to_string(mesh.triangles(f, 1)) + ' ' +
+         std::to_string(mesh.triangles(f, 2)) + ' ' + std::to_string(face_colors[f][0]) + ' ' +
+         std::to_string(face_colors[f][1]) + ' ' + std::to_string(face_colors[f][2]) + '\n';
+  }
+  write_file_atomic(path, s);
+}
+
+void write_obj(const std::string& path, const TriMesh& mesh) {
+  std::string s;
+  s.reserve(static_cast<size_t>(mesh.num_vertices()) * 60 + static_cast<size_t>(mesh.num_faces()) * 24);
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    s += "v " + format_double(mesh.positions(v, 0)) + ' ' + format_double(mesh.positions(v, 1)) + ' ' +
+         format_double(mesh.positions(v, 2)) + '\n';
+  }
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    s += "f " + std::to_string(mesh.triangles(f, 0) + 1) + ' ' + std::to_string(mesh.triangles(f, 1) + 1) +
+         ' ' + std::to_string(mesh.triangles(f, 2) + 1) + '\n';
+  }
+  write_file_atomic(path, s);
+}
+
+}  // namespace paragraph

@@ -1,0 +1,301 @@
+#include "paragraph/mesh/validate.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "paragraph/errors.h"
+
+namespace paragraph {
+namespace {
+
+constexpr size_t kShown = 5;
+
+// "<what>: <n> <noun>(s) (first: a, b, c) <detail>", with at most kShown items listed.
+[[noreturn]] void reject(const std::string& what, size_t count, std::string noun,
+                         const std::vector<std::string>& first, const std::string& detail) {
+  std::ostringstream msg;
+  if (count != 1) noun = noun == "vertex" ? "vertices" : noun + "s";
+  msg << what << ": " << count << ' ' << noun << " (first: ";
+  for (size_t i = 0; i < first.size() && i < kShown; ++i) msg << (i ? ", " : "") << first[i];
+  msg << ')';
+  if (!detail.empty()) msg << ' ' << detail;
+  throw InvalidInputError(msg.str());
+}
+
+// Collects up to kShown example descriptions while counting every occurrence.
+struct Findings {
+  size_t count = 0;
+  std::vector<std::string> first;
+  void add(const std::string& item) {
+    if (first.size() < kShown) first.push_back(item);
+    ++count;
+  }
+  void add(long long index) {
+    if (first.size() < kShown) first.push_back(std::to_string(index));
+    ++count;
+  }
+  bool any() const { return count > 0; }
+};
+
+}  // namespace
+
+ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) {
+  const int nv = input.num_vertices();
+  const int nf = input.num_faces();
+  const auto& T = input.triangles;
+  const auto& P = input.positions;
+
+  // 1. Sizes.
+  if (nf == 0) throw InvalidInputError("empty mesh: 0 faces (" + std::to_string(nv) + " vertices)");
+  if (input.polygon_ids.size() != 0 && input.polygon_ids.size() != nf) {
+    throw InvalidInputError("polygon_ids has " + std::to_string(input.polygon_ids.size()) +
+                            " entries for " + std::to_string(nf) + " faces (expected " +
+                            std::to_string(nf) + " or none)");
+  }
+
+  // 2. Index range.
+  {
+    Findings bad;
+    for (int f = 0; f < nf; ++f)
+      for (int c = 0; c < 3; ++c) {
+        const int v = T(f, c);
+        if (v < 0 || v >= nv)
+          bad.add("face " + std::to_string(f) + " corner " + std::to_string(c) + " = " + std::to_string(v));
+      }
+    if (bad.any())
+      reject("out-of-range vertex index", bad.count, "corner", bad.first,
+             "outside [0, " + std::to_string(nv) + ")");
+  }
+
+  // 3. Coordinates of referenced vertices.
+  std::vector<char> referenced(static_cast<size_t>(nv), 0);
+  for (int f = 0; f < nf; ++f)
+    for (int c = 0; c < 3; ++c) referenced[T(f, c)] = 1;
+  int unreferenced = 0;
+  {
+    Findings bad;
+    for (int v = 0; v < nv; ++v) {
+      if (!referenced[v]) {
+        ++unreferenced;
+        continue;
+      }
+      if (!std::isfinite(P(v, 0)) || !std::isfinite(P(v, 1)) || !std::isfinite(P(v, 2))) bad.add(v);
+    }
+    if (bad.any()) reject("non-finite coordinates (NaN or inf)", bad.count, "vertex", bad.first, "");
+  }
+
+  // 4. Faces repeating a vertex.
+  {
+    Findings bad;
+    for (int f = 0; f < nf; ++f)
+      if (T(f, 0) == T(f, 1) || T(f, 1) == T(f, 2) || T(f, 2) == T(f, 0)) bad.add(f);
+    if (bad.any()) reject("face repeating a vertex", bad.count, "face", bad.first, "");
+  }
+
+  // 5. Zero-area faces.
+  {
+    Findings bad;
+    for (int f = 0; f < nf; ++f) {
+      const Eigen::Vector3d a = P.row(T(f, 0)), b = P.row(T(f, 1)), c = P.row(T(f, 2));
+      const Eigen::Vector3d e0 = b - a, e1 = c - b, e2 = a - c;
+      const double longest2 = std::max({e0.squaredNorm(), e1.squaredNorm(), e2.squaredNorm()});
+      const Eigen::Vector3d n(e0.y() * e2.z() - e0.z() * e2.y(), e0.z() * e2.x() - e0.x() * e2.z(),
+                              e0.x() * e2.y() - e0.y() * e2.x());
+      if (!(n.norm() > options.degenerate_tolerance * longest2)) bad.add(f);
+    }
+    if (bad.any())
+      reject("degenerate face", bad.count, "face", bad.first, "with zero area (collinear or coincident corners)");
+  }
+
+  // 6. Undirected edges. Half-edge h = 3f + c runs from t[h] to t[next(h)]. Bucket half-edges by
+  // tail (counting sort, heads stored beside them so scans stay contiguous), then count the
+  // half-edges on each undirected edge: mate[h] is the other one when there are exactly two.
+  const int nh = 3 * nf;
+  const int* t = T.data();  // row-major: corner c of face f is t[3f + c]
+  auto head_of = [&](int h) { return t[h - h % 3 + (h % 3 + 1) % 3]; };
+  std::vector<int> mate(static_cast<size_t>(nh), -1);
+  bool edges_ok = true;
+  {
+    std::vector<int> start(static_cast<size_t>(nv) + 1, 0);
+    for (int h = 0; h < nh; ++h) ++start[static_cast<size_t>(t[h]) + 1];
+    for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
+    std::vector<std::pair<int, int>> by_tail(static_cast<size_t>(nh));  // (head, half-edge)
+    {
+      std::vector<int> fill(start.begin(), start.end() - 1);
+      for (int h = 0; h < nh; ++h) by_tail[fill[t[h]]++] = {head_of(h), h};
+    }
+    std::vector<std::pair<int, int>> bad_edges;
+    for (int h = 0; h < nh; ++h) {
+      const int u = t[h], v = head_of(h);
+      int count = 0, other = -1;
+      for (int k = start[u]; k < start[u + 1]; ++k)
+        if (by_tail[k].first == v && by_tail[k].second != h) ++count, other = by_tail[k].second;
+      for (int k = start[v]; k < start[v + 1]; ++k)
+        if (by_tail[k].first == u) ++count, other = by_tail[k].second;
+      if (count == 1) {
+        mate[h] = other;
+      } else if (count > 1) {
+        edges_ok = false;
+        bad_edges.emplace_back(std::min(u, v), std::max(u, v));
+      }
+    }
+    if (!edges_ok) {
+      // A repeated face is the more basic defect; look for one before blaming the edges.
+      std::vector<std::array<int, 3>> sorted(static_cast<size_t>(nf));
+      std::vector<int> order(static_cast<size_t>(nf));
+      for (int f = 0; f < nf; ++f) {
+        sorted[f] = {t[3 * f], t[3 * f + 1], t[3 * f + 2]};
+        std::sort(sorted[f].begin(), sorted[f].end());
+        order[f] = f;
+      }
+      std::sort(order.begin(), order.end(), [&](int x, int y) {
+        return sorted[x] < sorted[y] || (sorted[x] == sorted[y] && x < y);
+      });
+      std::vector<int> repeated;
+      for (int i = 1; i < nf; ++i)
+        if (sorted[order[i]] == sorted[order[i - 1]]) repeated.push_back(order[i]);
+      if (!repeated.empty()) {
+        std::sort(repeated.begin(), repeated.end());
+        Findings bad;
+        for (int f : repeated) bad.add(f);
+        reject("repeated face", bad.count, "face", bad.first, "with the same vertices as an earlier face");
+      }
+      std::sort(bad_edges.begin(), bad_edges.end());
+      bad_edges.erase(std::unique(bad_edges.begin(), bad_edges.end()), bad_edges.end());
+      Findings bad;
+      for (const auto& [a, c] : bad_edges) bad.add("(" + std::to_string(a) + ", " + std::to_string(c) + ")");
+      reject("non-manifold edge", bad.count, "edge", bad.first, "shared by more than two faces");
+    }
+  }
+
+  // 7. Repeated faces on manifold edges: two faces with the same vertex set then share all three
+  // edges with each other.
+  {
+    Findings bad;
+    for (int f = 0; f < nf; ++f) {
+      const int a = mate[3 * f], b = mate[3 * f + 1], c = mate[3 * f + 2];
+      if (a >= 0 && b >= 0 && c >= 0 && a / 3 == b / 3 && b / 3 == c / 3 && a / 3 < f) bad.add(f);
+    }
+    if (bad.any()) reject("repeated face", bad.count, "face", bad.first, "with the same vertices as an earlier face");
+  }
+
+  // 8. Non-manifold vertices: count the edge-connected fans of faces around each vertex by a
+  // walk over corners (corner k = 3f + c sits at vertex T(f, c)).
+  {
+    std::vector<char> seen(static_cast<size_t>(nh), 0);
+    std::vector<int> fans(static_cast<size_t>(nv), 0);
+    std::vector<int> stack;
+    // The corner of the face of half-edge o that sits at vertex v (v is o's tail or head).
+    auto corner_at = [&](int o, int v) { return t[o] == v ? o : o - o % 3 + (o % 3 + 1) % 3; };
+    for (int k0 = 0; k0 < nh; ++k0) {
+      if (seen[k0]) continue;
+      const int v = t[k0];
+      ++fans[v];
+      seen[k0] = 1;
+      stack.push_back(k0);
+      while (!stack.empty()) {
+        const int k = stack.back();
+        stack.pop_back();
+        const int f = k / 3, c = k % 3;
+        const int edges[2] = {3 * f + c, 3 * f + (c + 2) % 3};  // out of v, into v
+        for (int h : edges) {
+          const int o = mate[h];
+          if (o < 0) continue;
+          const int kk = corner_at(o, v);
+          if (!seen[kk]) {
+            seen[kk] = 1;
+            stack.push_back(kk);
+          }
+        }
+      }
+    }
+    Findings bad;
+    for (int v = 0; v < nv; ++v)
+      if (fans[v] > 1) bad.add(v);
+    if (bad.any()) reject("non-manifold vertex", bad.count, "vertex", bad.first, "where separate fans of faces meet");
+  }
+
+  // 9. Orientation: propagate a flip bit over each component; two faces across an edge agree
+  // when they traverse it in opposite directions.
+  std::vector<signed char> flip(static_cast<size_t>(nf), -1);
+  int reoriented = 0;
+  int components = 0;
+  {
+    Findings bad;
+    std::vector<int> stack, members;
+    for (int seed = 0; seed < nf; ++seed) {
+      if (flip[seed] >= 0) continue;
+      flip[seed] = 0;
+      ++components;
+      stack.assign(1, seed);
+      members.clear();
+      bool orientable = true;
+      while (!stack.empty()) {
+        const int f = stack.back();
+        stack.pop_back();
+        members.push_back(f);
+        for (int c = 0; c < 3; ++c) {
+          const int h = 3 * f + c, o = mate[h];
+          if (o < 0) continue;
+          const int g = o / 3;
+          const signed char want = static_cast<signed char>(flip[f] ^ (t[o] == t[h] ? 1 : 0));
+          if (flip[g] < 0) {
+            flip[g] = want;
+            stack.push_back(g);
+          } else if (flip[g] != want) {
+            orientable = false;
+          }
+        }
+      }
+      if (!orientable) {
+        bad.add(seed);
+        continue;
+      }
+      // Keep the majority orientation (ties keep the seed's).
+      size_t flipped = 0;
+      for (int f : members) flipped += flip[f];
+      if (2 * flipped > members.size())
+        for (int f : members) flip[f] = static_cast<signed char>(1 - flip[f]);
+    }
+    if (bad.any())
+      reject("non-orientable component", bad.count, "component", bad.first,
+             "(listed by their lowest face index)");
+  }
+
+  ValidMesh out;
+  out.mesh = input;
+  for (int f = 0; f < nf; ++f)
+    if (flip[f]) {
+      std::swap(out.mesh.triangles(f, 1), out.mesh.triangles(f, 2));
+      ++reoriented;
+    }
+  // The Topology of the reoriented mesh, from the edge pairing found above; the same result as
+  // build_topology(out.mesh) without matching the half-edges a second time. Flipping face f turns
+  // its half-edges (a>b, b>c, c>a) into (a>c, c>b, b>a): old corner c maps to new corner 2 - c.
+  Topology& topo = out.topology;
+  topo.num_vertices = nv;
+  topo.num_faces = nf;
+  const int* nt = out.mesh.triangles.data();
+  topo.tail.assign(nt, nt + nh);
+  topo.twin.assign(static_cast<size_t>(nh), -1);
+  auto renumber = [&](int h) { return flip[h / 3] ? h - h % 3 + (2 - h % 3) : h; };
+  for (int h = 0; h < nh; ++h)
+    if (mate[h] >= 0) topo.twin[renumber(h)] = renumber(mate[h]);
+  topo.vertex_halfedge.assign(static_cast<size_t>(nv), -1);
+  for (int h = 0; h < nh; ++h) {  // the same choice as build_topology
+    const int v = topo.tail[h];
+    if (topo.vertex_halfedge[v] < 0 || topo.twin[he_prev(h)] < 0) topo.vertex_halfedge[v] = h;
+  }
+  out.report.reoriented_faces = reoriented;
+  out.report.unreferenced_vertices = unreferenced;
+  out.report.components = components;
+  out.report.boundary_loops = static_cast<int>(mesh_boundary_loops(out.topology).size());
+  return out;
+}
+
+}  // namespace paragraph

@@ -1,0 +1,436 @@
+#include "component.h"
+
+#include <algorithm>
+#include <queue>
+#include <sstream>
+#include <unordered_map>
+#include <unordered_set>
+
+namespace paragraph::segment_detail {
+namespace {
+
+using reeb::LoopTrace;
+using reeb::Partition;
+using reeb::RegionKind;
+using reeb::RegionTrace;
+
+int contour_loop_count(const RegionTrace& region) {
+  int n = 0;
+  for (const auto& loop : region.loops) n += loop.neighbor >= 0;
+  return n;
+}
+
+// A non-separating cycle of the region, as an ordered vertex cycle, empty if none: tree-cotree
+// with every boundary loop capped by a virtual face. The primal tree is a shortest-path tree
+// in which edges touching the region's boundary are expensive, so the cycle keeps off the
+// boundary whenever the handle allows it.
+std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, int attempt) {
+  const RegionTrace& region = part.regions[r];
+  std::unordered_map<int, int> cap_of;  // boundary half-edge -> loop index
+  std::unordered_set<int> boundary_vertex;
+  for (int li = 0; li < static_cast<int>(region.loops.size()); ++li)
+    for (int h : region.loops[li].halfedges) {
+      cap_of[h] = li;
+      boundary_vertex.insert(t.tail[h]);
+    }
+  auto in_region = [&](int f) { return part.region_of_face[f] == r; };
+  auto edge_in_region = [&](int h) {
+    return in_region(he_face(h)) || (t.twin[h] >= 0 && in_region(he_face(t.twin[h])));
+  };
+  // Hops from the region's boundary, so that the cycle and the strip beside it stay clear of it.
+  std::unordered_map<int, int> hops;
+  {
+    std::queue<int> q;
+    for (int v : boundary_vertex) {
+      hops[v] = 0;
+      q.push(v);
+    }
+    while (!q.empty()) {
+      const int u = q.front();
+      q.pop();
+      int h = t.vertex_halfedge[u];
+      const int start = h;
+      do {
+        const int v = he_head(t, h);
+        if (edge_in_region(h) && !hops.count(v)) {
+          hops[v] = hops[u] + 1;
+          q.push(v);
+        }
+        h = he_rotate_cw(t, h);
+      } while (h >= 0 && h != start);
+    }
+  }
+  auto closeness = [&](int v) {
+    auto it = hops.find(v);
+    const int d = it == hops.end() ? 1000 : it->second;
+    return d >= 3 ? 0 : 3 - d;
+  };
+  int root = -1;
+  for (int f : region.faces)
+    for (int c = 0; c < 3 && root < 0; ++c)
+      if (!boundary_vertex.count(t.tail[3 * f + c])) root = t.tail[3 * f + c];
+  if (root < 0) root = t.tail[3 * region.faces.front()];
+  std::unordered_map<int, int> parent_he, depth;
+  std::unordered_map<int, long long> cost;
+  using Item = std::pair<long long, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+  cost[root] = 0;
+  parent_he[root] = -1;
+  depth[root] = 0;
+  heap.push({0, root});
+  std::unordered_set<int> done;
+  while (!heap.empty()) {
+    const auto [c_u, u] = heap.top();
+    heap.pop();
+    if (done.count(u)) continue;
+    done.insert(u);
+    int h = t.vertex_halfedge[u];
+    const int start = h;
+    do {
+      if (edge_in_region(h)) {
+        const int v = he_head(t, h);
+        const long long w = 1 + 1000LL * (closeness(u) + closeness(v));
+        auto it = cost.find(v);
+        if (!done.count(v) && (it == cost.end() || c_u + w < it->second)) {
+          cost[v] = c_u + w;
+          parent_he[v] = h;
+          depth[v] = depth[u] + 1;
+          heap.push({c_u + w, v});
+        }
+      }
+      h = he_rotate_cw(t, h);
+    } while (h >= 0 && h != start);
+  }
+  std::unordered_set<int> tree_edge;
+  for (const auto& [v, h] : parent_he)
+    if (h >= 0) {
+      tree_edge.insert(h);
+      if (t.twin[h] >= 0) tree_edge.insert(t.twin[h]);
+    }
+  // Dual tree over faces and caps, across edges not in the primal tree.
+  const int cap_base = t.num_faces;
+  std::unordered_set<int> dual_seen, dual_edge;
+  std::queue<int> dq;
+  dual_seen.insert(region.faces.front());
+  dq.push(region.faces.front());
+  while (!dq.empty()) {
+    const int node = dq.front();
+    dq.pop();
+    std::vector<int> hs;
+    if (node < cap_base) hs = {3 * node, 3 * node + 1, 3 * node + 2};
+    else hs = region.loops[node - cap_base].halfedges;
+    for (int h : hs) {
+      if (tree_edge.count(h)) continue;
+      int other;
+      if (node >= cap_base) other = he_face(h);
+      else if (cap_of.count(h)) other = cap_base + cap_of[h];
+      else other = he_face(t.twin[h]);
+      if (dual_seen.count(other)) continue;
+      dual_seen.insert(other);
+      dual_edge.insert(h);
+      if (t.twin[h] >= 0) dual_edge.insert(t.twin[h]);
+      dq.push(other);
+    }
+  }
+  // Each leftover edge closes a generator. Rank them by closeness to the boundary, then length;
+  // a later attempt on the same region takes the next one, since a cut that touched the
+  // boundary is merged back.
+  std::vector<std::pair<long long, int>> ranked;
+  for (int f : region.faces)
+    for (int c = 0; c < 3; ++c) {
+      const int h = 3 * f + c;
+      if (tree_edge.count(h) || dual_edge.count(h) || cap_of.count(h)) continue;
+      if (t.twin[h] >= 0 && t.twin[h] < h) continue;  // each edge once
+      if (!parent_he.count(t.tail[h]) || !parent_he.count(he_head(t, h))) continue;
+      ranked.push_back({cost[t.tail[h]] + cost[he_head(t, h)], h});
+    }
+  if (ranked.empty()) return {};
+  std::sort(ranked.begin(), ranked.end());
+  const int h = ranked[static_cast<size_t>(attempt) % ranked.size()].second;
+  int u = t.tail[h], v = he_head(t, h);
+  std::vector<int> up, vp;
+  while (u != v) {
+    if (depth[u] >= depth[v]) {
+      up.push_back(u);
+      u = t.tail[parent_he[u]];
+    } else {
+      vp.push_back(v);
+      v = t.tail[parent_he[v]];
+    }
+  }
+  // tail(h) -> ... -> lca -> ... -> head(h); the edge back to tail(h) closes it.
+  std::vector<int> cycle(up.begin(), up.end());
+  cycle.push_back(u);
+  cycle.insert(cycle.end(), vp.rbegin(), vp.rend());
+  return cycle;
+}
+
+// Faces on the left of a closed vertex path: at each vertex, the fan between the outgoing and
+// the incoming path edge on the left side. Together a strip one face wide along the cycle.
+std::vector<int> left_strip(const Topology& t, const std::vector<int>& cycle) {
+  auto find_halfedge = [&](int u, int v) {
+    int h = t.vertex_halfedge[u];
+    const int start = h;
+    do {
+      if (he_head(t, h) == v) return h;
+      h = he_rotate_cw(t, h);
+    } while (h >= 0 && h != start);
+    return -1;
+  };
+  std::unordered_set<int> faces;
+  const size_t n = cycle.size();
+  for (size_t i = 0; i < n; ++i) {
+    const int a = cycle[(i + n - 1) % n], b = cycle[i], c = cycle[(i + 1) % n];
+    const int out = find_halfedge(b, c), back = find_halfedge(b, a);
+    if (out < 0 || back < 0) return {};
+    int h = out;
+    for (int guard = 0; h >= 0 && h != back && guard < 1000; ++guard) {
+      faces.insert(he_face(h));
+      h = he_rotate_ccw(t, h);
+    }
+    if (h != back) return {};
+  }
+  return std::vector<int>(faces.begin(), faces.end());
+}
+
+}  // namespace
+
+std::vector<double> polygon_values(const TriMesh& mesh, const Eigen::VectorXd& f,
+                                   const std::vector<int>& polygon_of_face) {
+  const int nf = mesh.num_faces();
+  std::vector<double> value(nf);
+  for (int i = 0; i < nf; ++i)
+    value[i] = (f[mesh.triangles(i, 0)] + f[mesh.triangles(i, 1)] + f[mesh.triangles(i, 2)]) / 3.0;
+  if (polygon_of_face.empty()) return value;
+  std::unordered_map<int, std::pair<double, int>> sum;
+  sum.reserve(nf);
+  bool any_polygon = false;
+  for (int i = 0; i < nf; ++i) {
+    auto& s = sum[polygon_of_face[i]];
+    any_polygon |= s.second > 0;
+    s.first += value[i];
+    s.second += 1;
+  }
+  if (!any_polygon) return value;
+  for (int i = 0; i < nf; ++i) {
+    const auto& s = sum[polygon_of_face[i]];
+    value[i] = s.first / s.second;
+  }
+  return value;
+}
+
+ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
+                                  const std::vector<double>& value,
+                                  const std::vector<int>& polygon_of_face,
+                                  const std::vector<double>& levels, int max_depth) {
+  ComponentResult out;
+  const int nf = mesh.num_faces();
+  std::vector<int> group(nf, 0), depth(nf, 0);
+  auto band_labels = [&](const std::vector<double>& lv) {
+    std::vector<int> out(nf);
+    for (int i = 0; i < nf; ++i)
+      out[i] = static_cast<int>(std::upper_bound(lv.begin(), lv.end(), value[i]) - lv.begin());
+    return out;
+  };
+  std::vector<int> label = band_labels(levels);
+  int next_label = static_cast<int>(levels.size()) + 1;
+  int next_group = 1;
+  const size_t initial_regions = reeb::partition_faces(t, label, value).regions.size();
+  Partition part = reeb::merge_corners(t, label, group, value, next_label);
+  out.levels = levels;
+  // Bands thinner than the faces break into islands whose corners merge in cascade, down to
+  // a graph that says little. Then fewer levels (every 2nd, 4th, ... of the requested ones)
+  // give a finer segmentation: keep the one with the most regions.
+  if (levels.size() > 1 && part.regions.size() * 4 < initial_regions) {
+    for (size_t stride = 2; stride <= levels.size(); stride *= 2) {
+      std::vector<double> coarse;
+      for (size_t i = stride / 2; i < levels.size(); i += stride) coarse.push_back(levels[i]);
+      std::vector<int> coarse_label = band_labels(coarse);
+      int coarse_next = static_cast<int>(coarse.size()) + 1;
+      Partition coarse_part = reeb::merge_corners(t, coarse_label, group, value, coarse_next);
+      if (coarse_part.regions.size() > part.regions.size()) {
+        part = std::move(coarse_part);
+        label = std::move(coarse_label);
+        next_label = coarse_next;
+        out.levels = coarse;
+      }
+    }
+    if (out.levels.size() != levels.size()) {
+      std::ostringstream note;
+      note << "used " << out.levels.size() << " of the " << levels.size()
+           << " contour levels: bands thinner than the faces fell apart into islands";
+      out.notes.push_back(note.str());
+    }
+  }
+
+  // Bands that hold a handle (or a closed component no contour crosses) are refined with
+  // sub-levels; a handle thinner than that is cut by layers around one of its cycles.
+  const int max_cuts = 2 * (max_depth + 8);
+  for (int round = 0; round < 4 * (max_depth + max_cuts); ++round) {
+    bool changed = false;
+    for (int r = 0; r < static_cast<int>(part.regions.size()); ++r) {
+      const RegionTrace& region = part.regions[r];
+      const bool closed = region.loops.empty();
+      if (region.genus <= 0 && !closed) continue;
+      const int d = depth[region.faces.front()];
+      if (d >= max_depth + max_cuts) continue;
+      const int g = next_group++;
+      std::ostringstream note;
+      if (d < max_depth) {
+        double lo = value[region.faces.front()], hi = lo;
+        for (int f : region.faces) {
+          lo = std::min(lo, value[f]);
+          hi = std::max(hi, value[f]);
+        }
+        const int bands = 2 << d;
+        for (int f : region.faces) {
+          const int b = hi > lo ? std::min(bands - 1, static_cast<int>((value[f] - lo) / (hi - lo) * bands)) : 0;
+          label[f] = next_label + b;
+        }
+        next_label += bands;
+        note << "refined a band region of " << region.faces.size() << " faces (genus " << region.genus
+             << ", " << region.loops.size() << " loops) with " << bands << " sub-levels";
+      } else {
+        // Cut the handle open along one of its cycles: a strip of faces on one side of it
+        // becomes its own region (a cylinder around the cut).
+        const std::vector<int> cycle = closed && region.genus == 0 ? std::vector<int>{} : handle_cycle(t, part, r, d - max_depth);
+        std::vector<int> strip = cycle.empty() ? std::vector<int>{} : left_strip(t, cycle);
+        if (strip.empty()) {
+          // No handle cycle (a closed sphere too small to refine): split off one face's star.
+          const int f0 = region.faces[(static_cast<size_t>(d) * 7919u) % region.faces.size()];
+          strip = {f0};
+        }
+        const int rest_label = next_label++, strip_label = next_label++;
+        for (int f : region.faces) label[f] = rest_label;
+        std::unordered_set<int> strip_polygons;
+        for (int f : strip)
+          if (part.region_of_face[f] == r) {
+            label[f] = strip_label;
+            if (!polygon_of_face.empty()) strip_polygons.insert(polygon_of_face[f]);
+          }
+        // Whole polygons only: the rest of a polygon the strip touches joins the strip.
+        if (!strip_polygons.empty())
+          for (int f : region.faces)
+            if (strip_polygons.count(polygon_of_face[f])) label[f] = strip_label;
+        note << "cut a handle thinner than a band (region of " << region.faces.size()
+             << " faces, genus " << region.genus << ") along a cycle of " << cycle.size() << " vertices";
+      }
+      for (int f : region.faces) {
+        group[f] = g;
+        depth[f] = d + 1;
+      }
+      out.notes.push_back(note.str());
+      changed = true;
+    }
+    if (!changed) break;
+    part = reeb::merge_corners(t, label, group, value, next_label);
+  }
+
+  // Extended Reeb graph: critical regions are nodes, chains of regular regions are arcs.
+  const int nr = static_cast<int>(part.regions.size());
+  auto& reeb = out.reeb;
+  reeb.regions.resize(nr);
+  std::vector<RegionKind> kind(nr);
+  std::vector<int> node_of_region(nr, -1);
+  for (int r = 0; r < nr; ++r) {
+    const RegionTrace& src = part.regions[r];
+    kind[r] = reeb::classify_region(src);
+    auto& region = reeb.regions[r];
+    region.faces = src.faces;
+    region.genus = src.genus;
+    region.kind = kind[r];
+    region.f_min = region.f_max = value[src.faces.front()];
+    for (int f : src.faces) {
+      region.f_min = std::min(region.f_min, value[f]);
+      region.f_max = std::max(region.f_max, value[f]);
+    }
+    for (const auto& loop : src.loops)
+      region.loops.push_back({reeb::loop_vertices(t, loop), reeb::loop_side(loop), loop.neighbor});
+    if (kind[r] != RegionKind::Regular) {
+      node_of_region[r] = static_cast<int>(reeb.nodes.size());
+      reeb.nodes.push_back({r, kind[r]});
+    }
+  }
+  std::vector<std::vector<char>> loop_used(nr);
+  for (int r = 0; r < nr; ++r) loop_used[r].assign(part.regions[r].loops.size(), 0);
+  std::vector<char> in_chain(nr, 0);
+  auto walk_from = [&](int r, int li) {
+    reeb::ReebArc arc;
+    arc.node_a = node_of_region[r];
+    loop_used[r][li] = 1;
+    int cur = part.regions[r].loops[li].neighbor;
+    int cur_loop = part.regions[r].loops[li].neighbor_loop;
+    loop_used[cur][cur_loop] = 1;
+    while (node_of_region[cur] < 0) {
+      arc.regions.push_back(cur);
+      in_chain[cur] = 1;
+      const auto& loops = part.regions[cur].loops;
+      const int other = cur_loop == 0 ? 1 : 0;
+      loop_used[cur][other] = 1;
+      const int next = loops[other].neighbor, next_loop = loops[other].neighbor_loop;
+      loop_used[next][next_loop] = 1;
+      cur = next;
+      cur_loop = next_loop;
+    }
+    arc.node_b = node_of_region[cur];
+    reeb.arcs.push_back(std::move(arc));
+  };
+  for (size_t n = 0; n < reeb.nodes.size(); ++n) {
+    const int r = reeb.nodes[n].region;
+    for (int li = 0; li < static_cast<int>(part.regions[r].loops.size()); ++li)
+      if (!loop_used[r][li] && part.regions[r].loops[li].neighbor >= 0) walk_from(r, li);
+  }
+  // A ring of regular regions with no critical area: one of them stands in as a node.
+  for (int r = 0; r < nr; ++r) {
+    if (in_chain[r] || node_of_region[r] >= 0) continue;
+    node_of_region[r] = static_cast<int>(reeb.nodes.size());
+    reeb.nodes.push_back({r, kind[r]});
+    walk_from(r, 0);
+  }
+  reeb.cycles = static_cast<int>(reeb.arcs.size()) - static_cast<int>(reeb.nodes.size()) + 1;
+
+  // Primitives (paper, Section 2.2).
+  std::vector<int> prim_of_region(nr, -1);
+  int count = 0;
+  auto terminal = [&](int r) { return contour_loop_count(part.regions[r]) == 1; };
+  auto mesh_loops = [&](int r) {
+    int m = 0;
+    for (const auto& loop : part.regions[r].loops) m += loop.neighbor == -1;
+    return m;
+  };
+  for (const auto& arc : reeb.arcs) {
+    const int a = reeb.nodes[arc.node_a].region, b = reeb.nodes[arc.node_b].region;
+    const bool ta = terminal(a) && a != b, tb = terminal(b) && a != b;
+    if (ta && tb) {
+      if (mesh_loops(a) + mesh_loops(b) > 0) {
+        const int p = count++;
+        prim_of_region[a] = prim_of_region[b] = p;
+        for (int r : arc.regions) prim_of_region[r] = p;
+      } else {
+        // Both ends are terminal (a sphere under height): split the arc so that both become
+        // cones instead of one closed primitive.
+        const int p = count++, q = count++;
+        const size_t mid = arc.regions.size() / 2;
+        prim_of_region[a] = p;
+        prim_of_region[b] = q;
+        for (size_t i = 0; i < arc.regions.size(); ++i) prim_of_region[arc.regions[i]] = i < mid ? p : q;
+      }
+    } else if (ta || tb) {
+      const int p = count++;
+      prim_of_region[ta ? a : b] = p;
+      for (int r : arc.regions) prim_of_region[r] = p;
+    } else if (!arc.regions.empty()) {
+      const int p = count++;
+      for (int r : arc.regions) prim_of_region[r] = p;
+    }
+  }
+  for (int r = 0; r < nr; ++r)
+    if (prim_of_region[r] < 0) prim_of_region[r] = count++;
+  out.primitive_count = count;
+  out.primitive_of_face.assign(nf, -1);
+  for (int r = 0; r < nr; ++r)
+    for (int f : part.regions[r].faces) out.primitive_of_face[f] = prim_of_region[r];
+  return out;
+}
+
+}  // namespace paragraph::segment_detail

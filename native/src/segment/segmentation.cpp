@@ -1,0 +1,453 @@
+#include "paragraph/segment/segmentation.h"
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <sstream>
+
+#include <Eigen/Geometry>
+
+#include "component.h"
+#include "paragraph/errors.h"
+#include "paragraph/fields/fields.h"
+#include "paragraph/mesh/validate.h"
+#include "paragraph/reeb/band_regions.h"
+#include "paragraph/reeb/isocontour.h"
+
+namespace paragraph {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+// One component as a mesh of its own, with maps back to the whole.
+struct ComponentMesh {
+  TriMesh mesh;
+  std::vector<int> face_to_input;    // local face -> input face
+  std::vector<int> vertex_to_input;  // local vertex -> input vertex
+};
+
+std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceComponents& comps) {
+  std::vector<ComponentMesh> out(comps.count);
+  std::vector<int> local(mesh.num_vertices(), -1), owner(mesh.num_vertices(), -1);
+  std::vector<std::vector<std::array<int, 3>>> tris(comps.count);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const int c = comps.component_of_face[f];
+    auto& cm = out[c];
+    std::array<int, 3> tri;
+    for (int k = 0; k < 3; ++k) {
+      const int v = mesh.triangles(f, k);
+      if (owner[v] != c) {
+        owner[v] = c;
+        local[v] = static_cast<int>(cm.vertex_to_input.size());
+        cm.vertex_to_input.push_back(v);
+      }
+      tri[k] = local[v];
+    }
+    tris[c].push_back(tri);
+    cm.face_to_input.push_back(f);
+  }
+  for (int c = 0; c < comps.count; ++c) {
+    auto& cm = out[c];
+    cm.mesh.positions.resize(static_cast<Eigen::Index>(cm.vertex_to_input.size()), 3);
+    for (size_t i = 0; i < cm.vertex_to_input.size(); ++i)
+      cm.mesh.positions.row(i) = mesh.positions.row(cm.vertex_to_input[i]);
+    cm.mesh.triangles.resize(static_cast<Eigen::Index>(tris[c].size()), 3);
+    for (size_t i = 0; i < tris[c].size(); ++i)
+      for (int k = 0; k < 3; ++k) cm.mesh.triangles(i, k) = tris[c][i][k];
+    if (mesh.polygon_ids.size()) {
+      cm.mesh.polygon_ids.resize(static_cast<Eigen::Index>(cm.face_to_input.size()));
+      for (size_t i = 0; i < cm.face_to_input.size(); ++i) cm.mesh.polygon_ids[i] = mesh.polygon_ids[cm.face_to_input[i]];
+    }
+  }
+  return out;
+}
+
+Eigen::VectorXd restrict_to(const Eigen::VectorXd& f, const std::vector<int>& vertex_to_input) {
+  Eigen::VectorXd out(static_cast<Eigen::Index>(vertex_to_input.size()));
+  for (size_t i = 0; i < vertex_to_input.size(); ++i) out[i] = f[vertex_to_input[i]];
+  return out;
+}
+
+Eigen::VectorXd component_field(const ComponentMesh& cm, const Topology& topology,
+                                const FieldSpec& spec, const Eigen::VectorXd& global_field) {
+  switch (spec.kind) {
+    case FieldKind::Height:
+    case FieldKind::Custom:
+      return restrict_to(global_field, cm.vertex_to_input);
+    case FieldKind::Distance: {
+      fields::DistanceOptions o;
+      o.center = spec.center;
+      return fields::distance_field(cm.mesh, o);
+    }
+    case FieldKind::Geodesic: {
+      std::map<int, int> to_local;
+      for (size_t i = 0; i < cm.vertex_to_input.size(); ++i) to_local[cm.vertex_to_input[i]] = static_cast<int>(i);
+      std::vector<int> sources;
+      for (int s : spec.sources) {
+        auto it = to_local.find(s);
+        if (it != to_local.end()) sources.push_back(it->second);
+      }
+      fields::HeatGeodesicSolver solver(cm.mesh, topology);
+      if (sources.empty()) sources = fields::farthest_point_samples(cm.mesh, solver, 1);
+      return solver.distance(sources);
+    }
+    case FieldKind::IntegralGeodesic: {
+      fields::IntegralGeodesicOptions o;
+      o.base_points = spec.base_points;
+      return fields::integral_geodesic_field(cm.mesh, topology, o);
+    }
+    case FieldKind::CurvatureExtrema:
+      return fields::curvature_extrema_field(cm.mesh, topology);
+  }
+  return {};
+}
+
+void check_field_spec(const FieldSpec& spec, const TriMesh& input) {
+  if (spec.kind == FieldKind::Custom) {
+    if (spec.values.size() != input.num_vertices()) {
+      std::ostringstream msg;
+      msg << "custom field: expected one value per vertex (" << input.num_vertices() << "), got " << spec.values.size();
+      throw InvalidInputError(msg.str());
+    }
+    for (Eigen::Index i = 0; i < spec.values.size(); ++i)
+      if (!std::isfinite(spec.values[i])) {
+        std::ostringstream msg;
+        msg << "custom field: value at vertex " << i << " is not finite";
+        throw InvalidInputError(msg.str());
+      }
+  }
+  for (int s : spec.sources)
+    if (s < 0 || s >= input.num_vertices()) {
+      std::ostringstream msg;
+      msg << "geodesic sources: vertex " << s << " is out of range (mesh has " << input.num_vertices() << " vertices)";
+      throw InvalidInputError(msg.str());
+    }
+  if (spec.base_points < 1) throw InvalidInputError("integral geodesic: base_points must be >= 1");
+}
+
+// Fills primitives and loops from seg.primitive_of_face (ids 0..count-1).
+void build_shape_graph(Segmentation& seg, const Topology& topology, int count,
+                       const std::vector<int>& component_of_primitive) {
+  const int nf = seg.mesh.num_faces();
+  std::vector<double> face_value = segment_detail::polygon_values(seg.mesh, seg.field, {});
+  reeb::Partition part = reeb::partition_faces(topology, seg.primitive_of_face, face_value);
+  seg.primitives.assign(count, Primitive{});
+  seg.loops.clear();
+  for (int p = 0; p < count; ++p) {
+    seg.primitives[p].id = p;
+    seg.primitives[p].component = component_of_primitive[p];
+  }
+  for (int f = 0; f < nf; ++f) seg.primitives[seg.primitive_of_face[f]].faces.push_back(f);
+  for (auto& prim : seg.primitives) {
+    double area = 0;
+    Eigen::Vector3d weighted = Eigen::Vector3d::Zero();
+    for (int f : prim.faces) {
+      const Eigen::Vector3d a = seg.mesh.positions.row(seg.mesh.triangles(f, 0));
+      const Eigen::Vector3d b = seg.mesh.positions.row(seg.mesh.triangles(f, 1));
+      const Eigen::Vector3d c = seg.mesh.positions.row(seg.mesh.triangles(f, 2));
+      const double af = 0.5 * (b - a).cross(c - a).norm();
+      area += af;
+      weighted += af * (a + b + c) / 3.0;
+    }
+    prim.area = area;
+    prim.barycenter = area > 0 ? Eigen::Vector3d(weighted / area) : Eigen::Vector3d::Zero();
+  }
+  // Regions of the primitive labeling are the primitives (one each when connected).
+  for (size_t r = 0; r < part.regions.size(); ++r) {
+    const auto& region = part.regions[r];
+    const int p = seg.primitive_of_face[region.faces.front()];
+    auto& prim = seg.primitives[p];
+    prim.genus += region.genus;
+    for (const auto& loop : region.loops) {
+      const int b = loop.neighbor >= 0 ? seg.primitive_of_face[part.regions[loop.neighbor].faces.front()] : -1;
+      if (loop.neighbor >= 0 && loop.neighbor < static_cast<int>(r)) continue;  // made from the other side
+      BoundaryLoop out;
+      out.id = static_cast<int>(seg.loops.size());
+      out.primitive_a = p;
+      out.primitive_b = loop.neighbor == -2 ? -2 : b;
+      out.vertices = reeb::loop_vertices(topology, loop);
+      double sum = 0;
+      for (int v : out.vertices) sum += seg.field[v];
+      out.mean_f = out.vertices.empty() ? 0 : sum / out.vertices.size();
+      prim.loops.push_back(out.id);
+      if (b >= 0) seg.primitives[b].loops.push_back(out.id);
+      seg.loops.push_back(std::move(out));
+    }
+  }
+  for (auto& prim : seg.primitives) prim.type = primitive_type_for_loops(static_cast<int>(prim.loops.size()));
+}
+
+// Which band regions of the Reeb graph each primitive holds.
+void attach_regions(Segmentation& seg) {
+  for (auto& prim : seg.primitives) prim.regions.clear();
+  for (const auto& comp : seg.components)
+    for (size_t r = 0; r < comp.reeb.regions.size(); ++r) {
+      const auto& faces = comp.reeb.regions[r].faces;
+      if (!faces.empty()) seg.primitives[seg.primitive_of_face[faces.front()]].regions.push_back(static_cast<int>(r));
+    }
+}
+
+}  // namespace
+
+const char* to_string(PrimitiveType type) {
+  switch (type) {
+    case PrimitiveType::Cone: return "cone";
+    case PrimitiveType::Cylinder: return "cylinder";
+    case PrimitiveType::Body: return "body";
+  }
+  return "unknown";
+}
+
+PrimitiveType primitive_type_for_loops(int k) {
+  return k <= 1 ? PrimitiveType::Cone : k == 2 ? PrimitiveType::Cylinder : PrimitiveType::Body;
+}
+
+Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
+  if (options.levels < 0) throw InvalidInputError("levels must be >= 0, got " + std::to_string(options.levels));
+  if (options.max_refinement_depth < 0) throw InvalidInputError("max_refinement_depth must be >= 0");
+  Segmentation seg;
+  auto t0 = Clock::now();
+  ValidMesh valid = validate_mesh(input);
+  check_field_spec(options.field, input);
+  seg.reoriented_faces = valid.report.reoriented_faces;
+  seg.timings.validate_ms = ms_since(t0);
+
+  t0 = Clock::now();
+  Eigen::VectorXd global_field;
+  if (options.field.kind == FieldKind::Height) {
+    fields::HeightOptions o;
+    o.direction = options.field.axis;
+    global_field = fields::height_field(valid.mesh, o);
+  } else if (options.field.kind == FieldKind::Custom) {
+    global_field = options.field.values;
+  }
+  const FaceComponents comps = face_components(valid.topology);
+  std::vector<ComponentMesh> parts = split_components(valid.mesh, comps);
+  std::vector<Topology> topologies;
+  std::vector<Eigen::VectorXd> part_fields;
+  for (auto& cm : parts) {
+    topologies.push_back(build_topology(cm.mesh));
+    part_fields.push_back(fields::break_ties(component_field(cm, topologies.back(), options.field, global_field)));
+  }
+  seg.timings.field_ms = ms_since(t0);
+
+  t0 = Clock::now();
+  const bool exact = options.boundary == BoundaryMode::Exact;
+  // The output mesh: the validated input (along edges), or its split (exact: input vertices
+  // keep their indices, inserted ones are appended, faces are regrouped per component).
+  seg.mesh = valid.mesh;
+  seg.field = Eigen::VectorXd::Zero(valid.mesh.num_vertices());
+  seg.source_vertex.resize(valid.mesh.num_vertices());
+  for (int v = 0; v < valid.mesh.num_vertices(); ++v) seg.source_vertex[v] = v;
+  std::vector<std::array<double, 3>> extra_points;
+  std::vector<double> extra_values;
+  std::vector<std::array<int, 3>> exact_faces;
+  seg.primitive_of_face.assign(valid.mesh.num_faces(), -1);
+  if (!exact) {
+    seg.source_face.resize(valid.mesh.num_faces());
+    for (int f = 0; f < valid.mesh.num_faces(); ++f) seg.source_face[f] = f;
+  }
+  std::vector<int> component_of_primitive;
+  std::vector<segment_detail::ComponentResult> results;
+  std::vector<std::vector<int>> local_to_output_face(parts.size());
+  for (size_t c = 0; c < parts.size(); ++c) {
+    ComponentMesh& cm = parts[c];
+    Eigen::VectorXd& f = part_fields[c];
+    ComponentSummary summary;
+    summary.component = static_cast<int>(c);
+    summary.vertices = cm.mesh.num_vertices();
+    summary.faces = cm.mesh.num_faces();
+    summary.boundary_loops = static_cast<int>(mesh_boundary_loops(topologies[c]).size());
+    summary.genus = (2 - euler_characteristic(topologies[c]) - summary.boundary_loops) / 2;
+    summary.levels = reeb::contour_levels(f, options.levels);
+    std::vector<int> polygon_of_face;
+    if (exact) {
+      std::vector<int> parent(cm.mesh.num_faces());
+      for (int i = 0; i < cm.mesh.num_faces(); ++i) parent[i] = i;
+      const int nv_before = cm.mesh.num_vertices();
+      reeb::insert_isocontours(cm.mesh, f, summary.levels, parent);
+      topologies[c] = build_topology(cm.mesh);
+      for (int v = nv_before; v < cm.mesh.num_vertices(); ++v) {
+        cm.vertex_to_input.push_back(valid.mesh.num_vertices() + static_cast<int>(extra_points.size()));
+        extra_points.push_back({cm.mesh.positions(v, 0), cm.mesh.positions(v, 1), cm.mesh.positions(v, 2)});
+        extra_values.push_back(f[v]);
+      }
+      std::vector<int> to_input(cm.mesh.num_faces());
+      for (int i = 0; i < cm.mesh.num_faces(); ++i) to_input[i] = cm.face_to_input[parent[i]];
+      cm.face_to_input = std::move(to_input);
+    } else if (cm.mesh.polygon_ids.size()) {
+      polygon_of_face.assign(cm.mesh.polygon_ids.data(), cm.mesh.polygon_ids.data() + cm.mesh.polygon_ids.size());
+    }
+    for (size_t v = 0; v < cm.vertex_to_input.size(); ++v)
+      if (cm.vertex_to_input[v] < valid.mesh.num_vertices()) seg.field[cm.vertex_to_input[v]] = f[v];
+    const std::vector<double> value = segment_detail::polygon_values(cm.mesh, f, polygon_of_face);
+    auto result = segment_detail::segment_component(cm.mesh, topologies[c], value, polygon_of_face, summary.levels,
+                                                    options.max_refinement_depth);
+    summary.levels = result.levels;
+    // Output face ids for this component.
+    auto& to_out = local_to_output_face[c];
+    to_out.resize(cm.mesh.num_faces());
+    for (int i = 0; i < cm.mesh.num_faces(); ++i) {
+      if (exact) {
+        to_out[i] = static_cast<int>(exact_faces.size());
+        std::array<int, 3> tri;
+        for (int k = 0; k < 3; ++k) tri[k] = cm.vertex_to_input[cm.mesh.triangles(i, k)];
+        exact_faces.push_back(tri);
+        seg.source_face.push_back(cm.face_to_input[i]);
+      } else {
+        to_out[i] = cm.face_to_input[i];
+      }
+    }
+    const int base = static_cast<int>(component_of_primitive.size());
+    for (int p = 0; p < result.primitive_count; ++p) {
+      component_of_primitive.push_back(static_cast<int>(c));
+      summary.primitives.push_back(base + p);
+    }
+    if (exact) seg.primitive_of_face.resize(exact_faces.size());
+    for (int i = 0; i < cm.mesh.num_faces(); ++i) seg.primitive_of_face[to_out[i]] = base + result.primitive_of_face[i];
+    // Region faces and loop vertices in output indices.
+    summary.reeb = std::move(result.reeb);
+    for (auto& region : summary.reeb.regions) {
+      for (int& face : region.faces) face = to_out[face];
+      for (auto& loop : region.loops)
+        for (int& v : loop.vertices) v = cm.vertex_to_input[v];
+    }
+    for (auto& note : result.notes) seg.notes.push_back("component " + std::to_string(c) + ": " + note);
+    seg.components.push_back(std::move(summary));
+  }
+  if (exact) {
+    const int nv0 = valid.mesh.num_vertices();
+    seg.mesh.positions.conservativeResize(nv0 + static_cast<Eigen::Index>(extra_points.size()), 3);
+    seg.field.conservativeResize(seg.mesh.positions.rows());
+    for (size_t i = 0; i < extra_points.size(); ++i) {
+      for (int k = 0; k < 3; ++k) seg.mesh.positions(nv0 + i, k) = extra_points[i][k];
+      seg.field[nv0 + i] = extra_values[i];
+      seg.source_vertex.push_back(-1);
+    }
+    seg.mesh.triangles.resize(static_cast<Eigen::Index>(exact_faces.size()), 3);
+    for (size_t i = 0; i < exact_faces.size(); ++i)
+      for (int k = 0; k < 3; ++k) seg.mesh.triangles(i, k) = exact_faces[i][k];
+    seg.mesh.polygon_ids.resize(0);
+  }
+  seg.timings.reeb_ms = ms_since(t0);
+
+  t0 = Clock::now();
+  const Topology topology = exact ? build_topology(seg.mesh) : valid.topology;
+  build_shape_graph(seg, topology, static_cast<int>(component_of_primitive.size()), component_of_primitive);
+  attach_regions(seg);
+  seg.timings.primitives_ms = ms_since(t0);
+  return seg;
+}
+
+std::vector<int> split_primitive(Segmentation& seg, int id, double value) {
+  if (id < 0 || id >= static_cast<int>(seg.primitives.size()))
+    throw InvalidInputError("split_primitive: no primitive " + std::to_string(id) + " (there are " +
+                            std::to_string(seg.primitives.size()) + ")");
+  const Topology topology = build_topology(seg.mesh);
+  std::vector<int> polygon_of_face;
+  if (seg.mesh.polygon_ids.size()) polygon_of_face.assign(seg.mesh.polygon_ids.data(), seg.mesh.polygon_ids.data() + seg.mesh.polygon_ids.size());
+  const std::vector<double> face_value = segment_detail::polygon_values(seg.mesh, seg.field, polygon_of_face);
+  const int count = static_cast<int>(seg.primitives.size());
+  std::vector<int> label = seg.primitive_of_face, group(label.size(), 0);
+  int below = 0, above = 0;
+  for (int f : seg.primitives[id].faces) {
+    group[f] = 1;
+    if (face_value[f] >= value) {
+      label[f] = count;
+      ++above;
+    } else {
+      ++below;
+    }
+  }
+  if (below == 0 || above == 0) {
+    std::ostringstream msg;
+    msg << "split_primitive: the contour f = " << value << " does not cross primitive " << id;
+    throw InvalidInputError(msg.str());
+  }
+  int next_label = count + 1;
+  const reeb::Partition part = reeb::merge_corners(topology, label, group, face_value, next_label);
+  // Pieces of the split primitive become primitives: the first keeps the id.
+  std::map<int, int> piece_id;
+  std::vector<int> pieces;
+  for (const auto& region : part.regions) {
+    const int f0 = region.faces.front();
+    if (group[f0] != 1) continue;
+    const int pid = pieces.empty() ? id : count + static_cast<int>(pieces.size()) - 1;
+    pieces.push_back(pid);
+    for (int f : region.faces) seg.primitive_of_face[f] = pid;
+  }
+  if (pieces.size() < 2) {
+    for (int f : seg.primitives[id].faces) seg.primitive_of_face[f] = id;
+    std::ostringstream msg;
+    msg << "split_primitive: the contour f = " << value << " leaves primitive " << id
+        << " in one piece once its boundary is kept whole";
+    throw InvalidInputError(msg.str());
+  }
+  std::vector<int> component_of_primitive;
+  for (const auto& prim : seg.primitives) component_of_primitive.push_back(prim.component);
+  for (size_t i = 1; i < pieces.size(); ++i) component_of_primitive.push_back(seg.primitives[id].component);
+  build_shape_graph(seg, topology, count + static_cast<int>(pieces.size()) - 1, component_of_primitive);
+  attach_regions(seg);
+  for (auto& comp : seg.components)
+    if (comp.component == seg.primitives[id].component)
+      for (size_t i = 1; i < pieces.size(); ++i) comp.primitives.push_back(pieces[i]);
+  std::ostringstream note;
+  note << "split primitive " << id << " along f = " << value << " into " << pieces.size() << " pieces";
+  seg.notes.push_back(note.str());
+  return pieces;
+}
+
+std::vector<std::string> check_segmentation(const Segmentation& seg) {
+  std::vector<std::string> problems;
+  auto add = [&](const std::string& s) {
+    if (problems.size() < 50) problems.push_back(s);
+  };
+  const int nf = seg.mesh.num_faces();
+  if (static_cast<int>(seg.primitive_of_face.size()) != nf) {
+    add("primitive_of_face has the wrong size");
+    return problems;
+  }
+  const Topology topology = build_topology(seg.mesh);
+  std::vector<int> covered(nf, 0);
+  for (const auto& prim : seg.primitives)
+    for (int f : prim.faces) {
+      if (f < 0 || f >= nf) add("primitive " + std::to_string(prim.id) + " has an out-of-range face");
+      else ++covered[f];
+    }
+  for (int f = 0; f < nf; ++f)
+    if (covered[f] != 1) {
+      add("face " + std::to_string(f) + " is covered " + std::to_string(covered[f]) + " times");
+      break;
+    }
+  const reeb::Partition part = reeb::partition_faces(topology, seg.primitive_of_face,
+                                                      segment_detail::polygon_values(seg.mesh, seg.field, {}));
+  std::vector<int> pieces(seg.primitives.size(), 0);
+  for (const auto& region : part.regions) ++pieces[seg.primitive_of_face[region.faces.front()]];
+  for (const auto& prim : seg.primitives) {
+    const std::string name = "primitive " + std::to_string(prim.id);
+    if (pieces[prim.id] != 1) add(name + " is in " + std::to_string(pieces[prim.id]) + " pieces");
+    if (prim.genus != 0) add(name + " has genus " + std::to_string(prim.genus));
+    const int k = static_cast<int>(prim.loops.size());
+    if (k < 1) add(name + " has no boundary loop");
+    if (prim.type != primitive_type_for_loops(k)) add(name + " has type " + to_string(prim.type) + " but " + std::to_string(k) + " loops");
+  }
+  if (!part.dirty_loops.empty())
+    add(std::to_string(part.dirty_loops.size()) + " boundary loops are not shared by exactly two primitives");
+  for (const auto& loop : seg.loops)
+    if (loop.primitive_b == -2) add("loop " + std::to_string(loop.id) + " borders several primitives");
+  // Each primitive is a sphere with k holes: sum (2 - k) must equal chi of its component.
+  std::map<int, int> chi_sum;
+  for (const auto& prim : seg.primitives) chi_sum[prim.component] += 2 - static_cast<int>(prim.loops.size()) - 2 * prim.genus;
+  for (const auto& comp : seg.components) {
+    const int chi = 2 - 2 * comp.genus - comp.boundary_loops;
+    if (chi_sum[comp.component] != chi)
+      add("component " + std::to_string(comp.component) + ": sum of (2 - k) over primitives is " +
+          std::to_string(chi_sum[comp.component]) + ", expected chi = " + std::to_string(chi));
+  }
+  return problems;
+}
+
+}  // namespace paragraph

@@ -1,0 +1,497 @@
+// Tests of the mesh stage: synthetic shapes, topology, file IO and validation.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <string>
+
+#include "paragraph/errors.h"
+#include "paragraph/mesh/io.h"
+#include "paragraph/mesh/shapes.h"
+#include "paragraph/mesh/topology.h"
+#include "paragraph/mesh/validate.h"
+
+namespace paragraph {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string data(const std::string& name) { return std::string(PARAGRAPH_TEST_DATA) + "/" + name; }
+
+double signed_volume(const TriMesh& m) {
+  double v = 0;
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const Eigen::Vector3d a = m.positions.row(m.triangles(f, 0)), b = m.positions.row(m.triangles(f, 1)),
+                          c = m.positions.row(m.triangles(f, 2));
+    v += a.dot(b.cross(c)) / 6;
+  }
+  return v;
+}
+
+int genus_of(const ValidMesh& v) {
+  return (2 * v.report.components - euler_characteristic(v.topology) - v.report.boundary_loops) / 2;
+}
+
+// Writes text to a fresh file under the temp directory and returns its path.
+std::string temp_file(const std::string& name, const std::string& text) {
+  const fs::path dir = fs::temp_directory_path() / ("paragraph_test_mesh_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+  fs::create_directories(dir);
+  const fs::path p = dir / name;
+  std::ofstream(p, std::ios::binary) << text;
+  return p.string();
+}
+
+std::string error_of(const TriMesh& m) {
+  try {
+    validate_mesh(m);
+  } catch (const InvalidInputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void expect_topology_invariants(const Topology& t) {
+  const int nh = 3 * t.num_faces;
+  for (int h = 0; h < nh; ++h) {
+    const int o = t.twin[h];
+    if (o < 0) continue;
+    ASSERT_EQ(t.twin[o], h);
+    ASSERT_EQ(t.tail[o], he_head(t, h));
+    ASSERT_EQ(he_head(t, o), t.tail[h]);
+  }
+  // Rotating clockwise from vertex_halfedge sweeps every outgoing half-edge of the vertex (on the
+  // boundary it is the outgoing half-edge whose previous half-edge is a boundary one).
+  std::vector<int> out_degree(t.num_vertices, 0);
+  for (int h = 0; h < nh; ++h) ++out_degree[t.tail[h]];
+  for (int v = 0; v < t.num_vertices; ++v) {
+    const int h0 = t.vertex_halfedge[v];
+    if (out_degree[v] == 0) {
+      ASSERT_EQ(h0, -1);
+      continue;
+    }
+    ASSERT_EQ(t.tail[h0], v);
+    int count = 0;
+    for (int h = h0; h >= 0 && count <= out_degree[v];) {
+      ++count;
+      h = he_rotate_cw(t, h);
+      if (h == h0) break;
+    }
+    ASSERT_EQ(count, out_degree[v]) << "vertex " << v;
+  }
+}
+
+// ---------------------------------------------------------------- shapes
+
+struct ShapeCase {
+  const char* name;
+  TriMesh mesh;
+  int chi, components, loops;
+  bool closed;
+};
+
+TEST(Shapes, EulerCharacteristicComponentsLoopsAndOrientation) {
+  std::vector<ShapeCase> cases = {
+      {"uv_sphere", uv_sphere(10, 16), 2, 1, 0, true},
+      {"torus", torus(1.0, 0.3, 24, 12), 0, 1, 0, true},
+      {"subdivided_torus", subdivided_torus(1), 0, 1, 0, true},
+      {"double_torus", double_torus(20), -2, 1, 0, true},
+      {"genus_surface1", genus_surface(1, 16), 0, 1, 0, true},
+      {"genus_surface3", genus_surface(3, 20), -4, 1, 0, true},
+      {"genus_surface5", genus_surface(5, 16), -8, 1, 0, true},
+      {"open_cylinder", open_cylinder(4, 12), 0, 1, 2, false},
+      {"disk", disk(3, 10), 1, 1, 1, false},
+      {"two_spheres", two_spheres(), 4, 2, 0, true},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const ValidMesh v = validate_mesh(c.mesh);
+    EXPECT_EQ(euler_characteristic(v.topology), c.chi);
+    EXPECT_EQ(v.report.components, c.components);
+    EXPECT_EQ(v.report.boundary_loops, c.loops);
+    EXPECT_EQ(v.report.reoriented_faces, 0);  // built consistently oriented
+    EXPECT_EQ(v.report.unreferenced_vertices, 0);
+    if (c.closed) EXPECT_GT(signed_volume(c.mesh), 0) << "normals must point outward";
+    expect_topology_invariants(v.topology);
+  }
+}
+
+TEST(Shapes, Sizes) {
+  EXPECT_EQ(uv_sphere(4, 6).num_vertices(), 3 * 6 + 2);
+  EXPECT_EQ(uv_sphere(4, 6).num_faces(), 2 * 3 * 6);
+  EXPECT_EQ(torus(2, 1, 5, 4).num_faces(), 40);
+  EXPECT_EQ(subdivided_torus(0).num_faces(), 256);
+  EXPECT_EQ(subdivided_torus(6).num_faces(), 1048576);
+  EXPECT_THROW(uv_sphere(1, 6), InvalidInputError);
+  EXPECT_THROW(torus(1, 2, 8, 8), InvalidInputError);
+  EXPECT_THROW(genus_surface(0, 32), InvalidInputError);
+}
+
+TEST(Shapes, TorusStandsUpWithFourHeightCriticalPoints) {
+  const TriMesh m = torus(1.0, 0.3, 30, 16);
+  const Eigen::Vector3d lo = m.positions.colwise().minCoeff(), hi = m.positions.colwise().maxCoeff();
+  EXPECT_NEAR(hi.x() - lo.x(), 0.6, 1e-9);  // the axis of revolution is x
+  EXPECT_GT(hi.z() - lo.z(), 2.5);
+  // Classify vertices of the height z (ties broken by index) by sign changes around the ring.
+  const Topology t = validate_mesh(m).topology;
+  auto above = [&](int a, int b) {
+    return m.positions(a, 2) > m.positions(b, 2) || (m.positions(a, 2) == m.positions(b, 2) && a > b);
+  };
+  int minima = 0, maxima = 0, saddles = 0;
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    std::vector<int> ring;
+    const int h0 = t.vertex_halfedge[v];
+    int h = h0;
+    do {
+      ring.push_back(he_head(t, h));
+      h = he_rotate_ccw(t, h);
+    } while (h != h0);
+    int changes = 0, ups = 0;
+    for (size_t i = 0; i < ring.size(); ++i) {
+      ups += above(ring[i], v);
+      changes += above(ring[i], v) != above(ring[(i + 1) % ring.size()], v);
+    }
+    if (changes == 0) (ups ? minima : maxima)++;
+    if (changes == 4) ++saddles;
+    EXPECT_LE(changes, 4);
+  }
+  EXPECT_EQ(minima, 1);
+  EXPECT_EQ(maxima, 1);
+  EXPECT_EQ(saddles, 2);
+}
+
+TEST(Shapes, GenusSurfaceHasGenus) {
+  for (int g = 1; g <= 4; ++g) {
+    const ValidMesh v = validate_mesh(genus_surface(g, 18));
+    EXPECT_EQ(euler_characteristic(v.topology), 2 - 2 * g) << "genus " << g;
+    EXPECT_EQ(genus_of(v), g);
+  }
+}
+
+// ---------------------------------------------------------------- topology
+
+TEST(Topology, BoundaryLoopsAndBoundaryHalfedges) {
+  const TriMesh m = open_cylinder(3, 10);
+  const Topology t = build_topology(m);
+  expect_topology_invariants(t);
+  const auto loops = mesh_boundary_loops(t);
+  ASSERT_EQ(loops.size(), 2u);
+  EXPECT_EQ(loops[0].size(), 10u);
+  EXPECT_EQ(loops[1].size(), 10u);
+  for (const auto& loop : loops)
+    for (int v : loop) EXPECT_LT(t.twin[he_prev(t.vertex_halfedge[v])], 0) << "boundary vertex " << v;
+  EXPECT_EQ(face_components(t).count, 1);
+  EXPECT_EQ(face_components(build_topology(two_spheres())).count, 2);
+  EXPECT_THROW(build_topology(with_non_manifold_edge()), InvalidInputError);
+}
+
+// ---------------------------------------------------------------- io
+
+TEST(ReadMesh, ObjQuadsAndNonConvexPolygonsAreTriangulated) {
+  // A square, a triangle, a non-convex dart (quad) and a non-convex pentagon; both non-convex
+  // ones start at a convex corner from which a fan would fold over outside the polygon.
+  const std::string path = temp_file("polys.obj",
+                                     "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                                     "v 3 0 0\nv 4 2 0\nv 3 1 0\nv 2 2 0\n"
+                                     "f 1 2 3 4\nf 2 5 3\nf 8 5 6 7\n"
+                                     "v 10 0 0\nv 14 0 0\nv 14 4 0\nv 12 1 0\nv 10 4 0\n"
+                                     "f 13 9 10 11 12\n");
+  const TriMesh m = read_mesh(path);
+  EXPECT_EQ(m.num_vertices(), 13);
+  ASSERT_EQ(m.num_faces(), 2 + 1 + 2 + 3);
+  ASSERT_EQ(m.polygon_ids.size(), m.num_faces());
+  std::vector<int> expected_ids = {0, 0, 1, 2, 2, 3, 3, 3};
+  for (int f = 0; f < m.num_faces(); ++f) EXPECT_EQ(m.polygon_ids[f], expected_ids[f]);
+  // Every triangle is counter-clockwise seen from +z and the areas add up to each polygon's.
+  std::vector<double> area(4, 0);
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const Eigen::Vector3d a = m.positions.row(m.triangles(f, 0)), b = m.positions.row(m.triangles(f, 1)),
+                          c = m.positions.row(m.triangles(f, 2));
+    const double z = (b - a).cross(c - a).z() / 2;
+    EXPECT_GT(z, 0) << "face " << f;
+    area[m.polygon_ids[f]] += z;
+  }
+  EXPECT_NEAR(area[0], 1.0, 1e-12);
+  EXPECT_NEAR(area[1], 1.0, 1e-12);
+  EXPECT_NEAR(area[2], 1.0, 1e-12);   // dart (3,0) (4,2) (3,1) (2,2)
+  EXPECT_NEAR(area[3], 10.0, 1e-12);  // pentagon (10,0) (14,0) (14,4) (12,1) (10,4)
+}
+
+TEST(ReadMesh, OffPlyStlTetrahedron) {
+  const std::string verts = "0 0 0\n1 0 0\n0 1 0\n0 0 1\n";
+  const std::string faces_off = "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+  const std::string off = temp_file("tet.off", "OFF\n4 4 6\n" + verts + faces_off);
+  const std::string ply = temp_file("tet.ply",
+                                    "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty "
+                                    "float y\nproperty float z\nelement face 4\nproperty list uchar int "
+                                    "vertex_indices\nend_header\n" +
+                                        verts + faces_off);
+  const double p[4][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  const int f[4][3] = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  std::string stl_text = "solid tet\n";
+  for (const auto& face : f) {
+    stl_text += "facet normal 0 0 0\nouter loop\n";
+    for (int c : face)
+      stl_text += "vertex " + std::to_string(p[c][0]) + " " + std::to_string(p[c][1]) + " " + std::to_string(p[c][2]) + "\n";
+    stl_text += "endloop\nendfacet\n";
+  }
+  stl_text += "endsolid tet\n";
+  const std::string stl = temp_file("tet.stl", stl_text);
+  for (const std::string& path : {off, ply, stl}) {
+    SCOPED_TRACE(path);
+    const TriMesh m = read_mesh(path);
+    EXPECT_EQ(m.num_vertices(), 4);  // STL corners welded
+    EXPECT_EQ(m.num_faces(), 4);
+    const ValidMesh v = validate_mesh(m);
+    EXPECT_EQ(euler_characteristic(v.topology), 2);
+    EXPECT_EQ(v.report.reoriented_faces, 0);
+    EXPECT_GT(signed_volume(m), 0);
+  }
+}
+
+TEST(ReadMesh, MissingUnsupportedAndMalformedFilesThrowIOErrorNamingThePath) {
+  const std::string missing = (fs::temp_directory_path() / "paragraph_no_such_mesh.obj").string();
+  try {
+    read_mesh(missing);
+    FAIL() << "no exception";
+  } catch (const IOError& e) {
+    EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
+  }
+  const std::string txt = temp_file("mesh.txt", "v 0 0 0\n");
+  EXPECT_THROW(read_mesh(txt), IOError);
+  const std::string bad_off = temp_file("bad.off", "this is not an OFF file\n");
+  EXPECT_THROW(read_mesh(bad_off), IOError);
+}
+
+TEST(ReadMesh, NonManifoldInputIsKeptNotDropped) {
+  // Three triangles on one edge: OpenMesh's own mesh builder would drop the third.
+  const std::string path = temp_file("fin.obj", "v 0 0 0\nv 1 0 0\nv 0.5 1 0\nv 0.5 -1 0\nv 0.5 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n");
+  const TriMesh m = read_mesh(path);
+  EXPECT_EQ(m.num_faces(), 3);
+  EXPECT_NE(error_of(m).find("non-manifold edge"), std::string::npos);
+}
+
+struct FileCase {
+  const char* file;
+  int vertices, polygons, triangles;
+};
+
+TEST(ReadMesh, RealFilesHaveTheFileCounts) {
+  const FileCase cases[] = {
+      {"eight.off", 766, 1536, 1536},       {"torus.off", 1200, 2400, 2400},
+      {"fertility.off", 4494, 9000, 9000},  {"3holes.off", 3596, 7200, 7200},
+      {"kitten.nf20k.off", 10000, 20000, 20000}, {"bob_tri.obj", 5344, 10688, 10688},
+      {"spot.obj", 2930, 5856, 5856},       {"decimated-knight.off", 502, 1000, 1000},
+      {"eight.open.off", 814, 1536, 1536},  {"eight.hole.off", 765, 1530, 1530},
+      {"hemisphere.off", 1861, 3600, 3600}, {"halftunnel.off", 831, 784, 1568},
+      {"camelhead.off", 11381, 22704, 22704}, {"horse_quad.obj", 2400, 2398, 4796},
+      {"suzanne.obj", 507, 500, -1},        {"cow.obj", 2903, 5804, 5804},
+      {"hourglass_ico.obj", 23, 40, 40},    {"beetle.obj", 1148, 2053, 2053},
+      {"teapot.obj", 3644, 6320, 6320},     {"moebius.obj", 280, 224, 448},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.file);
+    const TriMesh m = read_mesh(data(c.file));
+    EXPECT_EQ(m.num_vertices(), c.vertices);
+    if (c.triangles >= 0) EXPECT_EQ(m.num_faces(), c.triangles);
+    ASSERT_EQ(m.polygon_ids.size(), m.num_faces());
+    // polygon ids run 0..P-1, non-decreasing, each polygon present.
+    EXPECT_EQ(m.polygon_ids[0], 0);
+    EXPECT_EQ(m.polygon_ids[m.num_faces() - 1], c.polygons - 1);
+    for (int f = 1; f < m.num_faces(); ++f) ASSERT_LE(m.polygon_ids[f] - m.polygon_ids[f - 1], 1);
+    for (int f = 1; f < m.num_faces(); ++f) ASSERT_GE(m.polygon_ids[f], m.polygon_ids[f - 1]);
+  }
+}
+
+TEST(WriteMesh, ObjRoundTripColoredPlyAndAtomicWrite) {
+  const TriMesh sphere = uv_sphere(6, 8, 2.5);
+  const std::string obj = temp_file("out.obj", "old contents");
+  write_obj(obj, sphere);
+  const TriMesh back = read_mesh(obj);
+  ASSERT_EQ(back.num_vertices(), sphere.num_vertices());
+  ASSERT_EQ(back.num_faces(), sphere.num_faces());
+  EXPECT_EQ(back.triangles, sphere.triangles);
+  EXPECT_LT((back.positions - sphere.positions).cwiseAbs().maxCoeff(), 1e-6);  // OpenMesh reads floats
+
+  std::vector<std::array<unsigned char, 3>> colors(sphere.num_faces(), {255, 0, 10});
+  const std::string ply = temp_file("out.ply", "");
+  write_colored_ply(ply, sphere, colors);
+  std::ifstream in(ply);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("element face " + std::to_string(sphere.num_faces())), std::string::npos);
+  EXPECT_NE(text.find("property uchar red"), std::string::npos);
+  EXPECT_NE(text.find(" 255 0 10\n"), std::string::npos);
+  const TriMesh ply_back = read_mesh(ply);
+  EXPECT_EQ(ply_back.num_faces(), sphere.num_faces());
+  EXPECT_EQ(ply_back.triangles, sphere.triangles);
+  colors.pop_back();
+  EXPECT_THROW(write_colored_ply(ply, sphere, colors), InvalidInputError);
+
+  // No temporary file is left beside the target; a missing directory is an IOError.
+  const fs::path dir = fs::path(obj).parent_path();
+  write_file_atomic((dir / "atomic.txt").string(), "first");
+  write_file_atomic((dir / "atomic.txt").string(), "second");
+  std::ifstream a(dir / "atomic.txt");
+  std::string got;
+  a >> got;
+  EXPECT_EQ(got, "second");
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << entry.path();
+  EXPECT_THROW(write_file_atomic((dir / "no_such_dir" / "x.txt").string(), "x"), IOError);
+}
+
+// ---------------------------------------------------------------- validation
+
+TEST(Validate, BrokenSyntheticShapesAreRejectedWithTheDefectAndAnIndex) {
+  std::string e = error_of(pinched_cones());
+  EXPECT_NE(e.find("non-manifold vertex: 1 vertex (first: 0)"), std::string::npos) << e;
+  e = error_of(with_degenerate_face());
+  EXPECT_NE(e.find("degenerate face: 1 face (first: 2)"), std::string::npos) << e;
+  e = error_of(with_non_manifold_edge());
+  EXPECT_NE(e.find("non-manifold edge: 1 edge (first: (0, 1))"), std::string::npos) << e;
+  e = error_of(mobius_strip());
+  EXPECT_NE(e.find("non-orientable component: 1 component"), std::string::npos) << e;
+}
+
+TEST(Validate, NonManifoldVertexOnTheBoundary) {
+  // Two triangles touching at vertex 2 only (a bow tie).
+  TriMesh m;
+  m.positions.resize(5, 3);
+  m.positions << 0, 0, 0, 1, 0, 0, 0.5, 1, 0, 0, 2, 0, 1, 2, 0;
+  m.triangles.resize(2, 3);
+  m.triangles << 0, 1, 2, 2, 4, 3;
+  const std::string e = error_of(m);
+  EXPECT_NE(e.find("non-manifold vertex: 1 vertex (first: 2)"), std::string::npos) << e;
+}
+
+TEST(Validate, RealBrokenMeshes) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"cow.obj", "non-manifold vertex: 1 vertex (first: "},
+      {"hourglass_ico.obj", "non-manifold vertex: 1 vertex (first: "},
+      {"beetle.obj", "non-manifold edge: "},
+      {"teapot.obj", "non-manifold vertex: 38 vertices (first: "},
+      {"moebius.obj", "non-orientable component: 1 component (first: "},
+  };
+  for (const auto& [file, message] : cases) {
+    const std::string e = error_of(read_mesh(data(file)));
+    EXPECT_NE(e.find(message), std::string::npos) << file << ": " << e;
+  }
+}
+
+struct ValidCase {
+  const char* file;
+  int genus, components, loops;
+};
+
+TEST(Validate, RealValidMeshesHaveTheirGenus) {
+  const ValidCase cases[] = {
+      {"eight.off", 2, 1, 0},        {"torus.off", 1, 1, 0},       {"fertility.off", 4, 1, 0},
+      {"3holes.off", 3, 1, 0},       {"kitten.nf20k.off", 1, 1, 0}, {"bob_tri.obj", 1, 1, 0},
+      {"spot.obj", 0, 1, 0},         {"decimated-knight.off", 0, 1, 0}, {"eight.open.off", 0, 1, 4},
+      {"eight.hole.off", 2, 1, 1},   {"hemisphere.off", 0, 1, 1},  {"halftunnel.off", 0, 1, 3},
+      {"camelhead.off", 0, 1, 1},    {"horse_quad.obj", 0, 1, 0},  {"suzanne.obj", 0, 3, 4},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.file);
+    const TriMesh m = read_mesh(data(c.file));
+    const ValidMesh v = validate_mesh(m);
+    EXPECT_EQ(v.report.components, c.components);
+    EXPECT_EQ(v.report.boundary_loops, c.loops);
+    EXPECT_EQ(genus_of(v), c.genus);
+    EXPECT_EQ(v.mesh.triangles, m.triangles);  // already consistently oriented: unchanged
+    EXPECT_EQ(v.mesh.polygon_ids, m.polygon_ids);
+    expect_topology_invariants(v.topology);
+  }
+}
+
+TEST(Validate, BasicDefectsBuiltInCode) {
+  const TriMesh good = uv_sphere(6, 8);
+  TriMesh m;
+  EXPECT_NE(error_of(m).find("empty mesh"), std::string::npos);
+
+  m = good;
+  m.triangles(3, 1) = 9999;
+  m.triangles(7, 2) = -1;
+  std::string e = error_of(m);
+  EXPECT_NE(e.find("out-of-range vertex index: 2 corners (first: face 3 corner 1 = 9999, face 7 corner 2 = -1)"),
+            std::string::npos) << e;
+  m.positions(0, 0) = std::numeric_limits<double>::quiet_NaN();  // range is reported first
+  EXPECT_NE(error_of(m).find("out-of-range"), std::string::npos);
+
+  m = good;
+  m.positions(5, 1) = std::numeric_limits<double>::quiet_NaN();
+  m.positions(9, 2) = std::numeric_limits<double>::infinity();
+  e = error_of(m);
+  EXPECT_NE(e.find("non-finite coordinates (NaN or inf): 2 vertices (first: 5, 9)"), std::string::npos) << e;
+
+  // NaN on an unreferenced vertex is ignored, and the vertex is counted.
+  m = good;
+  m.positions.conservativeResize(good.num_vertices() + 1, 3);
+  m.positions.row(good.num_vertices()).setConstant(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(validate_mesh(m).report.unreferenced_vertices, 1);
+
+  m = good;
+  m.polygon_ids = Eigen::VectorXi::Zero(good.num_faces() - 1);
+  EXPECT_NE(error_of(m).find("polygon_ids"), std::string::npos);
+
+  m = good;
+  m.triangles(4, 2) = m.triangles(4, 0);
+  e = error_of(m);
+  EXPECT_NE(e.find("face repeating a vertex: 1 face (first: 4)"), std::string::npos) << e;
+
+  // A face repeated (in reverse order) closes a second sheet on the same edges.
+  m = good;
+  m.triangles.conservativeResize(good.num_faces() + 1, 3);
+  m.triangles.row(good.num_faces()) << good.triangles(10, 2), good.triangles(10, 1), good.triangles(10, 0);
+  e = error_of(m);
+  EXPECT_NE(e.find("repeated face: 1 face (first: " + std::to_string(good.num_faces()) + ")"), std::string::npos) << e;
+  // Two copies of a lone triangle (edges not otherwise shared).
+  TriMesh pair;
+  pair.positions.resize(3, 3);
+  pair.positions << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+  pair.triangles.resize(2, 3);
+  pair.triangles << 0, 1, 2, 1, 0, 2;
+  e = error_of(pair);
+  EXPECT_NE(e.find("repeated face: 1 face (first: 1)"), std::string::npos) << e;
+}
+
+TEST(Validate, ReversedFacesAreReorientedInPlace) {
+  const TriMesh good = uv_sphere(8, 12);
+  TriMesh m = good;
+  for (int f : {0, 5, 17, 40, 41}) std::swap(m.triangles(f, 1), m.triangles(f, 2));
+  m.polygon_ids = Eigen::VectorXi::LinSpaced(m.num_faces(), 0, m.num_faces() - 1);
+  const ValidMesh v = validate_mesh(m);
+  EXPECT_EQ(v.report.reoriented_faces, 5);
+  EXPECT_EQ(v.mesh.triangles, good.triangles);  // order and vertex indices kept, flips undone
+  EXPECT_EQ(v.mesh.polygon_ids, m.polygon_ids);
+  EXPECT_EQ(v.mesh.positions, m.positions);
+  // The returned connectivity is exactly build_topology of the returned mesh.
+  const Topology t = build_topology(v.mesh);
+  EXPECT_EQ(v.topology.tail, t.tail);
+  EXPECT_EQ(v.topology.twin, t.twin);
+  EXPECT_EQ(v.topology.vertex_halfedge, t.vertex_halfedge);
+
+  // An open mesh with a flipped majority keeps the majority: all but the flipped minority stay.
+  TriMesh d = disk(2, 8);
+  for (int f = 0; f < 3; ++f) std::swap(d.triangles(f, 1), d.triangles(f, 2));
+  const ValidMesh vd = validate_mesh(d);
+  EXPECT_EQ(vd.report.reoriented_faces, 3);
+  EXPECT_EQ(vd.mesh.triangles, disk(2, 8).triangles);
+  const Topology td = build_topology(vd.mesh);
+  EXPECT_EQ(vd.topology.twin, td.twin);
+  EXPECT_EQ(vd.topology.vertex_halfedge, td.vertex_halfedge);
+}
+
+TEST(Validate, MillionFaceTorus) {
+  const ValidMesh v = validate_mesh(subdivided_torus(6));
+  EXPECT_EQ(v.mesh.num_faces(), 1048576);
+  EXPECT_EQ(euler_characteristic(v.topology), 0);
+  EXPECT_EQ(v.report.reoriented_faces, 0);
+}
+
+}  // namespace
+}  // namespace paragraph

@@ -1,0 +1,186 @@
+// Segmentation guarantees on synthetic shapes and real meshes: every primitive connected,
+// genus 0, k >= 1 loops matching its type, faces covered once, loops shared by two primitives,
+// and Reeb graph cycles == genus on closed orientable surfaces.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <string>
+
+#include "paragraph/errors.h"
+#include "paragraph/mesh/io.h"
+#include "paragraph/mesh/shapes.h"
+#include "paragraph/segment/segmentation.h"
+
+using namespace paragraph;
+
+namespace {
+
+std::map<PrimitiveType, int> count_types(const Segmentation& seg) {
+  std::map<PrimitiveType, int> n;
+  for (const auto& p : seg.primitives) ++n[p.type];
+  return n;
+}
+
+int total_cycles(const Segmentation& seg) {
+  int c = 0;
+  for (const auto& comp : seg.components) c += comp.reeb.cycles;
+  return c;
+}
+
+int total_genus(const Segmentation& seg) {
+  int g = 0;
+  for (const auto& comp : seg.components) g += comp.genus;
+  return g;
+}
+
+void expect_guarantees(const Segmentation& seg, const std::string& what) {
+  const auto problems = check_segmentation(seg);
+  for (const auto& p : problems) ADD_FAILURE() << what << ": " << p;
+  for (const auto& comp : seg.components)
+    if (comp.boundary_loops == 0) EXPECT_EQ(comp.reeb.cycles, comp.genus) << what << " component " << comp.component;
+}
+
+SegmentOptions height_along(Eigen::Vector3d axis, int levels = 16) {
+  SegmentOptions o;
+  o.field.kind = FieldKind::Height;
+  o.field.axis = axis;
+  o.levels = levels;
+  return o;
+}
+
+TriMesh load(const std::string& name) { return read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/" + name); }
+
+}  // namespace
+
+TEST(Segmentation, SphereGivesTwoCones) {
+  for (int levels : {0, 1, 2, 8, 31}) {
+    const Segmentation seg = segment_mesh(paragraph::uv_sphere(24, 32), height_along({0, 0, 1}, levels));
+    expect_guarantees(seg, "sphere levels " + std::to_string(levels));
+    auto n = count_types(seg);
+    EXPECT_EQ(seg.primitives.size(), 2u) << "levels " << levels;
+    EXPECT_EQ(n.count(PrimitiveType::Cone) ? n.at(PrimitiveType::Cone) : 0, 2) << "levels " << levels;
+    EXPECT_EQ(total_cycles(seg), 0);
+  }
+}
+
+TEST(Segmentation, VerticalTorusUnderHeight) {
+  const Segmentation seg = segment_mesh(paragraph::torus(1.0, 0.4, 48, 24), height_along({0, 0, 1}, 16));
+  expect_guarantees(seg, "torus");
+  auto n = count_types(seg);
+  EXPECT_EQ(n[PrimitiveType::Cone], 2);
+  EXPECT_EQ(n[PrimitiveType::Cylinder], 2);
+  EXPECT_EQ(n[PrimitiveType::Body], 2);
+  EXPECT_EQ(total_cycles(seg), 1);
+  // The shape graph: cones and cylinders attach to bodies only.
+  for (const auto& loop : seg.loops) {
+    ASSERT_GE(loop.primitive_b, 0);
+    const auto ta = seg.primitives[loop.primitive_a].type, tb = seg.primitives[loop.primitive_b].type;
+    EXPECT_TRUE(ta == PrimitiveType::Body || tb == PrimitiveType::Body);
+  }
+}
+
+TEST(Segmentation, OpenShapes) {
+  const Segmentation cyl = segment_mesh(paragraph::open_cylinder(12, 24), height_along({0, 0, 1}, 8));
+  expect_guarantees(cyl, "open cylinder");
+  ASSERT_EQ(cyl.primitives.size(), 1u);
+  EXPECT_EQ(cyl.primitives[0].type, PrimitiveType::Cylinder);
+  const Segmentation disk = segment_mesh(paragraph::disk(10, 24), height_along({1, 0, 0}, 8));
+  expect_guarantees(disk, "disk");
+  ASSERT_EQ(disk.primitives.size(), 1u);
+  EXPECT_EQ(disk.primitives[0].type, PrimitiveType::Cone);
+}
+
+TEST(Segmentation, DoubleTorusEveryField) {
+  const TriMesh mesh = paragraph::double_torus(28);
+  for (FieldKind kind : {FieldKind::Height, FieldKind::Distance, FieldKind::Geodesic,
+                         FieldKind::IntegralGeodesic, FieldKind::CurvatureExtrema}) {
+    SegmentOptions o;
+    o.field.kind = kind;
+    o.levels = 12;
+    const Segmentation seg = segment_mesh(mesh, o);
+    expect_guarantees(seg, "double torus field " + std::to_string(static_cast<int>(kind)));
+    EXPECT_EQ(total_genus(seg), 2);
+    EXPECT_EQ(total_cycles(seg), 2);
+  }
+}
+
+TEST(Segmentation, ComponentsAreSegmentedApart) {
+  const Segmentation seg = segment_mesh(paragraph::two_spheres(), height_along({0, 0, 1}, 6));
+  expect_guarantees(seg, "two spheres");
+  ASSERT_EQ(seg.components.size(), 2u);
+  for (const auto& comp : seg.components) EXPECT_EQ(comp.primitives.size(), 2u);
+}
+
+TEST(Segmentation, ExactModeInsertsContours) {
+  const TriMesh mesh = paragraph::torus(1.0, 0.4, 32, 16);
+  SegmentOptions o = height_along({0, 0, 1}, 10);
+  o.boundary = BoundaryMode::Exact;
+  const Segmentation seg = segment_mesh(mesh, o);
+  expect_guarantees(seg, "exact torus");
+  EXPECT_GT(seg.mesh.num_faces(), mesh.num_faces());
+  EXPECT_EQ(seg.source_face.size(), static_cast<size_t>(seg.mesh.num_faces()));
+  // Contour loops between primitives lie exactly on a level.
+  for (const auto& loop : seg.loops) {
+    if (loop.primitive_b < 0) continue;
+    const double f0 = seg.field[loop.vertices.front()];
+    for (int v : loop.vertices) EXPECT_NEAR(seg.field[v], f0, 1e-12);
+    for (int v : loop.vertices) EXPECT_EQ(seg.source_vertex[v], -1);
+  }
+  auto n = count_types(seg);
+  EXPECT_EQ(n.at(PrimitiveType::Body), 2);
+}
+
+TEST(Segmentation, SplitPrimitiveAlongContour) {
+  Segmentation seg = segment_mesh(paragraph::torus(1.0, 0.4, 48, 24), height_along({0, 0, 1}, 16));
+  int cylinder = -1;
+  for (const auto& p : seg.primitives)
+    if (p.type == PrimitiveType::Cylinder) cylinder = p.id;
+  ASSERT_GE(cylinder, 0);
+  double lo = 1e300, hi = -1e300;
+  for (int f : seg.primitives[cylinder].faces)
+    for (int k = 0; k < 3; ++k) {
+      lo = std::min(lo, seg.field[seg.mesh.triangles(f, k)]);
+      hi = std::max(hi, seg.field[seg.mesh.triangles(f, k)]);
+    }
+  const size_t before = seg.primitives.size();
+  const auto pieces = split_primitive(seg, cylinder, 0.5 * (lo + hi));
+  EXPECT_EQ(pieces.size(), 2u);
+  EXPECT_EQ(seg.primitives.size(), before + 1);
+  for (int p : pieces) EXPECT_EQ(seg.primitives[p].type, PrimitiveType::Cylinder);
+  expect_guarantees(seg, "after split");
+  EXPECT_THROW(split_primitive(seg, cylinder, hi + 10), InvalidInputError);
+}
+
+struct RealMesh {
+  const char* file;
+  int genus;
+};
+
+class RealMeshes : public ::testing::TestWithParam<RealMesh> {};
+
+TEST_P(RealMeshes, GuaranteesHoldForEveryFieldAndLevelCount) {
+  const TriMesh mesh = load(GetParam().file);
+  for (FieldKind kind : {FieldKind::Height, FieldKind::Distance, FieldKind::IntegralGeodesic,
+                         FieldKind::CurvatureExtrema, FieldKind::Geodesic}) {
+    for (int levels : {4, 16, 48}) {
+      SegmentOptions o;
+      o.field.kind = kind;
+      o.levels = levels;
+      const Segmentation seg = segment_mesh(mesh, o);
+      const std::string what = std::string(GetParam().file) + " field " + std::to_string(static_cast<int>(kind)) +
+                               " levels " + std::to_string(levels);
+      expect_guarantees(seg, what);
+      EXPECT_EQ(total_genus(seg), GetParam().genus) << what;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(SharedMeshes, RealMeshes,
+                         ::testing::Values(RealMesh{"eight.off", 2}, RealMesh{"torus.off", 1},
+                                           RealMesh{"fertility.off", 4}, RealMesh{"3holes.off", 3},
+                                           RealMesh{"bob_tri.obj", 1}, RealMesh{"spot.obj", 0},
+                                           RealMesh{"decimated-knight.off", 0},
+                                           RealMesh{"eight.open.off", 0}, RealMesh{"eight.hole.off", 2},
+                                           RealMesh{"hemisphere.off", 0}, RealMesh{"halftunnel.off", 0},
+                                           RealMesh{"horse_quad.obj", 0}, RealMesh{"suzanne.obj", 0},
+                                           RealMesh{"kitten.nf20k.off", 1}, RealMesh{"camelhead.off", 0}));
