@@ -54,6 +54,9 @@ if(PARAGRAPH_BUILD_PYTHON)
   if(SKBUILD)
     install(TARGETS _core LIBRARY DESTINATION paragraph)
     install(FILES ${PARAGRAPH_PY_FILES} DESTINATION paragraph)
+    # Blender's Python has no OpenMesh: the wheel carries the shared library beside _core.
+    set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN")
+    install(FILES $<TARGET_FILE:OpenMeshCore> DESTINATION paragraph)
   endif()
 endif()
 

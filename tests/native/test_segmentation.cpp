@@ -3,6 +3,7 @@
 // and Reeb graph cycles == genus on closed orientable surfaces.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <map>
 #include <string>
 
@@ -183,4 +184,10 @@ INSTANTIATE_TEST_SUITE_P(SharedMeshes, RealMeshes,
                                            RealMesh{"eight.open.off", 0}, RealMesh{"eight.hole.off", 2},
                                            RealMesh{"hemisphere.off", 0}, RealMesh{"halftunnel.off", 0},
                                            RealMesh{"horse_quad.obj", 0}, RealMesh{"suzanne.obj", 0},
-                                           RealMesh{"kitten.nf20k.off", 1}, RealMesh{"camelhead.off", 0}));
+                                           RealMesh{"kitten.nf20k.off", 1}, RealMesh{"camelhead.off", 0}),
+                         [](const ::testing::TestParamInfo<RealMesh>& info) {
+                           std::string name = info.param.file;
+                           for (char& c : name)
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           return name;
+                         });
