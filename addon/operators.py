@@ -113,6 +113,9 @@ class MESH_OT_paragraph_segment(bpy.types.Operator):
                     obj, obj.name + ".paragraph", seg.positions, seg.triangles, world=world)
             blender_io.write_segmentation(target, groups, labels)
         self.report({"INFO"}, summary(seg) + ("" if target is obj else f" -> '{target.name}'"))
+        problems = seg.check()
+        if problems:
+            self.report({"WARNING"}, "Para-Graph: guarantees not met: " + "; ".join(problems[:3]))
         return {"FINISHED"}
 
 

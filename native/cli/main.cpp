@@ -258,6 +258,11 @@ void print_summary(std::ostream& os, const std::string& path, const paragraph::T
     os << "\nnotes\n";
     for (const std::string& n : seg.notes) os << "  - " << n << "\n";
   }
+  const std::vector<std::string> violations = paragraph::check_segmentation(seg);
+  if (!violations.empty()) {
+    os << "\nWARNING     the segmentation misses its guarantees (also in the report's \"violations\"):\n";
+    for (const std::string& v : violations) os << "  - " << v << "\n";
+  }
   const StageTimings& t = seg.timings;
   os << "\ntimings     load " << fmt("%.1f", load_ms) << " ms, validate " << fmt("%.1f", t.validate_ms)
      << " ms, field " << fmt("%.1f", t.field_ms) << " ms, reeb " << fmt("%.1f", t.reeb_ms)

@@ -149,7 +149,39 @@ TEST(Segmentation, SplitPrimitiveAlongContour) {
   EXPECT_EQ(seg.primitives.size(), before + 1);
   for (int p : pieces) EXPECT_EQ(seg.primitives[p].type, PrimitiveType::Cylinder);
   expect_guarantees(seg, "after split");
+  const std::vector<int> labels_before = seg.primitive_of_face;
+  const size_t loops_before = seg.loops.size();
   EXPECT_THROW(split_primitive(seg, cylinder, hi + 10), InvalidInputError);
+  EXPECT_EQ(seg.primitive_of_face, labels_before);
+  EXPECT_EQ(seg.loops.size(), loops_before);
+}
+
+// Splits that cannot keep the guarantees are refused and change nothing; those that succeed
+// keep every guarantee (eight.off, many levels, exact contours: the case that used to leave
+// loops shared by three primitives).
+TEST(Segmentation, SplitsNeverBreakGuarantees) {
+  for (BoundaryMode mode : {BoundaryMode::AlongEdges, BoundaryMode::Exact}) {
+    SegmentOptions o;
+    o.levels = 64;
+    o.boundary = mode;
+    Segmentation seg = segment_mesh(load("eight.off"), o);
+    const size_t count = seg.primitives.size();
+    for (size_t id = 0; id < count; ++id) {
+      double lo = 1e300, hi = -1e300;
+      for (int f : seg.primitives[id].faces)
+        for (int k = 0; k < 3; ++k) {
+          lo = std::min(lo, seg.field[seg.mesh.triangles(f, k)]);
+          hi = std::max(hi, seg.field[seg.mesh.triangles(f, k)]);
+        }
+      const std::vector<int> before = seg.primitive_of_face;
+      try {
+        split_primitive(seg, static_cast<int>(id), 0.5 * (lo + hi));
+      } catch (const InvalidInputError&) {
+        EXPECT_EQ(seg.primitive_of_face, before);
+      }
+      expect_guarantees(seg, "eight.off split " + std::to_string(id));
+    }
+  }
 }
 
 struct RealMesh {

@@ -291,25 +291,13 @@ std::vector<Color> face_colors(const Segmentation& seg, const std::vector<Color>
 
 // --- The segmentation report ------------------------------------------------------------------
 
-static const char* field_name(FieldKind k) {
-  switch (k) {
-    case FieldKind::Height: return "height";
-    case FieldKind::Distance: return "distance";
-    case FieldKind::Geodesic: return "geodesic";
-    case FieldKind::IntegralGeodesic: return "integral-geodesic";
-    case FieldKind::CurvatureExtrema: return "curvature-extrema";
-    case FieldKind::Custom: return "custom";
-  }
-  return "unknown";
-}
-
 static void write_vector3(JsonWriter& w, const Eigen::Vector3d& v) {
   w.array(std::vector<double>{v.x(), v.y(), v.z()});
 }
 
 static void write_options(JsonWriter& w, const SegmentOptions& o) {
   w.begin_object();
-  w.key("field").value(field_name(o.field.kind));
+  w.key("field").value(to_string(o.field.kind));
   w.key("axis");
   if (o.field.axis) write_vector3(w, *o.field.axis); else w.null();
   w.key("center");

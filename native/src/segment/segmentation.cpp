@@ -192,6 +192,18 @@ void attach_regions(Segmentation& seg) {
 
 }  // namespace
 
+const char* to_string(FieldKind kind) {
+  switch (kind) {
+    case FieldKind::Height: return "height";
+    case FieldKind::Distance: return "distance";
+    case FieldKind::Geodesic: return "geodesic";
+    case FieldKind::IntegralGeodesic: return "integral-geodesic";
+    case FieldKind::CurvatureExtrema: return "curvature-extrema";
+    case FieldKind::Custom: return "custom";
+  }
+  return "unknown";
+}
+
 const char* to_string(PrimitiveType type) {
   switch (type) {
     case PrimitiveType::Cone: return "cone";
@@ -206,7 +218,8 @@ PrimitiveType primitive_type_for_loops(int k) {
 }
 
 Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
-  if (options.levels < 0) throw InvalidInputError("levels must be >= 0, got " + std::to_string(options.levels));
+  if (options.levels < 0 || options.levels > 65536)
+    throw InvalidInputError("levels must be between 0 and 65536, got " + std::to_string(options.levels));
   if (options.max_refinement_depth < 0) throw InvalidInputError("max_refinement_depth must be >= 0");
   Segmentation seg;
   auto t0 = Clock::now();
@@ -342,7 +355,10 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
   return seg;
 }
 
-std::vector<int> split_primitive(Segmentation& seg, int id, double value) {
+namespace {
+
+// split_primitive without the final check; may leave seg inconsistent when it throws.
+std::vector<int> split_unchecked(Segmentation& seg, int id, double value) {
   if (id < 0 || id >= static_cast<int>(seg.primitives.size()))
     throw InvalidInputError("split_primitive: no primitive " + std::to_string(id) + " (there are " +
                             std::to_string(seg.primitives.size()) + ")");
@@ -369,18 +385,24 @@ std::vector<int> split_primitive(Segmentation& seg, int id, double value) {
   }
   int next_label = count + 1;
   const reeb::Partition part = reeb::merge_corners(topology, label, group, face_value, next_label);
-  // Pieces of the split primitive become primitives: the first keeps the id.
-  std::map<int, int> piece_id;
+  // Pieces of the split primitive become primitives: the first keeps the id. A piece that had
+  // to merge with a neighbouring primitive to keep its loops whole cannot be split off.
   std::vector<int> pieces;
   for (const auto& region : part.regions) {
     const int f0 = region.faces.front();
+    bool mixed = false;
+    for (int f : region.faces) mixed |= group[f] != group[f0];
+    if (mixed) {
+      std::ostringstream msg;
+      msg << "split_primitive: the contour f = " << value << " runs into the boundary of primitive " << id;
+      throw InvalidInputError(msg.str());
+    }
     if (group[f0] != 1) continue;
     const int pid = pieces.empty() ? id : count + static_cast<int>(pieces.size()) - 1;
     pieces.push_back(pid);
     for (int f : region.faces) seg.primitive_of_face[f] = pid;
   }
   if (pieces.size() < 2) {
-    for (int f : seg.primitives[id].faces) seg.primitive_of_face[f] = id;
     std::ostringstream msg;
     msg << "split_primitive: the contour f = " << value << " leaves primitive " << id
         << " in one piece once its boundary is kept whole";
@@ -397,6 +419,23 @@ std::vector<int> split_primitive(Segmentation& seg, int id, double value) {
   std::ostringstream note;
   note << "split primitive " << id << " along f = " << value << " into " << pieces.size() << " pieces";
   seg.notes.push_back(note.str());
+  return pieces;
+}
+
+}  // namespace
+
+std::vector<int> split_primitive(Segmentation& seg, int id, double value) {
+  // Work on a copy: a refused split leaves the segmentation exactly as it was.
+  Segmentation trial = seg;
+  const std::vector<int> pieces = split_unchecked(trial, id, value);
+  const std::vector<std::string> problems = check_segmentation(trial);
+  if (!problems.empty()) {
+    std::ostringstream msg;
+    msg << "split_primitive: splitting primitive " << id << " along f = " << value
+        << " would break the segmentation's guarantees (" << problems.front() << "); nothing was changed";
+    throw InvalidInputError(msg.str());
+  }
+  seg = std::move(trial);
   return pieces;
 }
 

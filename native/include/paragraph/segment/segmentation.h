@@ -13,6 +13,8 @@
 namespace paragraph {
 
 enum class FieldKind { Height, Distance, Geodesic, IntegralGeodesic, CurvatureExtrema, Custom };
+// The CLI's name of a field kind: "height", "distance", "geodesic", "integral-geodesic", ...
+const char* to_string(FieldKind kind);
 
 struct FieldSpec {
   FieldKind kind = FieldKind::Height;
