@@ -179,7 +179,8 @@ std::string plural(T n, const std::string& one, const std::string& many = "") {
 }
 
 void print_summary(std::ostream& os, const std::string& path, const paragraph::TriMesh& input,
-                   const paragraph::Segmentation& seg, double load_ms, double segment_ms) {
+                   const paragraph::Segmentation& seg, const std::vector<std::string>& violations,
+                   double load_ms, double segment_ms) {
   using namespace paragraph;
   int genus = 0, boundary = 0;
   for (const ComponentSummary& c : seg.components) {
@@ -258,7 +259,6 @@ void print_summary(std::ostream& os, const std::string& path, const paragraph::T
     os << "\nnotes\n";
     for (const std::string& n : seg.notes) os << "  - " << n << "\n";
   }
-  const std::vector<std::string> violations = paragraph::check_segmentation(seg);
   if (!violations.empty()) {
     os << "\nWARNING     the segmentation misses its guarantees (also in the report's \"violations\"):\n";
     for (const std::string& v : violations) os << "  - " << v << "\n";
@@ -327,6 +327,7 @@ int run_segment(const std::vector<std::string>& args) {
   ctx.source = path;
   ctx.load_ms = load_ms;
   ctx.total_ms = segment_ms;
+  ctx.violations = check_segmentation(seg);
   const bool need_report = json_path || out_dir;
   const bool need_labels = labels_path || out_dir;
   const std::string report_json = need_report ? report::segmentation_report_json(seg, input, ctx) : "";
@@ -362,7 +363,7 @@ int run_segment(const std::vector<std::string>& args) {
   }
 
   if (!quiet) {
-    print_summary(std::cout, path, input, seg, load_ms, segment_ms);
+    print_summary(std::cout, path, input, seg, *ctx.violations, load_ms, segment_ms);
     if (!written.empty()) {
       std::cout << "\n";
       for (size_t i = 0; i < written.size(); ++i)

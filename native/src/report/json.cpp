@@ -464,11 +464,9 @@ std::string segmentation_report_json(const Segmentation& seg, const TriMesh& inp
   for (const std::string& n : seg.notes) w.value(n);
   w.end_array();
 
-  if (context.run_checks) {
-    w.key("violations").begin_array();
-    for (const std::string& v : check_segmentation(seg)) w.value(v);
-    w.end_array();
-  }
+  w.key("violations").begin_array();
+  for (const std::string& v : context.violations ? *context.violations : check_segmentation(seg)) w.value(v);
+  w.end_array();
 
   const StageTimings& t = seg.timings;
   const double stage_sum = t.validate_ms + t.field_ms + t.reeb_ms + t.primitives_ms;

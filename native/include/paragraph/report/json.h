@@ -71,7 +71,8 @@ struct ReportContext {
   std::string source;          // input file path, if any
   double load_ms = -1;         // < 0: not reported
   double total_ms = -1;        // < 0: sum of the stage timings
-  bool run_checks = true;      // include check_segmentation's violations
+  // check_segmentation's result when the caller already has it; computed here otherwise.
+  std::optional<std::vector<std::string>> violations;
 };
 
 // The segmentation report (docs/report.md): mesh statistics, Reeb graphs, primitives, their
