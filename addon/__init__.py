@@ -1,5 +1,6 @@
 """Para-Graph Blender add-on: segments a mesh into cones, cylinders and bodies (Patanè et al.,
-Section 2). Registration only; see props.py, operators.py, ui.py and blender_io.py."""
+Section 2) and unwraps it chart by chart (Section 3). Registration only; see props.py,
+operators.py, operators_uv.py, ui.py and blender_io.py."""
 
 bl_info = {  # for installation as a legacy add-on; extensions read blender_manifest.toml
     "name": "Para-Graph",
@@ -7,15 +8,15 @@ bl_info = {  # for installation as a legacy add-on; extensions read blender_mani
     "version": (0, 1, 0),
     "blender": (4, 2, 0),
     "location": "View3D > Sidebar > Para-Graph",
-    "description": "Graph-based segmentation into cones, cylinders and bodies",
+    "description": "Graph-based segmentation into cones, cylinders and bodies, and UV unwrapping",
     "category": "Mesh",
 }
 
 import bpy
 
-from . import operators, props, ui
+from . import operators, operators_uv, props, ui
 
-classes = (*props.classes, *operators.classes, *ui.classes)
+classes = (*props.classes, *operators.classes, *operators_uv.classes, *ui.classes)
 
 
 def register():

@@ -21,6 +21,8 @@ class MeshArrays:
     triangles: np.ndarray    # int32 (m, 3), from mesh.loop_triangles
     polygon_ids: np.ndarray  # int32 (m,), polygon of each triangle
     num_polygons: int
+    triangle_loops: np.ndarray = None  # int32 (m, 3), the loop of each triangle corner
+    num_loops: int = 0
 
 
 @contextlib.contextmanager
@@ -57,7 +59,10 @@ def read_mesh(obj, world=True):
     mesh.loop_triangles.foreach_get("vertices", triangles)
     polygon_ids = np.empty(k, dtype=np.int32)
     mesh.loop_triangles.foreach_get("polygon_index", polygon_ids)
-    return MeshArrays(positions, triangles.reshape(k, 3), polygon_ids, len(mesh.polygons))
+    triangle_loops = np.empty(k * 3, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("loops", triangle_loops)
+    return MeshArrays(positions, triangles.reshape(k, 3), polygon_ids, len(mesh.polygons),
+                      triangle_loops.reshape(k, 3), len(mesh.loops))
 
 
 def read_custom_field(obj, source, name):
@@ -143,3 +148,46 @@ def new_object_from_arrays(obj, name, positions, triangles, world=True):
     for collection in collections:
         collection.objects.link(new)
     return new
+
+
+def edge_vertices(mesh):
+    """int32 (E, 2): the two vertices of every edge."""
+    edges = np.empty(2 * len(mesh.edges), dtype=np.int32)
+    mesh.edges.foreach_get("vertices", edges)
+    return edges.reshape(-1, 2)
+
+
+def check_uv_layer_name(mesh, name):
+    """Raises MeshDataError if a UV map `name` could not be written (empty name, an existing
+    attribute of that name that is not a UV map, or no room for one more UV map)."""
+    if not name:
+        raise MeshDataError("no UV map name given")
+    if name in mesh.uv_layers:
+        return
+    if name in mesh.attributes:
+        raise MeshDataError(f"mesh '{mesh.name}' has an attribute '{name}' that is not a UV map")
+    if len(mesh.uv_layers) >= 8:
+        raise MeshDataError(f"mesh '{mesh.name}' already has 8 UV maps, the most Blender allows")
+
+
+def write_uvs_and_seams(obj, uv_name, loop_uv, seam_edge_indices, clear_seams):
+    """Writes `loop_uv` (float (num_loops, 2)) into the UV map `uv_name` (created if missing)
+    and makes it active; marks the edges `seam_edge_indices` as seams, clearing the others
+    first if `clear_seams`. Call only after everything was computed and check_uv_layer_name
+    passed: this is where the object changes."""
+    mesh = obj.data
+    if len(loop_uv) != len(mesh.loops):
+        raise MeshDataError(f"{len(loop_uv)} loop uvs for {len(mesh.loops)} loops")
+    layer = mesh.uv_layers.get(uv_name)
+    if layer is None:
+        layer = mesh.uv_layers.new(name=uv_name)
+        if layer is None:
+            raise MeshDataError(f"could not create UV map '{uv_name}'")
+    layer.data.foreach_set("uv", np.ascontiguousarray(loop_uv, dtype=np.float32).ravel())
+    mesh.uv_layers.active = layer
+    seams = np.zeros(len(mesh.edges), dtype=bool)
+    if not clear_seams:
+        mesh.edges.foreach_get("use_seam", seams)
+    seams[np.asarray(seam_edge_indices, dtype=np.int64)] = True
+    mesh.edges.foreach_set("use_seam", seams)
+    mesh.update()

@@ -14,11 +14,12 @@ except ImportError as error:  # register still works; the operator reports it
     NATIVE_IMPORT_ERROR = str(error)
 
 
-def segment_arrays(arrays, options, custom_values=None):
-    """Runs paragraph.segment on MeshArrays with operator-style options (enum identifiers)."""
+def segment_kwargs(options, custom_values=None, boundary=None):
+    """paragraph.segment() keyword arguments from operator-style options (enum identifiers).
+    boundary: a BOUNDARY_NAMES key overriding options.boundary (for operators without it)."""
     field = props.FIELD_NAMES[options.field]
     kwargs = {"field": field, "levels": options.levels,
-              "boundary": props.BOUNDARY_NAMES[options.boundary]}
+              "boundary": props.BOUNDARY_NAMES[boundary or options.boundary]}
     if field == "height" and options.axis != "AUTO":
         kwargs["axis"] = (tuple(options.axis_vector) if options.axis == "CUSTOM"
                           else props.AXIS_VECTORS[options.axis])
@@ -26,6 +27,12 @@ def segment_arrays(arrays, options, custom_values=None):
         kwargs["base_points"] = options.base_points
     if field == "custom":
         kwargs["custom_field"] = custom_values
+    return kwargs
+
+
+def segment_arrays(arrays, options, custom_values=None):
+    """Runs paragraph.segment on MeshArrays with operator-style options (enum identifiers)."""
+    kwargs = segment_kwargs(options, custom_values)
     return paragraph.segment(arrays.positions, arrays.triangles, arrays.polygon_ids, **kwargs)
 
 

@@ -2,7 +2,8 @@
 definitions reused as operator properties (so the redo panel and scripts see them)."""
 
 import bpy
-from bpy.props import EnumProperty, FloatVectorProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
+                       PointerProperty, StringProperty)
 
 # Blender enum identifier -> paragraph.segment() field name.
 FIELD_NAMES = {
@@ -15,6 +16,11 @@ FIELD_NAMES = {
 }
 BOUNDARY_NAMES = {"EDGES": "edges", "EXACT": "exact"}
 AXIS_VECTORS = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+# Blender enum identifier -> paragraph.unwrap() option value.
+WEIGHT_NAMES = {"SHAPE_PRESERVING": "shape-preserving", "UNIFORM": "uniform",
+                "MEAN_VALUE": "mean-value"}
+DISK_NAMES = {"CIRCLE": "circle", "SQUARE": "square"}
+CYLINDER_NAMES = {"SQUARE": "square", "RECTANGLE": "rectangle", "ANNULUS": "annulus"}
 
 
 def segment_properties():
@@ -94,15 +100,94 @@ def segment_properties():
     }
 
 
+def unwrap_properties():
+    """Fresh definitions of the chart parameterization options (paper, Section 3) shared by
+    ParagraphSettings and the unwrap operator. The unwrap operator also takes every segment
+    property except `boundary` (UVs are written per loop, so polygons must stay whole)."""
+    return {
+        "weights": EnumProperty(
+            name="Weights",
+            description="Barycentric weights of the chart maps",
+            items=(
+                ("SHAPE_PRESERVING", "Shape Preserving", "Floater 1997: low stretch"),
+                ("MEAN_VALUE", "Mean Value", "Floater 2003"),
+                ("UNIFORM", "Uniform", "Tutte: every vertex at the centroid of its neighbours"),
+            ),
+            default="SHAPE_PRESERVING",
+        ),
+        "disk": EnumProperty(
+            name="Disk Domain",
+            description="Domain of cones and bodies",
+            items=(("CIRCLE", "Circle", "Unit disk"), ("SQUARE", "Square", "Unit square")),
+            default="CIRCLE",
+        ),
+        "cylinder": EnumProperty(
+            name="Cylinder Domain",
+            description="Domain of cylinders",
+            items=(
+                ("SQUARE", "Square", "Cut along a shortest path and unfolded to a square"),
+                ("RECTANGLE", "Rectangle", "Cut and unfolded to a rectangle of the tube's "
+                 "aspect ratio: lower stretch on long tubes"),
+                ("ANNULUS", "Annulus", "Mapped to an annulus without a cut"),
+            ),
+            default="SQUARE",
+        ),
+        "reduce_stretch": BoolProperty(
+            name="Reduce Stretch",
+            description="Reweight every chart by its stretch (slower; stays injective)",
+            default=False,
+        ),
+        "stretch_threshold": FloatProperty(
+            name="Stretch Threshold",
+            description="Split charts whose normalized L2 stretch exceeds this (0: never)",
+            default=0.0, min=0.0, soft_max=4.0,
+        ),
+        "margin": FloatProperty(
+            name="Margin", description="Gap between charts, as a fraction of the UV square",
+            default=0.005, min=0.0, max=0.2, precision=3,
+        ),
+        "uv_name": StringProperty(
+            name="UV Map", description="UV map to write (created if missing, made active)",
+            default="ParaGraph",
+        ),
+        "clear_seams": BoolProperty(
+            name="Clear Seams",
+            description="Clear existing seams before marking the chart boundaries and cuts",
+            default=False,
+        ),
+        "write_groups": BoolProperty(
+            name="Vertex Groups",
+            description="Also write the PG_ vertex groups and the paragraph_primitive face "
+            "attribute, as Para-Graph Segment does",
+            default=False,
+        ),
+    }
+
+
+def unwrap_operator_properties():
+    """Properties of the unwrap operator: segment options (without boundary) + unwrap options."""
+    properties = segment_properties()
+    del properties["boundary"]
+    properties.update(unwrap_properties())
+    return properties
+
+
 class ParagraphSettings(bpy.types.PropertyGroup):
     """Scene-wide Para-Graph settings (Scene.paragraph)."""
 
-    __annotations__ = segment_properties()
+    __annotations__ = {**segment_properties(), **unwrap_properties()}
 
 
 def copy_settings(settings, target):
-    """Copies every shared property from `settings` to `target` (e.g. operator properties)."""
+    """Copies every shared segment property from `settings` to `target` (e.g. operator
+    properties)."""
     for name in segment_properties():
+        setattr(target, name, getattr(settings, name))
+
+
+def copy_unwrap_settings(settings, target):
+    """Copies the scene settings the unwrap operator takes onto its properties."""
+    for name in unwrap_operator_properties():
         setattr(target, name, getattr(settings, name))
 
 

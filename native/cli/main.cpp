@@ -3,6 +3,7 @@
 //
 // Exit status: 0 success, 1 bad input or failed computation (paragraph::Error), 2 usage error.
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <chrono>
@@ -19,9 +20,12 @@
 #include "paragraph/errors.h"
 #include "paragraph/mesh/io.h"
 #include "paragraph/mesh/mesh.h"
+#include "paragraph/param/charts.h"
 #include "paragraph/reeb/reeb_graph.h"
 #include "paragraph/report/json.h"
+#include "paragraph/report/obj.h"
 #include "paragraph/report/render.h"
+#include "paragraph/report/svg.h"
 #include "paragraph/segment/segmentation.h"
 
 namespace fs = std::filesystem;
@@ -107,7 +111,35 @@ int parse_int(const std::string& option, const std::string& text, int lo, int hi
   return static_cast<int>(v);
 }
 
+double parse_double(const std::string& option, const std::string& text, double lo, double hi) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || errno != 0 || !std::isfinite(v) || v < lo || v > hi) {
+    char range[96];
+    std::snprintf(range, sizeof range, "[%g, %g]", lo, hi);
+    throw UsageError(option + " expects a number in " + range + ", got '" + text + "'");
+  }
+  return v;
+}
+
 // --- paragraph segment -------------------------------------------------------------------------
+
+// The segmentation options shared by `segment` and `unwrap`.
+const std::vector<std::string> kSegmentValued = {"--field", "--axis", "--levels", "--boundary", "--json", "--labels"};
+
+const char* kSegmentOptionsHelp =
+    "  --field KIND       height (default) | distance | geodesic | integral-geodesic |\n"
+    "                     curvature-extrema\n"
+    "  --axis A           height direction: x | y | z, or 'ax,ay,az' (default: the longest\n"
+    "                     side of the bounding box); --field height only\n"
+    "  --levels N         contour levels per component (default 16)\n"
+    "  --boundary MODE    edges (default): primitive borders follow mesh edges;\n"
+    "                     exact: contours are inserted and triangles split\n"
+    "  --json FILE        write the JSON report (docs/report.md)\n"
+    "  --labels FILE      write the primitive id of every face of the input file, one per\n"
+    "                     line, in file order\n";
+
 
 void segment_usage(std::ostream& os) {
   os << "usage: paragraph segment MESH [options]\n"
@@ -116,17 +148,8 @@ void segment_usage(std::ostream& os) {
         "of a mapping function, and prints the mesh, its Extended Reeb graph and the primitives.\n"
         "\n"
         "options:\n"
-        "  --field KIND       height (default) | distance | geodesic | integral-geodesic |\n"
-        "                     curvature-extrema\n"
-        "  --axis A           height direction: x | y | z, or 'ax,ay,az' (default: the longest\n"
-        "                     side of the bounding box); --field height only\n"
-        "  --levels N         contour levels per component (default 16)\n"
-        "  --boundary MODE    edges (default): primitive borders follow mesh edges;\n"
-        "                     exact: contours are inserted and triangles split\n"
-        "  --json FILE        write the JSON report (docs/report.md)\n"
-        "  --labels FILE      write the primitive id of every face of the input file, one per\n"
-        "                     line, in file order\n"
-        "  --out DIR          create DIR with report.json, labels.txt, segmentation.ply (faces\n"
+     << kSegmentOptionsHelp
+     << "  --out DIR          create DIR with report.json, labels.txt, segmentation.ply (faces\n"
         "                     colored by primitive) and segmentation.png\n"
         "  --quiet            print nothing on success\n"
         "  -h, --help         show this help\n"
@@ -178,9 +201,9 @@ std::string plural(T n, const std::string& one, const std::string& many = "") {
   return std::to_string(n) + " " + (n == 1 ? one : (many.empty() ? one + "s" : many));
 }
 
-void print_summary(std::ostream& os, const std::string& path, const paragraph::TriMesh& input,
-                   const paragraph::Segmentation& seg, const std::vector<std::string>& violations,
-                   double load_ms, double segment_ms) {
+void print_summary(std::ostream& os, const std::string& command, const std::string& path,
+                   const paragraph::TriMesh& input, const paragraph::Segmentation& seg,
+                   const std::vector<std::string>& violations, double load_ms, double segment_ms) {
   using namespace paragraph;
   int genus = 0, boundary = 0;
   for (const ComponentSummary& c : seg.components) {
@@ -188,7 +211,7 @@ void print_summary(std::ostream& os, const std::string& path, const paragraph::T
     boundary += c.boundary_loops;
   }
   const int faces = report::polygon_count(input);
-  os << "paragraph segment " << path << "\n\n";
+  os << "paragraph " << command << " " << path << "\n\n";
   os << "mesh        " << plural(input.num_vertices(), "vertex", "vertices") << ", "
      << plural(faces, "face");
   if (faces != input.num_faces()) os << " (" << plural(input.num_faces(), "triangle") << ")";
@@ -280,18 +303,27 @@ std::string labels_text(const std::vector<int>& labels) {
   return out;
 }
 
-int run_segment(const std::vector<std::string>& args) {
-  using namespace paragraph;
-  const ParsedArgs a = parse_args(args, {"--field", "--axis", "--levels", "--boundary", "--json", "--labels", "--out"},
-                                  {"--quiet", "--help"});
-  if (a.has("--help")) {
-    segment_usage(std::cout);
-    return 0;
-  }
-  if (a.positional.empty()) throw UsageError("segment: missing MESH argument");
-  if (a.positional.size() > 1) throw UsageError("segment: one MESH expected, got '" + a.positional[1] + "' too");
-  const std::string path = a.positional[0];
+std::vector<std::string> concat(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
 
+// The one MESH positional argument of a command.
+std::string mesh_argument(const ParsedArgs& a, const std::string& command) {
+  if (a.positional.empty()) throw UsageError(command + ": missing MESH argument");
+  if (a.positional.size() > 1)
+    throw UsageError(command + ": one MESH expected, got '" + a.positional[1] + "' too");
+  return a.positional[0];
+}
+
+void check_readable(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw paragraph::IOError("cannot read '" + path + "': no such file");
+  if (fs::is_directory(path, ec)) throw paragraph::IOError("cannot read '" + path + "': it is a directory");
+}
+
+paragraph::SegmentOptions parse_segment_options(const ParsedArgs& a) {
+  using namespace paragraph;
   SegmentOptions options;
   if (auto v = a.get("--field")) options.field.kind = parse_field(*v);
   if (auto v = a.get("--axis")) {
@@ -304,6 +336,18 @@ int run_segment(const std::vector<std::string>& args) {
     else if (*v == "exact") options.boundary = BoundaryMode::Exact;
     else throw UsageError("--boundary expects edges or exact, got '" + *v + "'");
   }
+  return options;
+}
+
+int run_segment(const std::vector<std::string>& args) {
+  using namespace paragraph;
+  const ParsedArgs a = parse_args(args, concat(kSegmentValued, {"--out"}), {"--quiet", "--help"});
+  if (a.has("--help")) {
+    segment_usage(std::cout);
+    return 0;
+  }
+  const std::string path = mesh_argument(a, "segment");
+  const SegmentOptions options = parse_segment_options(a);
   const bool quiet = a.has("--quiet");
   const std::optional<std::string> json_path = a.get("--json"), labels_path = a.get("--labels"),
                                    out_dir = a.get("--out");
@@ -311,8 +355,7 @@ int run_segment(const std::vector<std::string>& args) {
     throw IOError("--out: '" + *out_dir + "' exists and is not a directory");
 
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw IOError("cannot read '" + path + "': no such file");
-  if (fs::is_directory(path, ec)) throw IOError("cannot read '" + path + "': it is a directory");
+  check_readable(path);
 
   auto t0 = std::chrono::steady_clock::now();
   const TriMesh input = read_mesh(path);
@@ -363,12 +406,271 @@ int run_segment(const std::vector<std::string>& args) {
   }
 
   if (!quiet) {
-    print_summary(std::cout, path, input, seg, *ctx.violations, load_ms, segment_ms);
+    print_summary(std::cout, "segment", path, input, seg, *ctx.violations, load_ms, segment_ms);
     if (!written.empty()) {
       std::cout << "\n";
       for (size_t i = 0; i < written.size(); ++i)
         std::cout << (i ? "            " : "written     ") << written[i] << "\n";
     }
+  }
+  return 0;
+}
+
+// --- paragraph unwrap --------------------------------------------------------------------------
+
+void unwrap_usage(std::ostream& os) {
+  os << "usage: paragraph unwrap MESH --out OUT.obj [options]\n"
+        "\n"
+        "Segments MESH like 'paragraph segment', parameterizes every primitive (cones and bodies\n"
+        "to a disk, cylinders cut open to a square), packs the charts into the unit square and\n"
+        "writes OUT.obj with one texture coordinate per face corner.\n"
+        "\n"
+        "segmentation options:\n"
+     << kSegmentOptionsHelp
+     << "\n"
+        "chart options:\n"
+        "  --weights KIND     shape-preserving (default) | uniform | mean-value\n"
+        "  --disk D           circle (default) | square: domain of cones and bodies\n"
+        "  --cylinder C       square (default) | rectangle | annulus\n"
+        "  --reduce-stretch   reweight the barycentric maps to lower the stretch\n"
+        "  --stretch-threshold X\n"
+        "                     split charts whose normalized L2 stretch exceeds X (>= 1; default 0:\n"
+        "                     no adaptive splits)\n"
+        "  --max-splits N     at most N adaptive splits in all (default 16)\n"
+        "  --margin X         gap between packed charts, fraction of the atlas side (default 0.005)\n"
+        "\n"
+        "outputs:\n"
+        "  --out FILE.obj     the mesh with UVs: the input's polygons (edges mode) or the split\n"
+        "                     triangles (exact mode); required\n"
+        "  --json FILE        the JSON report, with charts and atlas totals (docs/report.md)\n"
+        "  --svg FILE         the UV layout as SVG, charts colored by primitive type\n"
+        "  --png FILE         the UV layout as a 1024x1024 PNG\n"
+        "  --quiet            print nothing on success\n"
+        "  -h, --help         show this help\n"
+        "\n"
+        "Files are written atomically, and only after the whole computation succeeded.\n"
+        "\n"
+        "example:\n"
+        "  paragraph unwrap tests/data/fertility.off --out out/demo/unwrap.obj --svg out/demo/uv-layout.svg\n";
+}
+
+paragraph::param::AtlasOptions parse_atlas_options(const ParsedArgs& a) {
+  using namespace paragraph::param;
+  AtlasOptions o;
+  if (auto v = a.get("--weights")) {
+    if (*v == "uniform") o.chart.weights = WeightKind::Uniform;
+    else if (*v == "shape-preserving") o.chart.weights = WeightKind::ShapePreserving;
+    else if (*v == "mean-value") o.chart.weights = WeightKind::MeanValue;
+    else throw UsageError("--weights expects uniform, shape-preserving or mean-value, got '" + *v + "'");
+  }
+  if (auto v = a.get("--disk")) {
+    if (*v == "circle") o.chart.disk = DiskDomain::Circle;
+    else if (*v == "square") o.chart.disk = DiskDomain::Square;
+    else throw UsageError("--disk expects circle or square, got '" + *v + "'");
+  }
+  if (auto v = a.get("--cylinder")) {
+    if (*v == "square") o.chart.cylinder = CylinderDomain::Square;
+    else if (*v == "rectangle") o.chart.cylinder = CylinderDomain::Rectangle;
+    else if (*v == "annulus") o.chart.cylinder = CylinderDomain::Annulus;
+    else throw UsageError("--cylinder expects square, rectangle or annulus, got '" + *v + "'");
+  }
+  o.chart.reduce_stretch = a.has("--reduce-stretch");
+  if (auto v = a.get("--stretch-threshold")) {
+    o.stretch_threshold = parse_double("--stretch-threshold", *v, 0.0, 1e9);
+    if (o.stretch_threshold > 0 && o.stretch_threshold < 1)
+      throw UsageError("--stretch-threshold: normalized stretch is at least 1, so " + *v +
+                       " would split every chart; use 0 (off) or a value >= 1");
+  }
+  if (auto v = a.get("--max-splits")) o.max_splits = parse_int("--max-splits", *v, 0, 100000);
+  if (auto v = a.get("--margin")) o.pack.margin = parse_double("--margin", *v, 0.0, 0.2);
+  return o;
+}
+
+bool ends_with_ci(const std::string& s, const std::string& suffix) {
+  if (s.size() < suffix.size()) return false;
+  for (size_t i = 0; i < suffix.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(s[s.size() - suffix.size() + i])) != suffix[i]) return false;
+  return true;
+}
+
+void print_atlas_summary(std::ostream& os, const paragraph::param::Atlas& atlas, bool overlaps,
+                         const std::vector<std::pair<int, int>>& overlapping) {
+  using namespace paragraph;
+  std::map<std::string, int> kinds;
+  int injective = 0, flipped = 0, degenerate = 0, cuts = 0;
+  for (const param::Chart& c : atlas.charts) {
+    ++kinds[std::string(to_string(c.type)) + " -> " + c.domain];
+    injective += c.injectivity.injective();
+    flipped += c.injectivity.flipped;
+    degenerate += c.injectivity.degenerate;
+    cuts += static_cast<int>(c.cuts.size());
+  }
+  os << "\ncharts      " << atlas.charts.size() << ":";
+  bool first = true;
+  for (const auto& [k, n] : kinds) {
+    os << (first ? " " : ", ") << n << " " << k;
+    first = false;
+  }
+  os << "\n            injective " << injective << "/" << atlas.charts.size() << ", "
+     << plural(flipped, "flipped triangle") << ", " << plural(degenerate, "degenerate triangle") << ", "
+     << plural(cuts, "cut") << "\n";
+  const param::DistortionReport& t = atlas.total;
+  os << "\natlas       stretch L2 " << fmt("%.4g", t.l2_normalized) << ", Linf " << fmt("%.4g", t.linf_normalized)
+     << " (normalized, 1 = isometric; raw " << fmt("%.4g", t.l2) << ", " << fmt("%.4g", t.linf) << ")\n";
+  os << "            angle distortion " << fmt("%.4g", t.angle_distortion) << ", area distortion "
+     << fmt("%.4g", t.area_distortion) << ", uv area " << fmt("%.3g", t.area_uv) << " of the unit square\n";
+  os << "            flipped " << t.flipped << ", degenerate " << t.degenerate << ", overlaps: "
+     << (overlaps ? "YES" : "none");
+  if (overlaps) {
+    os << " (charts";
+    for (size_t i = 0; i < overlapping.size() && i < 8; ++i)
+      os << " " << overlapping[i].first << "/" << overlapping[i].second;
+    if (overlapping.size() > 8) os << " ...";
+    os << ")";
+  }
+  os << ", " << plural(atlas.seam_edges.size(), "seam edge") << "\n";
+
+  constexpr size_t kMaxRows = 40;
+  char line[192];
+  std::snprintf(line, sizeof line, "   %5s %5s  %-9s %-9s %8s %9s %9s %7s %4s %4s\n", "chart", "prim", "type",
+                "domain", "faces", "L2n", "Linf_n", "flipped", "inj", "cuts");
+  os << "\n" << line;
+  for (size_t i = 0; i < atlas.charts.size() && i < kMaxRows; ++i) {
+    const param::Chart& c = atlas.charts[i];
+    std::snprintf(line, sizeof line, "   %5zu %5d  %-9s %-9s %8d %9.4g %9.4g %7d %4s %4zu\n", i, c.primitive,
+                  to_string(c.type), c.domain.c_str(), c.mesh.num_faces(), c.distortion.l2_normalized,
+                  c.distortion.linf_normalized, c.distortion.flipped, c.injectivity.injective() ? "yes" : "NO",
+                  c.cuts.size());
+    os << line;
+  }
+  if (atlas.charts.size() > kMaxRows) os << "   ... " << atlas.charts.size() - kMaxRows << " more (see the JSON report)\n";
+  std::vector<std::string> notes = atlas.notes;
+  for (size_t i = 0; i < atlas.charts.size(); ++i)
+    for (const std::string& n : atlas.charts[i].notes) notes.push_back("chart " + std::to_string(i) + ": " + n);
+  if (!notes.empty()) {
+    os << "\natlas notes\n";
+    for (const std::string& n : notes) os << "  - " << n << "\n";
+  }
+  os << "\ntimings     param " << fmt("%.1f", atlas.param_ms) << " ms, pack " << fmt("%.1f", atlas.pack_ms) << " ms\n";
+}
+
+// Creates the parent directory of an output file (after everything is computed).
+void make_parent_dir(const std::string& path) {
+  const fs::path parent = fs::path(path).parent_path();
+  if (parent.empty()) return;
+  std::error_code ec;
+  fs::create_directories(parent, ec);
+  if (ec) throw paragraph::IOError("cannot create directory '" + parent.string() + "': " + ec.message());
+}
+
+int run_unwrap(const std::vector<std::string>& args) {
+  using namespace paragraph;
+  const ParsedArgs a = parse_args(args,
+                                  concat(kSegmentValued, {"--out", "--svg", "--png", "--weights", "--disk",
+                                                          "--cylinder", "--stretch-threshold", "--max-splits",
+                                                          "--margin"}),
+                                  {"--reduce-stretch", "--quiet", "--help"});
+  if (a.has("--help")) {
+    unwrap_usage(std::cout);
+    return 0;
+  }
+  const std::string path = mesh_argument(a, "unwrap");
+  const SegmentOptions seg_options = parse_segment_options(a);
+  const param::AtlasOptions atlas_options = parse_atlas_options(a);
+  const std::optional<std::string> out_path = a.get("--out");
+  if (!out_path) throw UsageError("unwrap: --out OUT.obj is required");
+  if (!ends_with_ci(*out_path, ".obj")) throw UsageError("--out expects a file name ending in .obj, got '" + *out_path + "'");
+  const std::optional<std::string> json_path = a.get("--json"), labels_path = a.get("--labels"),
+                                   svg_path = a.get("--svg"), png_path = a.get("--png");
+  {
+    std::vector<std::string> outs;
+    for (const auto& o : {out_path, json_path, labels_path, svg_path, png_path})
+      if (o) outs.push_back(fs::absolute(*o).lexically_normal().string());
+    std::sort(outs.begin(), outs.end());
+    if (std::adjacent_find(outs.begin(), outs.end()) != outs.end())
+      throw UsageError("unwrap: two outputs name the same file");
+    for (const auto& o : {out_path, json_path, labels_path, svg_path, png_path})
+      if (o && fs::is_directory(*o)) throw IOError("cannot write '" + *o + "': it is a directory");
+  }
+  const bool quiet = a.has("--quiet");
+  check_readable(path);
+
+  const auto t_start = std::chrono::steady_clock::now();
+  auto t0 = t_start;
+  const TriMesh input = read_mesh(path);
+  const double load_ms = ms_since(t0);
+  t0 = std::chrono::steady_clock::now();
+  Segmentation seg = segment_mesh(input, seg_options);
+  const double segment_ms = ms_since(t0);
+  const param::Atlas atlas = param::build_atlas(seg, atlas_options);
+
+  // Everything is computed before anything is written, so a failure leaves no partial outputs.
+  std::vector<std::vector<int>> chart_faces;
+  for (const param::Chart& c : atlas.charts) chart_faces.push_back(c.face_source);
+  std::vector<std::pair<int, int>> overlapping;
+  const bool overlaps = param::atlas_overlaps(atlas.corner_uv, chart_faces, &overlapping);
+
+  report::UvObjStats obj_stats;
+  const std::string obj = seg_options.boundary == BoundaryMode::Exact
+                              ? report::uv_obj_triangles(seg, atlas, &obj_stats)
+                              : report::uv_obj_polygons(seg, input, atlas, &obj_stats);
+  const double total_ms = ms_since(t_start);
+
+  std::vector<std::string> written{*out_path};
+  for (const auto& o : {json_path, labels_path, svg_path, png_path})
+    if (o) written.push_back(*o);
+
+  report::UnwrapReportContext ctx;
+  ctx.segmentation.options = seg_options;
+  ctx.segmentation.source = path;
+  ctx.segmentation.load_ms = load_ms;
+  ctx.segmentation.total_ms = total_ms;
+  ctx.segmentation.violations = check_segmentation(seg);
+  ctx.options = atlas_options;
+  ctx.overlaps = overlaps;
+  ctx.overlapping_charts = overlapping;
+  ctx.outputs = written;
+  const std::string report_json = json_path ? report::unwrap_report_json(seg, input, atlas, ctx) : "";
+  const std::string labels = labels_path ? labels_text(report::polygon_labels(seg, input)) : "";
+  std::string svg, png;
+  if (svg_path || png_path) {
+    const report::UvLayout layout = report::make_uv_layout(seg, atlas);
+    if (svg_path) svg = report::layout_svg(layout);
+    if (png_path) png = report::encode_png(report::layout_image(layout));
+  }
+
+  make_parent_dir(*out_path);
+  write_file_atomic(*out_path, obj);
+  if (json_path) {
+    make_parent_dir(*json_path);
+    write_file_atomic(*json_path, report_json);
+  }
+  if (labels_path) {
+    make_parent_dir(*labels_path);
+    write_file_atomic(*labels_path, labels);
+  }
+  if (svg_path) {
+    make_parent_dir(*svg_path);
+    write_file_atomic(*svg_path, svg);
+  }
+  if (png_path) {
+    make_parent_dir(*png_path);
+    write_file_atomic(*png_path, png);
+  }
+
+  if (!quiet) {
+    print_summary(std::cout, "unwrap", path, input, seg, *ctx.segmentation.violations, load_ms, segment_ms);
+    print_atlas_summary(std::cout, atlas, overlaps, overlapping);
+    std::cout << "            total " << fmt("%.1f", total_ms) << " ms\n\n";
+    std::cout << "obj         " << plural(obj_stats.faces, "face") << " ("
+              << (seg_options.boundary == BoundaryMode::Exact ? "segmented triangles" : "input polygons") << "), "
+              << plural(obj_stats.vertices, "vertex", "vertices") << ", " << obj_stats.uvs << " vt\n";
+    if (obj_stats.polygons_written_as_triangles)
+      std::cout << "            " << plural(obj_stats.polygons_written_as_triangles, "polygon")
+                << " written as triangles (outline not recoverable)\n";
+    std::cout << "\n";
+    for (size_t i = 0; i < written.size(); ++i)
+      std::cout << (i ? "            " : "written     ") << written[i] << "\n";
   }
   return 0;
 }
@@ -385,6 +687,8 @@ struct Command {
 const Command kCommands[] = {
     {"segment", "segment a mesh into cones, cylinders and bodies (Extended Reeb graph)", segment_usage,
      run_segment},
+    {"unwrap", "segment, parameterize and pack a mesh into a UV atlas (OBJ, report, layout)", unwrap_usage,
+     run_unwrap},
 };
 
 void main_usage(std::ostream& os) {

@@ -14,13 +14,8 @@ namespace paragraph::python {
 
 namespace {
 
-// What segment() returns: the segmentation plus what the report needs to know about the call.
-struct Result {
-  Segmentation seg;
-  TriMesh input;
-  SegmentOptions options;
-  double total_ms = -1;
-};
+// What segment() returns (declared in bindings.h, shared with bind_param.cpp).
+using Result = SegmentationResult;
 
 py::array_t<int> int_array(const std::vector<int>& v) {
   py::array_t<int> a(static_cast<py::ssize_t>(v.size()));

@@ -7,6 +7,7 @@
 #include <pybind11/pybind11.h>
 
 #include "paragraph/mesh/mesh.h"
+#include "paragraph/segment/segmentation.h"
 
 namespace paragraph::python {
 
@@ -15,6 +16,17 @@ namespace py = pybind11;
 void bind_errors(py::module_& m);
 void bind_mesh(py::module_& m);
 void bind_segment(py::module_& m);
+void bind_param(py::module_& m);
+
+// The C++ object behind a Python paragraph.Segmentation: the segmentation plus what the report
+// needs to know about the call. Shared so that unwrap (bind_param.cpp) can parameterize, and
+// split, the very object segment() returned.
+struct SegmentationResult {
+  Segmentation seg;
+  TriMesh input;
+  SegmentOptions options;
+  double total_ms = -1;
+};
 
 // Converts any array-like into a C-contiguous float64 (n, 3) / int32 (m, 3) / int32 (m,) array.
 // Throws paragraph::InvalidInputError naming the argument and the shape or dtype it got.

@@ -68,4 +68,5 @@ PYBIND11_MODULE(_core, m) {
   paragraph::python::bind_errors(m);
   paragraph::python::bind_mesh(m);
   paragraph::python::bind_segment(m);
+  paragraph::python::bind_param(m);
 }

@@ -327,3 +327,142 @@ def test_report_escapes_file_names(tmp_path):
     odd.write_bytes((DATA / "torus.off").read_bytes())
     rep = load_report(tmp_path, odd)
     assert rep["source"] == str(odd)
+
+
+# --- paragraph unwrap ---------------------------------------------------------------------------
+
+
+def read_uv_obj(path: Path):
+    """(positions, uvs, faces) of an OBJ written by unwrap; faces as lists of (v, vt), 0-based."""
+    vs, vts, faces = [], [], []
+    for line in path.read_text().splitlines():
+        parts = line.split()
+        if not parts or parts[0].startswith("#"):
+            continue
+        if parts[0] == "v":
+            vs.append(tuple(map(float, parts[1:4])))
+        elif parts[0] == "vt":
+            vts.append(tuple(map(float, parts[1:3])))
+        elif parts[0] == "f":
+            corners = []
+            for token in parts[1:]:
+                v, vt = token.split("/")[:2]
+                corners.append((int(v) - 1, int(vt) - 1))
+            faces.append(corners)
+    return vs, vts, faces
+
+
+def unwrap(tmp_path, mesh, *extra):
+    out = tmp_path / "uv"
+    paths = {"obj": out / "unwrap.obj", "json": out / "unwrap.json", "svg": out / "uv.svg", "png": out / "uv.png"}
+    proc = run("unwrap", DATA / mesh, "--out", paths["obj"], "--json", paths["json"], "--svg", paths["svg"],
+               "--png", paths["png"], *extra, check=0)
+    return proc, paths
+
+
+def test_help_lists_unwrap():
+    assert "unwrap" in run("--help", check=0).stdout
+    out = run("unwrap", "--help", check=0).stdout
+    for opt in ("--out", "--json", "--svg", "--png", "--weights", "--disk", "--cylinder", "--reduce-stretch",
+                "--stretch-threshold", "--margin", "--field", "--levels", "--boundary"):
+        assert opt in out
+
+
+@pytest.mark.parametrize("mesh", ["eight.off", "torus.off", "horse_quad.obj", "eight.open.off"])
+def test_unwrap_end_to_end(tmp_path, mesh):
+    import xml.etree.ElementTree as ET
+
+    proc, paths = unwrap(tmp_path, mesh)
+    for p in paths.values():
+        assert str(p) in proc.stdout
+    vs, vts, faces = read_uv_obj(paths["obj"])
+    src = DATA / mesh
+    # The input's polygons, one vt per corner (edges mode): a quad stays a quad.
+    assert len(faces) == input_face_count(src)
+    if src.suffix == ".obj":
+        file_sizes = [len(l.split()) - 1 for l in src.read_text().splitlines() if l.startswith("f ")]
+        assert sorted(len(f) for f in faces) == sorted(file_sizes)
+    for f in faces:
+        assert len(f) >= 3
+        for v, vt in f:
+            assert 0 <= v < len(vs) and 0 <= vt < len(vts)
+    assert len(set(vts)) == len(vts)  # equal vt written once
+    for u, v in vts:
+        assert 0.0 <= u <= 1.0 and 0.0 <= v <= 1.0
+    rep = json.loads(paths["json"].read_text())
+    assert rep["format"] == "paragraph-unwrap-report"
+    for key in ("mesh", "reeb", "primitives", "primitive_counts", "adjacency", "timings_ms", "options"):
+        assert key in rep
+    assert rep["atlas"]["flipped"] == 0
+    assert rep["atlas"]["overlaps"] is False
+    assert rep["atlas"]["charts"] == len(rep["charts"]) == rep["primitive_counts"]["total"]
+    assert sorted(c["primitive"] for c in rep["charts"]) == sorted(p["id"] for p in rep["primitives"])
+    assert sum(c["flipped"] for c in rep["charts"]) == 0
+    assert rep["timings_ms"]["param"] >= 0 and rep["timings_ms"]["pack"] >= 0
+    for c in rep["charts"]:
+        assert c["type"] in ("cone", "cylinder", "body") and c["domain"]
+        assert c["l2_normalized"] is None or c["l2_normalized"] >= 1 - 1e-9
+    # Seams exist exactly where a vertex has more than one vt, and only then.
+    vt_of_vertex = {}
+    for f in faces:
+        for v, vt in f:
+            vt_of_vertex.setdefault(v, set()).add(vt)
+    assert (rep["atlas"]["seam_edges"] > 0) == any(len(s) > 1 for s in vt_of_vertex.values())
+    root = ET.parse(paths["svg"]).getroot()
+    assert root.tag.endswith("svg")
+    assert len([e for e in root.iter() if e.tag.endswith("path") and e.get("id", "").startswith("chart")]) == len(
+        rep["charts"])
+    width, height, raw = decode_png(paths["png"].read_bytes())
+    assert width == height == 1024
+    pixels = {raw[i : i + 3] for i in range(1, len(raw) - 3, 3 * 97)}
+    assert b"\xff\xff\xff" in pixels and len(pixels) > 5
+
+
+def test_unwrap_exact_mode_writes_segmented_triangles(tmp_path):
+    proc, paths = unwrap(tmp_path, "eight.off", "--boundary", "exact", "--levels", "8")
+    rep = json.loads(paths["json"].read_text())
+    _, vts, faces = read_uv_obj(paths["obj"])
+    assert len(faces) == rep["mesh"]["segmented_triangles"]
+    assert all(len(f) == 3 for f in faces)
+    assert all(0 <= u <= 1 and 0 <= v <= 1 for u, v in vts)
+    assert rep["atlas"]["flipped"] == 0 and rep["atlas"]["overlaps"] is False
+
+
+def test_unwrap_chart_options_reach_the_report(tmp_path):
+    proc, paths = unwrap(tmp_path, "torus.off", "--weights", "mean-value", "--disk", "square", "--margin", "0.02")
+    rep = json.loads(paths["json"].read_text())
+    assert rep["atlas_options"]["weights"] == "mean-value"
+    assert rep["atlas_options"]["disk"] == "square"
+    assert rep["atlas_options"]["margin"] == pytest.approx(0.02)
+    assert {c["domain"] for c in rep["charts"] if c["type"] != "cylinder"} == {"square"}
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (("unwrap", DATA / "torus.off"), "--out"),
+        (("unwrap", DATA / "torus.off", "--out", "x.ply"), ".obj"),
+        (("unwrap", DATA / "torus.off", "--out", "x.obj", "--weights", "cotan"), "--weights"),
+        (("unwrap", DATA / "torus.off", "--out", "x.obj", "--cylinder", "disk"), "--cylinder"),
+        (("unwrap", DATA / "torus.off", "--out", "x.obj", "--margin", "-1"), "--margin"),
+        (("unwrap", DATA / "torus.off", "--out", "x.obj", "--stretch-threshold", "0.5"), "--stretch-threshold"),
+    ],
+)
+def test_unwrap_usage_errors_exit_2(args, fragment):
+    proc = run(*args)
+    assert proc.returncode == 2
+    assert fragment in proc.stderr
+    assert not Path("x.obj").exists()
+
+
+def test_unwrap_bad_input_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.obj"
+    write_nonmanifold_obj(bad)
+    out = tmp_path / "out"
+    proc = run("unwrap", bad, "--out", out / "u.obj", "--json", out / "u.json", "--svg", out / "u.svg",
+               "--png", out / "u.png")
+    assert proc.returncode == 1
+    assert proc.stderr.startswith("paragraph: error:") and "non-manifold" in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.obj"]
+    missing = run("unwrap", tmp_path / "nope.off", "--out", tmp_path / "n.obj")
+    assert missing.returncode == 1 and not (tmp_path / "n.obj").exists()

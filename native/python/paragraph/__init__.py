@@ -9,6 +9,8 @@ Extended Reeb graph, whose critical areas and arcs give genus-0 primitives with 
     >>> positions, triangles, polygon_ids = paragraph.read_mesh("tests/data/torus.off")
     >>> seg = paragraph.segment(positions, triangles, polygon_ids, field="height", axis="z")
     >>> seg.counts, seg.cycles
+    >>> atlas = paragraph.unwrap(positions, triangles, polygon_ids, axis="z")  # Section 3
+    >>> atlas.corner_uv.shape, len(atlas.charts), atlas.total["l2_normalized"]
 
 Arrays: positions float64 (n, 3), triangles int32 (m, 3), polygon_ids int32 (m,). Any
 array-like is accepted and converted; a wrong shape raises InvalidInputError naming it.
@@ -23,7 +25,8 @@ from __future__ import annotations
 
 import numbers
 import os
-from typing import Optional, Sequence, Tuple, Union
+from dataclasses import dataclass
+from typing import List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -50,8 +53,15 @@ __all__ = [
     "Segmentation",
     "SolverError",
     "TopologyError",
+    "CYLINDER_DOMAINS",
+    "DISK_DOMAINS",
+    "Unwrap",
+    "WEIGHTS",
+    "atlas_overlaps",
+    "measure_distortion",
     "read_mesh",
     "segment",
+    "unwrap",
     "validate_mesh",
 ]
 
@@ -59,6 +69,12 @@ __all__ = [
 FIELDS = ("height", "distance", "geodesic", "integral-geodesic", "curvature-extrema", "custom")
 #: Region boundary modes accepted by segment(boundary=...).
 BOUNDARY_MODES = ("edges", "exact")
+#: Barycentric weights accepted by unwrap(weights=...).
+WEIGHTS = ("shape-preserving", "uniform", "mean-value")
+#: Parameter domains of cones and bodies, unwrap(disk=...).
+DISK_DOMAINS = ("circle", "square")
+#: Parameter domains of cylinders, unwrap(cylinder=...).
+CYLINDER_DOMAINS = ("square", "rectangle", "annulus")
 
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
@@ -235,3 +251,186 @@ def segment(
         field=field, axis=axis_vector, center=center_vector, sources=source_array,
         base_points=base_points, custom_field=values, levels=levels, boundary=boundary,
         max_refinement_depth=max_refinement_depth)
+
+
+# ----------------------------------------------------------------------------- parameterization
+
+
+def _choice(name: str, value, choices: Sequence[str]) -> str:
+    if not isinstance(value, str) or value not in choices:
+        raise _option_error(name, value, "one of " + ", ".join(repr(c) for c in choices))
+    return value
+
+
+def _float_option(name: str, value, minimum: float, maximum: float = float("inf")) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise _option_error(name, value, f"a number in [{minimum}, {maximum})")
+    value = float(value)
+    if not (minimum <= value < maximum):
+        raise _option_error(name, value, f"a number in [{minimum}, {maximum})")
+    return value
+
+
+@dataclass(frozen=True)
+class Unwrap:
+    """Result of paragraph.unwrap(): a packed atlas of one chart per primitive.
+
+    Attributes:
+        corner_uv: float64 (3F, 2), the uv of corner c of face f in row 3f + c, over the faces
+            (and corner order) of segmentation.triangles; every uv lies in [0, 1]^2. In 'edges'
+            mode the faces are the input triangles; use corner_uv_for() to get the input's
+            corner order.
+        seam_edges: int32 (k, 2), vertex pairs (u < v) of segmentation's mesh where the uv map
+            is discontinuous: chart boundaries and the cuts that opened cylinders and bodies.
+        charts: one dict per chart: primitive, type ('cone'|'cylinder'|'body'), domain
+            ('circle'|'square'|'rectangle'|'annulus'), faces (int32, faces of the
+            segmentation), l2, linf, l2_normalized, linf_normalized, angle_distortion,
+            area_distortion, flipped, degenerate, injective, boundary_simple, area_3d,
+            area_uv, cuts (list of int32 vertex paths), notes.
+        total: the same distortion measures over the whole packed atlas.
+        segmentation: the Segmentation the charts come from (after any adaptive splits).
+        notes: what adaptive splitting did, and why.
+        timings: param_ms, pack_ms, total_ms of the parameterization (segmentation timings
+            are in segmentation.timings).
+    """
+
+    corner_uv: np.ndarray
+    seam_edges: np.ndarray
+    charts: List[dict]
+    total: dict
+    segmentation: Segmentation
+    notes: List[str]
+    timings: dict
+
+    @property
+    def chart_faces(self) -> List[np.ndarray]:
+        """Faces of each chart (int32 arrays), e.g. for atlas_overlaps()."""
+        return [c["faces"] for c in self.charts]
+
+    def corner_uv_for(self, triangles: ArrayLike) -> np.ndarray:
+        """corner_uv reordered to the corners of `triangles` (the triangles given to unwrap).
+
+        segment() may reorient faces so that a component is consistently oriented; row 3t + c
+        of the result is the uv of vertex triangles[t][c] whatever the orientation chosen.
+        Raises ValueError if the triangles are not the segmented ones (e.g. 'exact' mode split
+        them) or a triangle's vertices do not match.
+        """
+        tris = np.asarray(triangles)
+        seg_tris = self.segmentation.triangles
+        if tris.shape != seg_tris.shape:
+            raise ValueError(f"triangles has shape {tris.shape}, the segmentation {seg_tris.shape}"
+                             " (boundary='exact' splits triangles: use segmentation.triangles)")
+        source = self.segmentation.source_vertex
+        mapped = source[seg_tris]  # input vertex of each segmented corner
+        match = mapped[:, None, :] == tris[:, :, None]  # (m, input corner, segmented corner)
+        ok = match.sum(axis=2) == 1
+        if not np.all(ok):
+            bad = int(np.flatnonzero(~ok.all(axis=1))[0])
+            raise ValueError(f"triangle {bad} {tris[bad].tolist()} is not a segmented triangle "
+                             f"({mapped[bad].tolist()})")
+        column = np.argmax(match, axis=2)  # (m, 3)
+        rows = 3 * np.arange(len(tris))[:, None] + column
+        return self.corner_uv[rows.ravel()]
+
+    def __repr__(self) -> str:
+        return (f"<paragraph.Unwrap: {len(self.charts)} charts, {len(self.seam_edges)} seam "
+                f"edges, L2 {self.total['l2_normalized']:.4g}, Linf "
+                f"{self.total['linf_normalized']:.4g}, {self.total['flipped']} flipped>")
+
+
+def unwrap(
+    positions: ArrayLike,
+    triangles: ArrayLike,
+    polygon_ids: Optional[ArrayLike] = None,
+    *,
+    field: str = "height",
+    axis: Union[None, str, ArrayLike] = None,
+    center: Optional[ArrayLike] = None,
+    sources: Optional[Sequence[int]] = None,
+    base_points: int = 24,
+    custom_field: Optional[ArrayLike] = None,
+    levels: int = 16,
+    boundary: str = "edges",
+    max_refinement_depth: int = 5,
+    weights: str = "shape-preserving",
+    disk: str = "circle",
+    cylinder: str = "square",
+    reduce_stretch: bool = False,
+    stretch_threshold: float = 0.0,
+    margin: float = 0.005,
+) -> Unwrap:
+    """Segments a mesh and parameterizes every primitive into one packed atlas (Sections 2-3).
+
+    Cones map to a disk, cylinders are cut along a shortest path between their loops and
+    unfolded, bodies are cut until one boundary remains; each chart is a barycentric map onto
+    a convex domain (injective by Tutte / Floater), scaled to its 3D area and packed into
+    [0, 1]^2.
+
+    Args:
+        positions, triangles, polygon_ids, field ... max_refinement_depth: as in segment().
+            With polygon_ids a polygon's triangles stay in one chart; a cut of a cylinder or
+            body may still run along a polygon's inner diagonal (corner_uv_for and the Blender
+            operator check for it).
+        weights: barycentric weights, one of WEIGHTS ('shape-preserving' = Floater 1997).
+        disk: domain of cones and bodies, one of DISK_DOMAINS.
+        cylinder: domain of cylinders, one of CYLINDER_DOMAINS ('annulus' needs no cut).
+        reduce_stretch: reweight each chart by its per-vertex stretch (keeps injectivity).
+        stretch_threshold: split charts whose normalized L2 stretch exceeds it along an
+            iso-contour of f and re-parameterize (paper, Section 3.3); 0 = never.
+        margin: gap between packed charts and to the border, in [0, 0.25).
+
+    Returns:
+        An Unwrap (corner_uv, seam_edges, charts, total, segmentation, notes, timings).
+
+    Raises:
+        ValueError for a bad option; InvalidInputError, TopologyError, SolverError as segment().
+    """
+    weights = _choice("weights", weights, WEIGHTS)
+    disk = _choice("disk", disk, DISK_DOMAINS)
+    cylinder = _choice("cylinder", cylinder, CYLINDER_DOMAINS)
+    if not isinstance(reduce_stretch, (bool, np.bool_)):
+        raise _option_error("reduce_stretch", reduce_stretch, "True or False")
+    stretch_threshold = _float_option("stretch_threshold", stretch_threshold, 0.0)
+    margin = _float_option("margin", margin, 0.0, 0.25)
+    seg = segment(positions, triangles, polygon_ids, field=field, axis=axis, center=center,
+                  sources=sources, base_points=base_points, custom_field=custom_field,
+                  levels=levels, boundary=boundary, max_refinement_depth=max_refinement_depth)
+    result = _core.build_atlas(seg, weights=weights, disk=disk, cylinder=cylinder,
+                               reduce_stretch=bool(reduce_stretch),
+                               stretch_threshold=stretch_threshold, margin=margin)
+    return Unwrap(corner_uv=result["corner_uv"], seam_edges=result["seam_edges"],
+                  charts=result["charts"], total=result["total"], segmentation=seg,
+                  notes=result["notes"], timings=result["timings"])
+
+
+def measure_distortion(positions: ArrayLike, triangles: ArrayLike, uv: ArrayLike,
+                       corner_uvs: bool = True, faces: Optional[ArrayLike] = None) -> dict:
+    """Distortion of any parameterization of a triangle mesh (paper, Table 2; Sander et al.).
+
+    The mesh is taken as given (not validated, not reoriented): a triangle whose uv is
+    clockwise counts as flipped.
+
+    Args:
+        positions: float (n, 3); triangles: int (m, 3).
+        uv: float (3m, 2), row 3f + c for corner c of face f (corner_uvs=True), or (n, 2) per
+            vertex (corner_uvs=False).
+        faces: the faces to measure (None: all).
+
+    Returns:
+        dict: l2, linf (raw stretch), l2_normalized, linf_normalized (1 = isometric up to
+        scale), angle_distortion (1 = conformal), area_distortion (1 = equiareal), area_3d,
+        area_uv, flipped, degenerate (exact orientation tests).
+    """
+    return _core.measure_distortion(positions, triangles, uv, bool(corner_uvs), faces)
+
+
+def atlas_overlaps(corner_uv: ArrayLike, chart_faces: Sequence[ArrayLike],
+                   return_pairs: bool = False):
+    """True if two triangles of the given faces overlap with positive area in uv.
+
+    Shared edges and vertices do not count; triangles within one chart are compared too.
+    corner_uv: float (3F, 2) as in Unwrap.corner_uv; chart_faces: face indices per chart.
+    With return_pairs, returns (overlaps, int32 (k, 2) pairs of chart indices, i <= j).
+    """
+    overlaps, pairs = _core.atlas_overlaps(corner_uv, list(chart_faces))
+    return (overlaps, pairs) if return_pairs else overlaps

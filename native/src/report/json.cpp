@@ -310,13 +310,10 @@ static void write_options(JsonWriter& w, const SegmentOptions& o) {
   w.end_object();
 }
 
-std::string segmentation_report_json(const Segmentation& seg, const TriMesh& input,
-                                     const ReportContext& context) {
-  JsonWriter w;
-  w.begin_object();
-  w.key("format").value("paragraph-segmentation-report");
-  w.key("version").value(1);
-  if (!context.source.empty()) w.key("source").value(context.source);
+// Every key of the segmentation report after `source`, into the open top-level object. With an
+// atlas, timings_ms also gets the param and pack stages.
+static void write_segmentation_keys(JsonWriter& w, const Segmentation& seg, const TriMesh& input,
+                                    const ReportContext& context, const param::Atlas* atlas) {
 
   // mesh
   int genus_total = 0, boundary_total = 0;
@@ -476,11 +473,125 @@ std::string segmentation_report_json(const Segmentation& seg, const TriMesh& inp
   w.key("field").value(t.field_ms);
   w.key("reeb").value(t.reeb_ms);
   w.key("primitives").value(t.primitives_ms);
-  w.key("total").value(context.total_ms >= 0 ? context.total_ms : stage_sum);
+  if (atlas) {
+    w.key("param").value(atlas->param_ms);
+    w.key("pack").value(atlas->pack_ms);
+  }
+  const double atlas_sum = atlas ? atlas->param_ms + atlas->pack_ms : 0.0;
+  w.key("total").value(context.total_ms >= 0 ? context.total_ms : stage_sum + atlas_sum);
   w.end_object();
 
   w.key("options");
   if (context.options) write_options(w, *context.options); else w.null();
+}
+
+std::string segmentation_report_json(const Segmentation& seg, const TriMesh& input,
+                                     const ReportContext& context) {
+  JsonWriter w;
+  w.begin_object();
+  w.key("format").value("paragraph-segmentation-report");
+  w.key("version").value(1);
+  if (!context.source.empty()) w.key("source").value(context.source);
+  write_segmentation_keys(w, seg, input, context, nullptr);
+  w.end_object();
+  std::string out = w.str();
+  out.push_back('\n');
+  return out;
+}
+
+// --- The unwrap report ----------------------------------------------------------------------------
+
+static void write_distortion(JsonWriter& w, const param::DistortionReport& d) {
+  w.key("l2").value(d.l2);
+  w.key("linf").value(d.linf);
+  w.key("l2_normalized").value(d.l2_normalized);
+  w.key("linf_normalized").value(d.linf_normalized);
+  w.key("area_3d").value(d.area_3d);
+  w.key("area_uv").value(d.area_uv);
+  w.key("angle_distortion").value(d.angle_distortion);
+  w.key("area_distortion").value(d.area_distortion);
+  w.key("flipped").value(d.flipped);
+  w.key("degenerate").value(d.degenerate);
+}
+
+std::string unwrap_report_json(const Segmentation& seg, const TriMesh& input, const param::Atlas& atlas,
+                               const UnwrapReportContext& context) {
+  std::vector<std::vector<int>> chart_faces;
+  for (const param::Chart& c : atlas.charts) chart_faces.push_back(c.face_source);
+  std::vector<std::pair<int, int>> pairs = context.overlapping_charts;
+  const bool overlaps = context.overlaps ? *context.overlaps : param::atlas_overlaps(atlas.corner_uv, chart_faces, &pairs);
+
+  JsonWriter w;
+  w.begin_object();
+  w.key("format").value("paragraph-unwrap-report");
+  w.key("version").value(1);
+  if (!context.segmentation.source.empty()) w.key("source").value(context.segmentation.source);
+  w.key("outputs").begin_array();
+  for (const std::string& o : context.outputs) w.value(o);
+  w.end_array();
+  write_segmentation_keys(w, seg, input, context.segmentation, &atlas);
+
+  w.key("charts").begin_array();
+  for (size_t i = 0; i < atlas.charts.size(); ++i) {
+    const param::Chart& c = atlas.charts[i];
+    w.begin_object();
+    w.key("id").value(static_cast<int>(i));
+    w.key("primitive").value(c.primitive);
+    w.key("type").value(to_string(c.type));
+    w.key("domain").value(c.domain);
+    w.key("faces").value(c.mesh.num_faces());
+    w.key("vertices").value(c.mesh.num_vertices());
+    write_distortion(w, c.distortion);
+    w.key("injective").value(c.injectivity.injective());
+    w.key("boundary_simple").value(c.injectivity.boundary_simple);
+    w.key("cuts").value(static_cast<int>(c.cuts.size()));
+    w.key("notes").begin_array();
+    for (const std::string& n : c.notes) w.value(n);
+    w.end_array();
+    w.end_object();
+  }
+  w.end_array();
+
+  int flipped = 0, degenerate = 0, injective = 0;
+  for (const param::Chart& c : atlas.charts) {
+    flipped += c.injectivity.flipped;
+    degenerate += c.injectivity.degenerate;
+    injective += c.injectivity.injective();
+  }
+  w.key("atlas").begin_object();
+  write_distortion(w, atlas.total);
+  w.key("charts").value(static_cast<int>(atlas.charts.size()));
+  w.key("injective_charts").value(injective);
+  w.key("chart_flipped").value(flipped);
+  w.key("chart_degenerate").value(degenerate);
+  w.key("seam_edges").value(static_cast<int>(atlas.seam_edges.size()));
+  w.key("overlaps").value(overlaps);
+  w.key("overlapping_charts").begin_array();
+  for (const auto& [a, b] : pairs) w.array(std::vector<int>{a, b});
+  w.end_array();
+  w.key("notes").begin_array();
+  for (const std::string& n : atlas.notes) w.value(n);
+  w.end_array();
+  w.end_object();
+
+  w.key("atlas_options");
+  if (context.options) {
+    const param::AtlasOptions& o = *context.options;
+    w.begin_object();
+    w.key("weights").value(param::to_string(o.chart.weights));
+    w.key("disk").value(param::to_string(o.chart.disk));
+    w.key("cylinder").value(param::to_string(o.chart.cylinder));
+    w.key("center_critical_point").value(o.chart.center_critical_point);
+    w.key("reduce_stretch").value(o.chart.reduce_stretch);
+    w.key("reduction_iterations").value(o.chart.reduction.iterations);
+    w.key("stretch_threshold").value(o.stretch_threshold);
+    w.key("max_splits").value(o.max_splits);
+    w.key("margin").value(o.pack.margin);
+    w.key("rotate").value(o.pack.rotate);
+    w.end_object();
+  } else {
+    w.null();
+  }
   w.end_object();
   std::string out = w.str();
   out.push_back('\n');

@@ -288,6 +288,82 @@ Image render_image(const TriMesh& mesh, const std::vector<std::array<unsigned ch
   return img;
 }
 
+Image blank_image(int width, int height, const std::array<unsigned char, 3>& color) {
+  if (width <= 0 || height <= 0) throw InvalidInputError("blank_image: the image size must be positive");
+  Image img;
+  img.width = width;
+  img.height = height;
+  img.rgb.resize(static_cast<size_t>(width) * height * 3);
+  for (size_t i = 0; i < img.rgb.size(); i += 3)
+    for (int ch = 0; ch < 3; ++ch) img.rgb[i + ch] = color[static_cast<size_t>(ch)];
+  return img;
+}
+
+void fill_triangle(Image& image, const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
+                   const std::array<unsigned char, 3>& color) {
+  const double area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+  if (!std::isfinite(area) || area == 0) return;
+  const int xmin = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
+  const int xmax = std::min(image.width - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+  const int ymin = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
+  const int ymax = std::min(image.height - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+  const double inv = 1.0 / area;
+  for (int y = ymin; y <= ymax; ++y) {
+    const double py = y + 0.5;
+    for (int x = xmin; x <= xmax; ++x) {
+      const double px = x + 0.5;
+      const double w0 = ((c.x() - b.x()) * (py - b.y()) - (c.y() - b.y()) * (px - b.x())) * inv;
+      const double w1 = ((a.x() - c.x()) * (py - c.y()) - (a.y() - c.y()) * (px - c.x())) * inv;
+      const double w2 = 1.0 - w0 - w1;
+      if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+      unsigned char* out = &image.rgb[(static_cast<size_t>(y) * image.width + x) * 3];
+      for (int ch = 0; ch < 3; ++ch) out[ch] = color[static_cast<size_t>(ch)];
+    }
+  }
+}
+
+void draw_segment(Image& image, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double width,
+                  const std::array<unsigned char, 3>& color, double opacity) {
+  if (!a.allFinite() || !b.allFinite() || !(width > 0)) return;
+  const double r = 0.5 * width, alpha = std::clamp(opacity, 0.0, 1.0);
+  const int xmin = std::max(0, static_cast<int>(std::floor(std::min(a.x(), b.x()) - r)));
+  const int xmax = std::min(image.width - 1, static_cast<int>(std::ceil(std::max(a.x(), b.x()) + r)));
+  const int ymin = std::max(0, static_cast<int>(std::floor(std::min(a.y(), b.y()) - r)));
+  const int ymax = std::min(image.height - 1, static_cast<int>(std::ceil(std::max(a.y(), b.y()) + r)));
+  const Eigen::Vector2d d = b - a;
+  const double len2 = d.squaredNorm();
+  for (int y = ymin; y <= ymax; ++y)
+    for (int x = xmin; x <= xmax; ++x) {
+      const Eigen::Vector2d p(x + 0.5, y + 0.5);
+      const double t = len2 > 0 ? std::clamp((p - a).dot(d) / len2, 0.0, 1.0) : 0.0;
+      if ((p - (a + t * d)).squaredNorm() > r * r) continue;
+      unsigned char* out = &image.rgb[(static_cast<size_t>(y) * image.width + x) * 3];
+      for (int ch = 0; ch < 3; ++ch)
+        out[ch] = static_cast<unsigned char>(
+            std::lround((1 - alpha) * out[ch] + alpha * color[static_cast<size_t>(ch)]));
+    }
+}
+
+Image downsample(const Image& image, int factor) {
+  if (factor < 1 || image.width % factor || image.height % factor)
+    throw InvalidInputError("downsample: the factor must divide the image size");
+  Image out;
+  out.width = image.width / factor;
+  out.height = image.height / factor;
+  out.rgb.assign(static_cast<size_t>(out.width) * out.height * 3, 0);
+  const int n = factor * factor;
+  for (int y = 0; y < out.height; ++y)
+    for (int x = 0; x < out.width; ++x)
+      for (int ch = 0; ch < 3; ++ch) {
+        int sum = 0;
+        for (int sy = 0; sy < factor; ++sy)
+          for (int sx = 0; sx < factor; ++sx)
+            sum += image.rgb[(static_cast<size_t>(y * factor + sy) * image.width + (x * factor + sx)) * 3 + ch];
+        out.rgb[(static_cast<size_t>(y) * out.width + x) * 3 + ch] = static_cast<unsigned char>((sum + n / 2) / n);
+      }
+  return out;
+}
+
 std::string encode_png(const Image& image) {
   if (image.width <= 0 || image.height <= 0 ||
       image.rgb.size() != static_cast<size_t>(image.width) * image.height * 3)

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "paragraph/mesh/mesh.h"
+#include "paragraph/param/charts.h"
 #include "paragraph/segment/segmentation.h"
 
 namespace paragraph::report {
@@ -80,6 +81,22 @@ struct ReportContext {
 // ids give the input face count).
 std::string segmentation_report_json(const Segmentation& segmentation, const TriMesh& input,
                                      const ReportContext& context = {});
+
+// What the caller of build_atlas knows besides the atlas: the segmentation context, the atlas
+// options, and the overlap check if it already ran it (param::atlas_overlaps; run here otherwise).
+struct UnwrapReportContext {
+  ReportContext segmentation;               // total_ms: wall clock of segmentation + atlas
+  std::optional<param::AtlasOptions> options;
+  std::optional<bool> overlaps;
+  std::vector<std::pair<int, int>> overlapping_charts;
+  std::vector<std::string> outputs;         // files written beside the report (OBJ, SVG, PNG)
+};
+
+// The unwrap report (docs/report.md): every key of the segmentation report, plus `charts` (one
+// object per chart), `atlas` (totals over the packed atlas), `param` / `pack` timings and the
+// atlas options. `segmentation` is the one build_atlas was given (after its adaptive splits).
+std::string unwrap_report_json(const Segmentation& segmentation, const TriMesh& input,
+                               const param::Atlas& atlas, const UnwrapReportContext& context = {});
 
 // One color per primitive, indexed by primitive id: hue family by type (cones warm, cylinders
 // green/teal, bodies blue/purple), distinct within a family. Deterministic.

@@ -46,6 +46,20 @@ struct Image {
 Image render_image(const TriMesh& mesh, const std::vector<std::array<unsigned char, 3>>& face_colors,
                    const RenderOptions& options = {});
 
+// 2D drawing into an image, in pixel coordinates (x right, y down; pixel (i, j) covers
+// [i, i + 1) x [j, j + 1) and is sampled at its centre). Parts outside the image are clipped.
+// An image of the given size filled with one color. Throws InvalidInputError if a size is not
+// positive.
+Image blank_image(int width, int height, const std::array<unsigned char, 3>& color);
+// Fills the triangle (either orientation; degenerate ones draw nothing) with a flat color.
+void fill_triangle(Image& image, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                   const Eigen::Vector2d& c, const std::array<unsigned char, 3>& color);
+// A segment `width` pixels wide, round ends, blended over the image with `opacity` in [0, 1].
+void draw_segment(Image& image, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double width,
+                  const std::array<unsigned char, 3>& color, double opacity = 1.0);
+// Box-filter reduction by an integer factor (supersampling); width and height must divide.
+Image downsample(const Image& image, int factor);
+
 // PNG file bytes of an image (8-bit RGB, uncompressed deflate, CRC-32 and Adler-32 checked).
 std::string encode_png(const Image& image);
 

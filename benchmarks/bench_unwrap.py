@@ -1,0 +1,198 @@
+"""Unwrap benchmark: Para-Graph's atlas against Blender's Smart UV Project, and Blender's
+Angle Based (ABF) and Conformal (LSCM) unwrap run on Para-Graph's seams.
+
+A program that prints a table, not a test. Every result is measured the same way: per-corner
+UVs read back (for Blender, from the UV map of a triangle mesh), then paragraph.measure_distortion
+(normalized L2 / L-infinity stretch, exact flip test) and UV islands counted as connected
+components of corners that share a triangle or a vertex and an identical uv.
+
+    PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py [--max-faces N] [--full]
+"""
+
+import argparse
+import math
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+import paragraph
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+DATA = ROOT / "tests" / "data"
+MESHES = ("torus.off", "eight.off", "fertility.off", "kitten.nf20k.off", "bob_tri.obj", "spot.obj")
+TORI = ((100, 50), (200, 100), (400, 200), (548, 274))  # 10k, 40k, 160k, ~300k faces
+BIG_TORUS = (768, 384)  # ~590k faces
+ABF_LIMIT = 150_000
+
+
+def torus(nu, nv, major=1.0, minor=0.35):
+    """Upright torus triangulated from an nu x nv quad grid (2 nu nv faces)."""
+    u = 2 * np.pi * np.arange(nu) / nu
+    v = 2 * np.pi * np.arange(nv) / nv
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    x = (major + minor * np.cos(vv)) * np.cos(uu)
+    z = (major + minor * np.cos(vv)) * np.sin(uu + 0.01)
+    y = minor * np.sin(vv)
+    pos = np.stack([x, y, z], axis=-1).reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    a, b = i * nv + j, ((i + 1) % nu) * nv + j
+    c, d = ((i + 1) % nu) * nv + (j + 1) % nv, i * nv + (j + 1) % nv
+    quads = np.stack([a, b, c, d], axis=-1).reshape(-1, 4)
+    tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]).astype(np.int32)
+    return pos, tris
+
+
+def islands(triangles, corner_uv):
+    """Connected components of corners: the three corners of a triangle are joined, and so are
+    corners of one vertex with bit-identical uv (float32, as Blender stores it)."""
+    m = len(triangles)
+    parent = np.arange(3 * m)
+
+    def find_all(p):
+        while True:
+            q = p[p]
+            if np.array_equal(q, p):
+                return p
+            p = q
+
+    pairs = [np.stack([3 * np.arange(m), 3 * np.arange(m) + 1], 1),
+             np.stack([3 * np.arange(m), 3 * np.arange(m) + 2], 1)]
+    uv32 = np.ascontiguousarray(corner_uv, dtype=np.float32).view(np.uint32)
+    key = np.stack([triangles.ravel(), uv32[:, 0], uv32[:, 1]], 1)
+    order = np.lexsort(key.T[::-1])
+    same = np.all(key[order][1:] == key[order][:-1], axis=1)
+    pairs.append(np.stack([order[1:][same], order[:-1][same]], 1))
+    edges = np.concatenate(pairs)
+    # Min-label propagation with pointer jumping: O(E log n) numpy passes.
+    while True:
+        a, b = parent[edges[:, 0]], parent[edges[:, 1]]
+        lo = np.minimum(a, b)
+        changed = a != b
+        if not changed.any():
+            break
+        np.minimum.at(parent, a[changed], lo[changed])
+        np.minimum.at(parent, b[changed], lo[changed])
+        parent = find_all(parent)
+    return len(np.unique(parent))
+
+
+def measure(name, method, seconds, positions, triangles, corner_uv):
+    d = paragraph.measure_distortion(positions, triangles, corner_uv)
+    return (name, len(triangles), method, 1000 * seconds, d["l2_normalized"],
+            d["linf_normalized"], d["flipped"], islands(triangles, corner_uv))
+
+
+class BlenderMesh:
+    """A triangle mesh object in a fresh factory-settings scene."""
+
+    def __init__(self, positions, triangles):
+        import bpy
+
+        self.bpy = bpy
+        for obj in list(bpy.data.objects):
+            bpy.data.objects.remove(obj, do_unlink=True)
+        for mesh in list(bpy.data.meshes):
+            bpy.data.meshes.remove(mesh)
+        mesh = bpy.data.meshes.new("bench")
+        n, m = len(positions), len(triangles)
+        mesh.vertices.add(n)
+        mesh.vertices.foreach_set("co", positions.astype(np.float32).ravel())
+        mesh.loops.add(3 * m)
+        mesh.loops.foreach_set("vertex_index", triangles.astype(np.int32).ravel())
+        mesh.polygons.add(m)
+        mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * m, 3, dtype=np.int32))
+        mesh.update(calc_edges=True)
+        mesh.uv_layers.new(name="UVMap")
+        self.obj = bpy.data.objects.new("bench", mesh)
+        bpy.context.scene.collection.objects.link(self.obj)
+        bpy.context.view_layer.objects.active = self.obj
+        self.obj.select_set(True)
+        self.mesh = mesh
+        self.triangles = triangles
+
+    def mark_seams(self, seam_edges):
+        edges = np.empty(2 * len(self.mesh.edges), dtype=np.int64)
+        self.mesh.edges.foreach_get("vertices", edges)
+        edges = np.sort(edges.reshape(-1, 2), axis=1)
+        n = len(self.mesh.vertices)
+        keys = edges[:, 0] * n + edges[:, 1]
+        order = np.argsort(keys)
+        s = np.sort(np.asarray(seam_edges, dtype=np.int64), axis=1)
+        found = order[np.searchsorted(keys, s[:, 0] * n + s[:, 1], sorter=order)]
+        seams = np.zeros(len(self.mesh.edges), dtype=bool)
+        seams[found] = True
+        self.mesh.edges.foreach_set("use_seam", seams)
+
+    def run(self, operator, **kwargs):
+        """Runs a UV operator on the whole mesh in Edit Mode; returns (seconds, corner uv)."""
+        bpy = self.bpy
+        bpy.ops.object.mode_set(mode="EDIT")
+        bpy.ops.mesh.select_all(action="SELECT")
+        start = time.perf_counter()
+        operator(**kwargs)
+        seconds = time.perf_counter() - start
+        bpy.ops.object.mode_set(mode="OBJECT")
+        uv = np.empty(2 * len(self.mesh.loops), dtype=np.float32)
+        self.mesh.uv_layers.active.data.foreach_get("uv", uv)
+        # Loops of polygon p are 3p .. 3p + 2, in the order of triangles[p].
+        return seconds, uv.reshape(-1, 2).astype(np.float64)
+
+
+def bench(name, positions, triangles, polygon_ids, args, rows):
+    start = time.perf_counter()
+    try:
+        result = paragraph.unwrap(positions, triangles, polygon_ids, axis="z")
+    except paragraph.ParagraphError as error:
+        print(f"{name}: paragraph.unwrap failed: {error}", file=sys.stderr)
+        return
+    seconds = time.perf_counter() - start
+    ours = result.corner_uv_for(triangles)
+    rows.append(measure(name, "para-graph", seconds, positions, triangles, ours))
+    if args.no_blender:
+        return
+    import bpy
+
+    blender = BlenderMesh(positions, triangles)
+    s, uv = blender.run(bpy.ops.uv.smart_project, island_margin=0.005)
+    rows.append(measure(name, "smart_project", s, positions, triangles, uv))
+    blender.mark_seams(result.seam_edges)
+    if len(triangles) <= ABF_LIMIT or args.full:
+        s, uv = blender.run(bpy.ops.uv.unwrap, method="ANGLE_BASED", margin=0.005)
+        rows.append(measure(name, "ABF on our seams", s, positions, triangles, uv))
+    s, uv = blender.run(bpy.ops.uv.unwrap, method="CONFORMAL", margin=0.005)
+    rows.append(measure(name, "LSCM on our seams", s, positions, triangles, uv))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--max-faces", type=int, default=600_000)
+    parser.add_argument("--full", action="store_true",
+                        help=f"also run Blender's ABF above {ABF_LIMIT} faces")
+    parser.add_argument("--no-blender", action="store_true", help="only Para-Graph")
+    args = parser.parse_args()
+    if not args.no_blender:
+        import bpy
+
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    rows = []
+    for file in MESHES:
+        positions, triangles, ids = paragraph.read_mesh(DATA / file)
+        if len(triangles) <= args.max_faces:
+            bench(file, positions, triangles, ids, args, rows)
+    for nu, nv in (*TORI, BIG_TORUS):
+        if 2 * nu * nv <= args.max_faces:
+            positions, triangles = torus(nu, nv)
+            bench(f"torus {nu}x{nv}", positions, triangles, None, args, rows)
+    header = ("mesh", "faces", "method", "time ms", "L2 norm", "Linf norm", "flipped", "islands")
+    print(f"{header[0]:<18}{header[1]:>8}  {header[2]:<19}{header[3]:>10}{header[4]:>9}"
+          f"{header[5]:>11}{header[6]:>9}{header[7]:>9}")
+    for r in rows:
+        linf = f"{r[5]:.3f}" if math.isfinite(r[5]) else "inf"
+        l2 = f"{r[4]:.3f}" if math.isfinite(r[4]) else "inf"
+        print(f"{r[0]:<18}{r[1]:>8}  {r[2]:<19}{r[3]:>10.1f}{l2:>9}{linf:>11}{r[6]:>9}{r[7]:>9}")
+
+
+if __name__ == "__main__":
+    main()

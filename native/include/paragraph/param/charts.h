@@ -1,0 +1,81 @@
+#pragma once
+// Chart parameterization of primitives (paper, Section 3.1) and the atlas of a segmentation.
+// Cones map to a disk; cylinders are cut along the pre-image of the shortest segment between
+// their two boundary images and unfolded to a square (Section 3.1.1); bodies are cut
+// iteratively until one boundary remains, then mapped as a disk (Section 3.1.2).
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "paragraph/mesh/mesh.h"
+#include "paragraph/mesh/topology.h"
+#include "paragraph/param/barycentric.h"
+#include "paragraph/param/metrics.h"
+#include "paragraph/param/pack.h"
+#include "paragraph/segment/segmentation.h"
+
+namespace paragraph::param {
+
+enum class DiskDomain { Circle, Square };
+enum class CylinderDomain {
+  Square,     // unit square: the two loops on opposite sides, the cut copies on the others
+  Rectangle,  // width / height = mean circumference / length: lower stretch on long tubes
+  Annulus,    // the paper's Omega': outer loop on the unit circle, inner loop free, no cut
+};
+const char* to_string(DiskDomain domain);
+const char* to_string(CylinderDomain domain);
+
+struct ChartOptions {
+  WeightKind weights = WeightKind::ShapePreserving;
+  DiskDomain disk = DiskDomain::Circle;
+  CylinderDomain cylinder = CylinderDomain::Square;
+  bool center_critical_point = true;  // cones: the extremum of f goes to the disk's centre
+  bool reduce_stretch = false;        // iterative reweighting after the map (keeps injectivity)
+  StretchReductionOptions reduction;
+};
+
+struct Chart {
+  int primitive = -1;
+  PrimitiveType type = PrimitiveType::Cone;
+  std::string domain;                  // "circle", "square", "rectangle", "annulus"
+  TriMesh mesh;                        // the primitive's own mesh, cut open (disk unless annulus)
+  std::vector<int> vertex_source;      // chart vertex -> Segmentation::mesh vertex
+  std::vector<int> face_source;        // chart face -> Segmentation::mesh face (same corner order)
+  UVs uv;                              // per chart vertex, in the chart's own domain
+  std::vector<std::vector<int>> cuts;  // each cut as a path of Segmentation::mesh vertices
+  std::vector<std::pair<int, int>> cut_copies;  // chart vertices that are copies of one vertex
+  DistortionReport distortion;
+  InjectivityReport injectivity;
+  std::vector<std::string> notes;
+};
+
+// Parameterizes one primitive. Throws TopologyError if the primitive is not a genus-0 surface
+// with at least one boundary loop (segment_mesh guarantees it is).
+Chart parameterize_primitive(const Segmentation& segmentation, const Topology& topology, int primitive,
+                             const ChartOptions& options = {});
+
+struct AtlasOptions {
+  ChartOptions chart;
+  PackOptions pack;
+  // Adaptive segmentation (Section 3.3): charts whose normalized L2 stretch exceeds this are
+  // split along an iso-contour of f and re-parameterized, at most max_splits times in all.
+  // 0 turns it off.
+  double stretch_threshold = 0.0;
+  int max_splits = 16;
+};
+
+struct Atlas {
+  std::vector<Chart> charts;
+  std::vector<ChartPlacement> placements;  // chart uv -> atlas uv in [0,1]^2
+  UVs corner_uv;                           // 3F by 2 over Segmentation::mesh faces (3f + c)
+  std::vector<std::pair<int, int>> seam_edges;  // Segmentation::mesh vertex pairs, u < v
+  DistortionReport total;                  // over the packed atlas
+  std::vector<std::string> notes;          // adaptive splits and why
+  double param_ms = 0, pack_ms = 0;
+};
+
+// Parameterizes every primitive and packs the charts. With a stretch threshold it may split
+// primitives of `segmentation` (hence non-const).
+Atlas build_atlas(Segmentation& segmentation, const AtlasOptions& options = {});
+
+}  // namespace paragraph::param

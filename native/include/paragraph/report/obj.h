@@ -1,0 +1,34 @@
+#pragma once
+// OBJ text of an atlas: positions, one texture coordinate per face corner (equal ones shared) and
+// faces `f v/vt`. Either the input's polygons (a quad stays a quad) or the segmented triangles.
+#include <string>
+
+#include "paragraph/mesh/mesh.h"
+#include "paragraph/param/charts.h"
+#include "paragraph/segment/segmentation.h"
+
+namespace paragraph::report {
+
+struct UvObjStats {
+  int vertices = 0;   // `v` lines
+  int uvs = 0;        // distinct `vt` lines
+  int faces = 0;      // `f` lines
+  int polygons_written_as_triangles = 0;  // polygons whose outline could not be recovered
+};
+
+// The input's polygons with the atlas UVs. Polygon p is the set of faces f of segmentation.mesh
+// with input.polygon_of(segmentation.source_face[f]) == p, written in polygon-id (file) order
+// and in the segmented mesh's orientation (so uv triangles stay counter-clockwise); its outline
+// is recovered from its triangles. Vertices are those of segmentation.mesh, which in edges mode
+// are the input's. Precondition: the segmentation was made in edges mode (no vertex inserted).
+// Throws InvalidInputError naming the polygon if its triangles lie in two charts or one of its
+// corners would need two UVs (a seam through the polygon).
+std::string uv_obj_polygons(const Segmentation& segmentation, const TriMesh& input,
+                            const param::Atlas& atlas, UvObjStats* stats = nullptr);
+
+// The triangles of segmentation.mesh (split triangles included in exact mode) with the atlas
+// UVs. Throws InvalidInputError if atlas.corner_uv does not have 3 rows per face.
+std::string uv_obj_triangles(const Segmentation& segmentation, const param::Atlas& atlas,
+                             UvObjStats* stats = nullptr);
+
+}  // namespace paragraph::report

@@ -1,0 +1,730 @@
+#include "paragraph/param/charts.h"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <thread>
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <numeric>
+#include <queue>
+#include <sstream>
+#include <unordered_map>
+#include <unordered_set>
+
+#include <Eigen/Geometry>
+
+#include "paragraph/errors.h"
+
+namespace paragraph::param {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+Eigen::Vector3d point(const TriMesh& m, int v) { return m.positions.row(v).transpose(); }
+
+// The primitive as a mesh of its own. A vertex where the primitive touches itself (two fans
+// of its faces meeting at one point) becomes one chart vertex per fan, so the chart is a
+// manifold surface with simple boundary loops.
+void extract_primitive(const Segmentation& seg, const Topology& t, int prim, Chart& chart) {
+  const std::vector<int>& faces = seg.primitives[prim].faces;
+  std::unordered_map<int, int> local_face;
+  for (size_t i = 0; i < faces.size(); ++i) local_face[faces[i]] = static_cast<int>(i);
+  // Union-find over corners (3 * local face + c): corners of one vertex in faces sharing an
+  // edge of the primitive belong to the same fan.
+  const int nc = 3 * static_cast<int>(faces.size());
+  std::vector<int> parent(nc);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  auto corner_of = [&](int face, int vertex) {
+    const int lf = local_face.at(face);
+    for (int c = 0; c < 3; ++c)
+      if (seg.mesh.triangles(face, c) == vertex) return 3 * lf + c;
+    return -1;
+  };
+  for (int f : faces)
+    for (int c = 0; c < 3; ++c) {
+      const int h = 3 * f + c, o = t.twin[h];
+      if (o < 0 || !local_face.count(he_face(o))) continue;
+      const int u = t.tail[h], v = he_head(t, h);
+      const int a1 = find(corner_of(f, u)), a2 = find(corner_of(he_face(o), u));
+      if (a1 != a2) parent[a1] = a2;
+      const int b1 = find(corner_of(f, v)), b2 = find(corner_of(he_face(o), v));
+      if (b1 != b2) parent[b1] = b2;
+    }
+  std::unordered_map<int, int> vertex_of_class;
+  chart.mesh.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  chart.face_source = faces;
+  for (size_t i = 0; i < faces.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const int cls = find(3 * static_cast<int>(i) + c);
+      auto it = vertex_of_class.find(cls);
+      if (it == vertex_of_class.end()) {
+        it = vertex_of_class.emplace(cls, static_cast<int>(chart.vertex_source.size())).first;
+        chart.vertex_source.push_back(seg.mesh.triangles(faces[i], c));
+      }
+      chart.mesh.triangles(i, c) = it->second;
+    }
+  chart.mesh.positions.resize(static_cast<Eigen::Index>(chart.vertex_source.size()), 3);
+  for (size_t v = 0; v < chart.vertex_source.size(); ++v)
+    chart.mesh.positions.row(v) = seg.mesh.positions.row(chart.vertex_source[v]);
+  if (seg.mesh.polygon_ids.size()) {
+    chart.mesh.polygon_ids.resize(static_cast<Eigen::Index>(faces.size()));
+    for (size_t i = 0; i < faces.size(); ++i) chart.mesh.polygon_ids[i] = seg.mesh.polygon_ids[faces[i]];
+  }
+}
+
+double loop_length(const TriMesh& m, const std::vector<int>& loop) {
+  double len = 0;
+  for (size_t i = 0; i < loop.size(); ++i) len += (point(m, loop[i]) - point(m, loop[(i + 1) % loop.size()])).norm();
+  return len;
+}
+
+// Cumulative chord-length parameter in [0, 1) of each vertex of a closed loop, from loop[0].
+std::vector<double> chord_parameters(const TriMesh& m, const std::vector<int>& loop) {
+  std::vector<double> s(loop.size(), 0.0);
+  double acc = 0;
+  for (size_t i = 1; i < loop.size(); ++i) {
+    acc += (point(m, loop[i]) - point(m, loop[i - 1])).norm();
+    s[i] = acc;
+  }
+  const double total = acc + (point(m, loop.front()) - point(m, loop.back())).norm();
+  for (double& x : s) x = total > 0 ? x / total : 0;
+  return s;
+}
+
+struct Pinned {
+  std::vector<int> fixed;  // per vertex: row in uv, or -1
+  UVs uv;
+  void pin(int v, const Eigen::Vector2d& p) {
+    fixed[v] = static_cast<int>(uv.rows());
+    uv.conservativeResize(uv.rows() + 1, 2);
+    uv.row(uv.rows() - 1) = p.transpose();
+  }
+};
+
+Pinned pin_on_circle(const TriMesh& m, const std::vector<int>& loop) {
+  Pinned p{std::vector<int>(m.num_vertices(), -1), UVs(0, 2)};
+  const std::vector<double> s = chord_parameters(m, loop);
+  for (size_t i = 0; i < loop.size(); ++i) {
+    const double a = 2 * M_PI * s[i];
+    p.pin(loop[i], Eigen::Vector2d(std::cos(a), std::sin(a)));
+  }
+  return p;
+}
+
+// The barycentric map with the chart's weights; with stretch reduction, the reweighted map
+// when it lowers the L2 stretch of the first real_faces triangles (the others are virtual).
+UVs solve(const TriMesh& m, const Topology& t, const Pinned& pinned, const ChartOptions& options,
+          int real_faces = -1) {
+  const WeightMatrix w = barycentric_weights(m, t, options.weights);
+  UVs uv = solve_barycentric(w, pinned.fixed, pinned.uv);
+  if (!options.reduce_stretch) return uv;
+  UVs reduced = reduce_stretch(m, w, pinned.fixed, pinned.uv, options.reduction).uv;
+  std::vector<int> faces(real_faces < 0 ? m.num_faces() : real_faces);
+  std::iota(faces.begin(), faces.end(), 0);
+  if (measure_distortion(m, reduced, false, faces).l2 < measure_distortion(m, uv, false, faces).l2) uv = std::move(reduced);
+  return uv;
+}
+
+std::vector<int> outgoing(const Topology& t, int v) {
+  std::vector<int> out;
+  int h = t.vertex_halfedge[v];
+  const int start = h;
+  do {
+    out.push_back(h);
+    h = he_rotate_cw(t, h);
+  } while (h >= 0 && h != start);
+  return out;
+}
+
+double point_segment_distance(const Eigen::Vector2d& x, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double s = len2 > 0 ? std::clamp((x - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (a + s * ab - x).norm();
+}
+
+// An edge path from loop A to loop B that follows the pre-image of the straight segment
+// [uv(p), uv(q)] (p on A, q on B): Dijkstra over edges with cost = uv length, inflated away
+// from the segment, started from every vertex of A (charged for its distance to p) and
+// ended at any vertex of B (charged for its distance to q), since p itself may have no
+// interior neighbour. Inner vertices avoid every boundary vertex; edges inside a polygon (the
+// diagonal of a quad) are avoided so that no polygon is cut, unless no other path exists.
+std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, const std::vector<int>& loop_a,
+                          const std::vector<int>& loop_b, int p, int q, const std::vector<char>& on_boundary,
+                          std::vector<std::string>& notes) {
+  const Eigen::Vector2d a = uv.row(p).transpose(), b = uv.row(q).transpose();
+  const double scale = std::max((b - a).norm(), 1e-12);
+  constexpr double kOffPenalty = 20;
+  std::vector<char> in_b(m.num_vertices(), 0);
+  for (int v : loop_b) in_b[v] = 1;
+  auto is_diagonal = [&](int h) {
+    return m.polygon_ids.size() && t.twin[h] >= 0 && m.polygon_ids[he_face(h)] == m.polygon_ids[he_face(t.twin[h])];
+  };
+  for (int allow_diagonals = 0; allow_diagonals < 2; ++allow_diagonals) {
+    std::vector<double> dist(m.num_vertices(), std::numeric_limits<double>::infinity());
+    std::vector<int> prev(m.num_vertices(), -1);
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+    for (int s : loop_a) {
+      dist[s] = kOffPenalty * (uv.row(s).transpose() - a).norm();
+      heap.push({dist[s], s});
+    }
+    int best_end = -1;
+    double best_total = std::numeric_limits<double>::infinity();
+    while (!heap.empty()) {
+      const auto [d, u] = heap.top();
+      heap.pop();
+      if (d > dist[u]) continue;
+      if (d >= best_total) break;
+      if (in_b[u]) {
+        const double total = d + kOffPenalty * (uv.row(u).transpose() - b).norm();
+        if (total < best_total && prev[u] >= 0) {
+          best_total = total;
+          best_end = u;
+        }
+        continue;
+      }
+      if (prev[u] >= 0 && on_boundary[u]) continue;  // inner path vertices stay off boundaries
+      for (int h : outgoing(t, u)) {
+        const int v = he_head(t, h);
+        if (on_boundary[v] && !in_b[v]) continue;
+        if (!allow_diagonals && is_diagonal(h)) continue;
+        // Two consecutive path edges on one triangle would leave that triangle flat on a
+        // straight side of the domain.
+        if (prev[u] >= 0) {
+          const int w = prev[u];
+          const int x1 = m.triangles(he_face(h), 0) + m.triangles(he_face(h), 1) + m.triangles(he_face(h), 2) - u - v;
+          const int x2 = t.twin[h] >= 0 ? m.triangles(he_face(t.twin[h]), 0) + m.triangles(he_face(t.twin[h]), 1) +
+                                              m.triangles(he_face(t.twin[h]), 2) - u - v
+                                        : -1;
+          if (x1 == w || x2 == w) continue;
+        }
+        const Eigen::Vector2d x = uv.row(u).transpose(), y = uv.row(v).transpose();
+        const double off = point_segment_distance(0.5 * (x + y), a, b) / scale;
+        const double w = (y - x).norm() * (1 + kOffPenalty * off) + 1e-12 * scale;
+        if (d + w < dist[v]) {
+          dist[v] = d + w;
+          prev[v] = u;
+          heap.push({dist[v], v});
+        }
+      }
+    }
+    if (best_end < 0) continue;
+    std::vector<int> path{best_end};
+    while (prev[path.back()] >= 0) path.push_back(prev[path.back()]);
+    std::reverse(path.begin(), path.end());
+    if (allow_diagonals) notes.push_back("a cut had to cross a polygon diagonal");
+    return path;
+  }
+  std::ostringstream msg;
+  msg << "chart: no edge path joins two boundary loops (" << loop_a.size() << " and " << loop_b.size()
+      << " vertices) through the inside of the primitive";
+  throw TopologyError(msg.str());
+}
+
+// Cuts the chart mesh open along a vertex path whose ends lie on boundary loops: every path
+// vertex gets a second copy, which the faces on one side of the path take over.
+void cut_open(Chart& chart, const Topology& t, const std::vector<int>& path) {
+  const int n = static_cast<int>(path.size());
+  std::vector<std::pair<int, int>> retarget;  // (corner 3f + c, new vertex)
+  const int nv0 = chart.mesh.num_vertices();
+  for (int i = 0; i < n; ++i) {
+    const int v = path[i];
+    std::unordered_set<int> cut_heads;
+    if (i > 0) cut_heads.insert(path[i - 1]);
+    if (i + 1 < n) cut_heads.insert(path[i + 1]);
+    // Clockwise star; consecutive faces share the edge of star[k], so crossing a cut edge
+    // switches side. Around an interior vertex the two cut edges close the cycle again.
+    const std::vector<int> star = outgoing(t, v);
+    const int copy = nv0 + i;
+    chart.vertex_source.push_back(chart.vertex_source[v]);
+    chart.cut_copies.emplace_back(v, copy);
+    int side = 0;
+    for (int h : star) {
+      if (side == 1) retarget.emplace_back(h, copy);  // h = 3f + c is v's corner in face f
+      if (cut_heads.count(he_head(t, h))) side ^= 1;
+    }
+  }
+  chart.mesh.positions.conservativeResize(nv0 + n, 3);
+  for (int i = 0; i < n; ++i) chart.mesh.positions.row(nv0 + i) = chart.mesh.positions.row(path[i]);
+  for (const auto& [corner, vertex] : retarget) chart.mesh.triangles(corner / 3, corner % 3) = vertex;
+}
+
+// Boundary loops of a chart mesh: (loop vertices), longest (3D) first.
+std::vector<std::vector<int>> loops_by_length(const TriMesh& m, const Topology& t) {
+  std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  std::stable_sort(loops.begin(), loops.end(), [&](const auto& a, const auto& b) {
+    return loop_length(m, a) > loop_length(m, b);
+  });
+  return loops;
+}
+
+// The closest pair (p on loop a, q on loop b) of vertex images.
+std::pair<int, int> closest_pair(const UVs& uv, const std::vector<int>& a, const std::vector<int>& b) {
+  std::pair<int, int> best{a.front(), b.front()};
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int p : a)
+    for (int q : b) {
+      const double d = (uv.row(p) - uv.row(q)).squaredNorm();
+      if (d < best_d) {
+        best_d = d;
+        best = {p, q};
+      }
+    }
+  return best;
+}
+
+// Cuts a cylinder or body open until one boundary loop remains (Sections 3.1.1 and 3.1.2):
+// map with the longest loop on the unit circle and the others free, cut along the pre-image
+// of the shortest segment from the outer loop to the nearest inner one, repeat.
+void cut_to_disk(Chart& chart, const ChartOptions& options) {
+  for (;;) {
+    const Topology t = build_topology(chart.mesh);
+    const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
+    if (loops.size() <= 1) return;
+    ChartOptions plain;  // the cut is found on the plain barycentric map
+    plain.weights = options.weights;
+    const UVs uv = solve(chart.mesh, t, pin_on_circle(chart.mesh, loops[0]), plain);
+    std::pair<int, int> best{-1, -1};
+    size_t nearest = 1;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (size_t l = 1; l < loops.size(); ++l) {
+      const auto pq = closest_pair(uv, loops[0], loops[l]);
+      const double d = (uv.row(pq.first) - uv.row(pq.second)).norm();
+      if (d < best_d) {
+        best_d = d;
+        best = pq;
+        nearest = l;
+      }
+    }
+    std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
+    for (const auto& loop : loops)
+      for (int v : loop) on_boundary[v] = 1;
+    const std::vector<int> path = cut_path(chart.mesh, t, uv, loops[0], loops[nearest], best.first, best.second,
+                                           on_boundary, chart.notes);
+    std::vector<int> cut;
+    for (int v : path) cut.push_back(chart.vertex_source[v]);
+    chart.cuts.push_back(std::move(cut));
+    cut_open(chart, t, path);
+  }
+}
+
+// Moves the image of vertex c to the centre of the unit disk by the disk automorphism
+// z -> (z - a) / (1 - conj(a) z), which keeps the boundary on the circle; kept only if the
+// map stays injective.
+void center_on(UVs& uv, const Triangles& tris, const std::vector<int>& loop, int c) {
+  const std::complex<double> a(uv(c, 0), uv(c, 1));
+  if (std::abs(a) >= 0.95 || std::abs(a) < 1e-9) return;
+  UVs moved = uv;
+  for (Eigen::Index v = 0; v < uv.rows(); ++v) {
+    const std::complex<double> z(uv(v, 0), uv(v, 1));
+    const std::complex<double> w = (z - a) / (1.0 - std::conj(a) * z);
+    moved(v, 0) = w.real();
+    moved(v, 1) = w.imag();
+  }
+  if (check_injective(tris, moved, loop).injective()) uv = std::move(moved);
+}
+
+// The multilayered virtual boundary (the paper's reference [26]): rings of virtual vertices
+// and triangles outside a boundary chain. The outermost ring is pinned on the convex domain
+// and the real boundary moves freely inside it, so a triangle with all three corners on the
+// boundary (an ear of a zigzag contour) keeps its shape instead of being flattened onto a
+// circle arc or a straight side. The extended map is still a Tutte embedding with a convex
+// boundary, so the real triangles stay injective.
+constexpr int kVirtualLayers = 2;
+
+struct Extension {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<std::array<int, 3>> triangles;
+  int real_vertices = 0;
+
+  explicit Extension(const TriMesh& m) : real_vertices(m.num_vertices()) {
+    for (int v = 0; v < m.num_vertices(); ++v) points.push_back(point(m, v));
+    for (int f = 0; f < m.num_faces(); ++f) triangles.push_back({m.triangles(f, 0), m.triangles(f, 1), m.triangles(f, 2)});
+  }
+
+  TriMesh mesh() const {
+    TriMesh out;
+    out.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
+    for (size_t v = 0; v < points.size(); ++v) out.positions.row(v) = points[v].transpose();
+    out.triangles.resize(static_cast<Eigen::Index>(triangles.size()), 3);
+    for (size_t f = 0; f < triangles.size(); ++f)
+      for (int c = 0; c < 3; ++c) out.triangles(f, c) = triangles[f][c];
+    return out;
+  }
+
+  // Adds kVirtualLayers rings outside chain (consecutive boundary vertices in loop order,
+  // closed or open) and returns the chains of every layer, the real chain first.
+  std::vector<std::vector<int>> add_layers(const TriMesh& m, const Topology& t, const std::vector<int>& loop,
+                                           const std::vector<int>& chain, bool closed) {
+    std::unordered_map<int, size_t> position;
+    for (size_t i = 0; i < loop.size(); ++i) position[loop[i]] = i;
+    std::vector<Eigen::Vector3d> offset;
+    for (int u : chain) {
+      const size_t i = position.at(u);
+      const Eigen::Vector3d prev = point(m, loop[(i + loop.size() - 1) % loop.size()]);
+      const Eigen::Vector3d next = point(m, loop[(i + 1) % loop.size()]);
+      const Eigen::Vector3d x = point(m, u);
+      Eigen::Vector3d normal = Eigen::Vector3d::Zero(), inner = Eigen::Vector3d::Zero();
+      int count = 0;
+      for (int h : outgoing(t, u)) {
+        const int f = he_face(h);
+        normal += (point(m, m.triangles(f, 1)) - point(m, m.triangles(f, 0)))
+                      .cross(point(m, m.triangles(f, 2)) - point(m, m.triangles(f, 0)));
+        inner += point(m, he_head(t, h));
+        ++count;
+      }
+      Eigen::Vector3d out = (next - prev).cross(normal);
+      if (out.norm() < 1e-300) out = x - inner / std::max(count, 1);
+      if (out.dot(x - inner / std::max(count, 1)) < 0 && count > 2) out = -out;
+      const double length = 0.5 * ((x - prev).norm() + (x - next).norm());
+      offset.push_back(out.normalized() * length);
+    }
+    std::vector<std::vector<int>> layers{chain};
+    for (int layer = 0; layer < kVirtualLayers; ++layer) {
+      const std::vector<int>& cur = layers.back();
+      std::vector<int> next_chain;
+      for (size_t i = 0; i < cur.size(); ++i) {
+        points.push_back(points[cur[i]] + offset[i]);
+        next_chain.push_back(static_cast<int>(points.size()) - 1);
+      }
+      const size_t edges = closed ? cur.size() : cur.size() - 1;
+      for (size_t i = 0; i < edges; ++i) {
+        const size_t j = (i + 1) % cur.size();
+        triangles.push_back({cur[j], cur[i], next_chain[i]});
+        triangles.push_back({cur[j], next_chain[i], next_chain[j]});
+      }
+      layers.push_back(std::move(next_chain));
+    }
+    return layers;
+  }
+};
+
+// Chord-length parameters in [0, 1] along an open chain.
+std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& chain) {
+  std::vector<double> s(chain.size(), 0.0);
+  for (size_t i = 1; i < chain.size(); ++i) s[i] = s[i - 1] + (pts[chain[i]] - pts[chain[i - 1]]).norm();
+  for (double& x : s) x = s.back() > 0 ? x / s.back() : 0;
+  return s;
+}
+
+// Disk chart: the virtual ring pinned on the unit circle, or on the unit square with corners at
+// its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
+UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
+             const ChartOptions& options, int center) {
+  Extension ext(chart.mesh);
+  const std::vector<int> outer = ext.add_layers(chart.mesh, t, loop, loop, true).back();
+  const TriMesh m = ext.mesh();
+  const Topology mt = build_topology(m);
+  Pinned pinned;
+  if (domain == DiskDomain::Circle) {
+    pinned = pin_on_circle(m, outer);
+  } else {
+    pinned = Pinned{std::vector<int>(m.num_vertices(), -1), UVs(0, 2)};
+    std::vector<int> closed_outer = outer;
+    closed_outer.push_back(outer.front());
+    const std::vector<double> s = chain_parameters(ext.points, closed_outer);
+    const Eigen::Vector2d corners[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    for (size_t i = 0; i < outer.size(); ++i) {
+      const double u = 4 * s[i];
+      const int side = std::min(3, static_cast<int>(u));
+      pinned.pin(outer[i], corners[side] + (u - side) * (corners[(side + 1) % 4] - corners[side]));
+    }
+  }
+  UVs uv = solve(m, mt, pinned, options, chart.mesh.num_faces());
+  if (center >= 0 && domain == DiskDomain::Circle) center_on(uv, m.triangles, outer, center);
+  return uv.topRows(ext.real_vertices);
+}
+
+// Cylinder chart on [0, width] x [0, 1]: beta_1 along the bottom, beta_2 along the top (each
+// behind its virtual rings), the two copies of the cut on the vertical sides at equal heights.
+UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, const std::vector<size_t>& corner_at,
+                 double width, const ChartOptions& options) {
+  auto segment = [&](size_t from, size_t to) {
+    std::vector<int> out;
+    for (size_t i = corner_at[from];; i = (i + 1) % loop.size()) {
+      out.push_back(loop[i]);
+      if (i == corner_at[to]) break;
+    }
+    return out;
+  };
+  const std::vector<int> bottom = segment(0, 1), right = segment(1, 2), top = segment(2, 3), left = segment(3, 0);
+  Extension ext(chart.mesh);
+  const auto bottom_layers = ext.add_layers(chart.mesh, t, loop, bottom, false);
+  const auto top_layers = ext.add_layers(chart.mesh, t, loop, top, false);
+  const TriMesh m = ext.mesh();
+  const Topology mt = build_topology(m);
+  Pinned pinned{std::vector<int>(m.num_vertices(), -1), UVs(0, 2)};
+  const std::vector<double> sb = chain_parameters(ext.points, bottom_layers.back());
+  const std::vector<double> st = chain_parameters(ext.points, top_layers.back());
+  for (size_t i = 0; i < sb.size(); ++i) pinned.pin(bottom_layers.back()[i], {width * sb[i], 0.0});
+  for (size_t i = 0; i < st.size(); ++i) pinned.pin(top_layers.back()[i], {width * (1 - st[i]), 1.0});
+  // Heights on the cut: chord length along the real cut between margins that the virtual
+  // columns take, the same for both copies (keyed by the vertex they copy).
+  const std::vector<double> lambda = chain_parameters(ext.points, right);
+  double cut_length = 0, ring = 0;
+  for (size_t i = 1; i < right.size(); ++i) cut_length += (ext.points[right[i]] - ext.points[right[i - 1]]).norm();
+  for (const auto* layers : {&bottom_layers, &top_layers})
+    for (size_t l = 1; l < layers->size(); ++l)
+      ring += (ext.points[(*layers)[l].front()] - ext.points[(*layers)[l - 1].front()]).norm() +
+              (ext.points[(*layers)[l].back()] - ext.points[(*layers)[l - 1].back()]).norm();
+  ring /= 4 * kVirtualLayers;  // mean virtual step
+  const double step = ring / (cut_length + 2 * kVirtualLayers * ring);
+  std::unordered_map<int, double> height;  // by source vertex
+  for (size_t i = 0; i < right.size(); ++i)
+    height[chart.vertex_source[right[i]]] = kVirtualLayers * step + (1 - 2 * kVirtualLayers * step) * lambda[i];
+  for (int v : right) pinned.pin(v, {width, height.at(chart.vertex_source[v])});
+  for (int v : left) pinned.pin(v, {0.0, height.at(chart.vertex_source[v])});
+  // The virtual columns under and over the corners.
+  for (int l = 1; l < kVirtualLayers; ++l) {
+    const double below = (kVirtualLayers - l) * step, above = 1 - below;
+    pinned.pin(bottom_layers[l].front(), {0.0, below});
+    pinned.pin(bottom_layers[l].back(), {width, below});
+    pinned.pin(top_layers[l].front(), {width, above});
+    pinned.pin(top_layers[l].back(), {0.0, above});
+  }
+  return solve(m, mt, pinned, options, chart.mesh.num_faces()).topRows(ext.real_vertices);
+}
+
+}  // namespace
+
+const char* to_string(DiskDomain domain) { return domain == DiskDomain::Circle ? "circle" : "square"; }
+
+const char* to_string(CylinderDomain domain) {
+  switch (domain) {
+    case CylinderDomain::Square: return "square";
+    case CylinderDomain::Rectangle: return "rectangle";
+    case CylinderDomain::Annulus: return "annulus";
+  }
+  return "unknown";
+}
+
+Chart parameterize_primitive(const Segmentation& seg, const Topology& topology, int prim,
+                             const ChartOptions& options) {
+  if (prim < 0 || prim >= static_cast<int>(seg.primitives.size()))
+    throw InvalidInputError("parameterize_primitive: no primitive " + std::to_string(prim));
+  Chart chart;
+  chart.primitive = prim;
+  chart.type = seg.primitives[prim].type;
+  extract_primitive(seg, topology, prim, chart);
+  Topology t = build_topology(chart.mesh);
+  std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
+  const int k = static_cast<int>(loops.size());
+  const int genus = (2 - euler_characteristic(t) - k) / 2;
+  if (k == 0 || genus != 0) {
+    std::ostringstream msg;
+    msg << "primitive " << prim << " is not a disk with holes (genus " << genus << ", " << k
+        << " boundary loops): it cannot be parameterized";
+    throw TopologyError(msg.str());
+  }
+  std::vector<int> boundary;
+  if (k == 1) {
+    boundary = loops[0];
+    chart.domain = to_string(options.disk);
+    int center = -1;
+    if (options.center_critical_point) {
+      // The extremum of f inside the cone: the vertex farthest in f from its boundary.
+      double boundary_f = 0;
+      for (int v : boundary) boundary_f += seg.field[chart.vertex_source[v]];
+      boundary_f /= boundary.size();
+      std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
+      for (int v : boundary) on_boundary[v] = 1;
+      double best = -1;
+      for (int v = 0; v < chart.mesh.num_vertices(); ++v) {
+        const double d = std::abs(seg.field[chart.vertex_source[v]] - boundary_f);
+        if (!on_boundary[v] && d > best) {
+          best = d;
+          center = v;
+        }
+      }
+    }
+    chart.uv = map_disk(chart, t, boundary, options.disk, options, center);
+  } else if (k == 2 && options.cylinder == CylinderDomain::Annulus) {
+    chart.domain = "annulus";
+    boundary = loops[0];
+    // The paper's Omega': the outer loop's virtual ring on the unit circle, the inner loop and
+    // its virtual rings free inside.
+    Extension ext(chart.mesh);
+    const std::vector<int> outer = ext.add_layers(chart.mesh, t, loops[0], loops[0], true).back();
+    ext.add_layers(chart.mesh, t, loops[1], loops[1], true);
+    const TriMesh m = ext.mesh();
+    chart.uv = solve(m, build_topology(m), pin_on_circle(m, outer), options, chart.mesh.num_faces())
+                   .topRows(ext.real_vertices);
+  } else if (k == 2) {
+    const double circumference = 0.5 * (loop_length(chart.mesh, loops[0]) + loop_length(chart.mesh, loops[1]));
+    cut_to_disk(chart, options);
+    t = build_topology(chart.mesh);
+    boundary = mesh_boundary_loops(t).front();
+    const std::vector<int>& cut = chart.cuts.front();
+    const int p_src = cut.front(), q_src = cut.back();
+    double cut_length = 0;
+    for (size_t i = 1; i < cut.size(); ++i)
+      cut_length += (point(seg.mesh, cut[i]) - point(seg.mesh, cut[i - 1])).norm();
+    std::vector<size_t> corners;
+    for (size_t i = 0; i < boundary.size(); ++i) {
+      const int src = chart.vertex_source[boundary[i]];
+      if (src == p_src || src == q_src) corners.push_back(i);
+    }
+    if (corners.size() != 4) throw TopologyError("cylinder cut: expected 4 corners, found " + std::to_string(corners.size()));
+    // Start at the copy of p whose next corner is the other copy of p: that side is beta_1.
+    size_t first = 0;
+    for (size_t i = 0; i < 4; ++i) {
+      const int a = chart.vertex_source[boundary[corners[i]]], b = chart.vertex_source[boundary[corners[(i + 1) % 4]]];
+      if (a == p_src && b == p_src) first = i;
+    }
+    std::vector<size_t> corner_at;
+    for (size_t i = 0; i < 4; ++i) corner_at.push_back(corners[(first + i) % 4]);
+    const double width = options.cylinder == CylinderDomain::Rectangle && cut_length > 0 ? circumference / cut_length : 1.0;
+    chart.domain = to_string(options.cylinder);
+    chart.uv = map_cylinder(chart, t, boundary, corner_at, width, options);
+  } else {
+    cut_to_disk(chart, options);
+    t = build_topology(chart.mesh);
+    boundary = mesh_boundary_loops(t).front();
+    chart.domain = to_string(options.disk);
+    chart.uv = map_disk(chart, t, boundary, options.disk, options, -1);
+  }
+  chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
+  chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
+  return chart;
+}
+
+namespace {
+
+// Charts of the given primitives, computed on both cores.
+std::vector<Chart> chart_all(const Segmentation& seg, const Topology& topology, const std::vector<int>& prims,
+                             const ChartOptions& options) {
+  std::vector<Chart> charts(prims.size());
+  std::vector<std::string> errors(prims.size());
+  std::atomic<size_t> next{0};
+  auto work = [&]() {
+    for (size_t i; (i = next++) < prims.size();) {
+      try {
+        charts[i] = parameterize_primitive(seg, topology, prims[i], options);
+      } catch (const std::exception& e) {
+        errors[i] = e.what();
+      }
+    }
+  };
+  std::thread helper(work);
+  work();
+  helper.join();
+  for (size_t i = 0; i < prims.size(); ++i)
+    if (!errors[i].empty()) throw TopologyError("chart of primitive " + std::to_string(prims[i]) + ": " + errors[i]);
+  return charts;
+}
+
+// f at the centre of a chart's high-stretch part: the area-weighted mean of f over its
+// triangles whose normalized stretch exceeds the threshold (paper, Section 3.3).
+double split_value(const Segmentation& seg, const Chart& chart, double threshold) {
+  const double norm = chart.distortion.area_3d > 0 ? std::sqrt(chart.distortion.area_uv / chart.distortion.area_3d) : 1.0;
+  double sum = 0, weight = 0, all_sum = 0, all_weight = 0;
+  for (int f = 0; f < chart.mesh.num_faces(); ++f) {
+    const int a = chart.mesh.triangles(f, 0), b = chart.mesh.triangles(f, 1), c = chart.mesh.triangles(f, 2);
+    const TriangleStretch st = triangle_stretch(point(chart.mesh, a), point(chart.mesh, b), point(chart.mesh, c),
+                                                chart.uv.row(a).transpose(), chart.uv.row(b).transpose(),
+                                                chart.uv.row(c).transpose());
+    const double area = 0.5 * (point(chart.mesh, b) - point(chart.mesh, a)).cross(point(chart.mesh, c) - point(chart.mesh, a)).norm();
+    const double fv = (seg.field[chart.vertex_source[a]] + seg.field[chart.vertex_source[b]] + seg.field[chart.vertex_source[c]]) / 3;
+    all_sum += area * fv;
+    all_weight += area;
+    if (st.l2 * norm > threshold) {
+      sum += area * fv;
+      weight += area;
+    }
+  }
+  return weight > 0 ? sum / weight : all_sum / std::max(all_weight, 1e-300);
+}
+
+}  // namespace
+
+Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
+  Atlas atlas;
+  auto t0 = Clock::now();
+  const Topology topology = build_topology(seg.mesh);
+  std::vector<int> all(seg.primitives.size());
+  std::iota(all.begin(), all.end(), 0);
+  atlas.charts = chart_all(seg, topology, all, options.chart);
+
+  if (options.stretch_threshold > 0) {
+    std::unordered_set<int> refused;
+    for (int splits = 0; splits < options.max_splits;) {
+      int worst = -1;
+      for (size_t i = 0; i < atlas.charts.size(); ++i) {
+        const Chart& c = atlas.charts[i];
+        if (c.distortion.l2_normalized > options.stretch_threshold && !refused.count(c.primitive) &&
+            (worst < 0 || c.distortion.l2_normalized > atlas.charts[worst].distortion.l2_normalized))
+          worst = static_cast<int>(i);
+      }
+      if (worst < 0) break;
+      const Chart& c = atlas.charts[worst];
+      const double value = split_value(seg, c, options.stretch_threshold);
+      std::vector<int> pieces;
+      try {
+        pieces = split_primitive(seg, c.primitive, value);
+      } catch (const InvalidInputError&) {
+        refused.insert(c.primitive);
+        std::ostringstream note;
+        note << "chart of primitive " << c.primitive << " has normalized L2 stretch "
+             << c.distortion.l2_normalized << " but no contour of f splits it cleanly";
+        atlas.notes.push_back(note.str());
+        continue;
+      }
+      ++splits;
+      std::ostringstream note;
+      note << "split primitive " << c.primitive << " (" << to_string(c.type) << ", normalized L2 stretch "
+           << c.distortion.l2_normalized << " > " << options.stretch_threshold << ") along f = " << value
+           << " into " << pieces.size() << " primitives";
+      atlas.notes.push_back(note.str());
+      std::vector<Chart> fresh = chart_all(seg, topology, pieces, options.chart);
+      atlas.charts[worst] = std::move(fresh[0]);
+      for (size_t i = 1; i < fresh.size(); ++i) atlas.charts.push_back(std::move(fresh[i]));
+      // Ids of other primitives do not move in split_primitive, but their types may not
+      // change either; refresh the type of every chart from the segmentation.
+      for (auto& chart : atlas.charts) chart.type = seg.primitives[chart.primitive].type;
+    }
+  }
+  atlas.param_ms = ms_since(t0);
+
+  t0 = Clock::now();
+  std::vector<UVs> chart_uvs;
+  std::vector<double> areas;
+  for (const Chart& c : atlas.charts) {
+    chart_uvs.push_back(c.uv);
+    areas.push_back(c.distortion.area_3d);
+  }
+  atlas.placements = pack_charts(chart_uvs, areas, options.pack);
+  atlas.corner_uv = UVs::Zero(3 * seg.mesh.num_faces(), 2);
+  for (size_t i = 0; i < atlas.charts.size(); ++i) {
+    const Chart& c = atlas.charts[i];
+    for (int lf = 0; lf < c.mesh.num_faces(); ++lf)
+      for (int k = 0; k < 3; ++k)
+        atlas.corner_uv.row(3 * c.face_source[lf] + k) =
+            atlas.placements[i].apply(c.uv.row(c.mesh.triangles(lf, k)).transpose()).transpose();
+  }
+  for (int h = 0; h < 3 * seg.mesh.num_faces(); ++h) {
+    const int o = topology.twin[h];
+    if (o < h) continue;  // boundary (o < 0) or seen from the other side
+    // Corner h is the tail of h in its face; he_next(o) is the same vertex in the other face.
+    if (atlas.corner_uv.row(h) != atlas.corner_uv.row(he_next(o)) ||
+        atlas.corner_uv.row(he_next(h)) != atlas.corner_uv.row(o)) {
+      const int u = topology.tail[h], v = he_head(topology, h);
+      atlas.seam_edges.emplace_back(std::min(u, v), std::max(u, v));
+    }
+  }
+  std::sort(atlas.seam_edges.begin(), atlas.seam_edges.end());
+  atlas.total = measure_distortion(seg.mesh, atlas.corner_uv, true);
+  atlas.pack_ms = ms_since(t0);
+  return atlas;
+}
+
+}  // namespace paragraph::param

@@ -1,0 +1,200 @@
+#include "paragraph/report/obj.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "paragraph/errors.h"
+
+namespace paragraph::report {
+namespace {
+
+std::string format_g17(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+void check_corner_uv(const Segmentation& seg, const param::Atlas& atlas) {
+  if (atlas.corner_uv.rows() != 3 * static_cast<Eigen::Index>(seg.mesh.num_faces()))
+    throw InvalidInputError("OBJ export: the atlas has " + std::to_string(atlas.corner_uv.rows()) +
+                            " corner UVs for " + std::to_string(seg.mesh.num_faces()) +
+                            " triangles (3 per triangle expected)");
+  for (Eigen::Index r = 0; r < atlas.corner_uv.rows(); ++r)
+    if (!std::isfinite(atlas.corner_uv(r, 0)) || !std::isfinite(atlas.corner_uv(r, 1)))
+      throw InvalidInputError("OBJ export: the UV of corner " + std::to_string(r % 3) + " of triangle " +
+                              std::to_string(r / 3) + " is not finite");
+}
+
+// Shared `vt` lines: equal (bitwise) UVs get one index.
+class UvTable {
+ public:
+  int index(double u, double v) {
+    std::pair<uint64_t, uint64_t> key;
+    const double nu = u == 0 ? 0.0 : u, nv = v == 0 ? 0.0 : v;  // -0 and +0 are one vt
+    std::memcpy(&key.first, &nu, sizeof nu);
+    std::memcpy(&key.second, &nv, sizeof nv);
+    const auto [it, inserted] = ids_.emplace(key, static_cast<int>(ids_.size()));
+    if (inserted) text_ += "vt " + format_g17(nu) + ' ' + format_g17(nv) + '\n';
+    return it->second;
+  }
+  const std::string& text() const { return text_; }
+  int size() const { return static_cast<int>(ids_.size()); }
+
+ private:
+  std::map<std::pair<uint64_t, uint64_t>, int> ids_;
+  std::string text_;
+};
+
+std::string vertex_lines(const TriMesh& mesh) {
+  std::string s;
+  s.reserve(static_cast<size_t>(mesh.num_vertices()) * 60);
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    s += "v " + format_g17(mesh.positions(v, 0)) + ' ' + format_g17(mesh.positions(v, 1)) + ' ' +
+         format_g17(mesh.positions(v, 2)) + '\n';
+  return s;
+}
+
+// Chart of every face of the segmented mesh (-1: in no chart).
+std::vector<int> chart_of_face(const Segmentation& seg, const param::Atlas& atlas) {
+  std::vector<int> chart(static_cast<size_t>(seg.mesh.num_faces()), -1);
+  for (size_t c = 0; c < atlas.charts.size(); ++c)
+    for (const int f : atlas.charts[c].face_source)
+      if (f >= 0 && f < seg.mesh.num_faces()) chart[static_cast<size_t>(f)] = static_cast<int>(c);
+  return chart;
+}
+
+// The outline of a polygon from its triangles (all oriented alike): directed edges whose reverse
+// is not among them, chained. Empty if they do not form one simple cycle.
+std::vector<int> polygon_outline(const TriMesh& mesh, const std::vector<int>& faces) {
+  std::map<std::pair<int, int>, int> count;
+  for (const int f : faces)
+    for (int k = 0; k < 3; ++k) ++count[{mesh.triangles(f, k), mesh.triangles(f, (k + 1) % 3)}];
+  std::unordered_map<int, int> next;
+  for (const auto& [e, n] : count) {
+    if (count.count({e.second, e.first})) continue;
+    if (n != 1 || next.count(e.first)) return {};
+    next[e.first] = e.second;
+  }
+  if (next.size() < 3) return {};
+  std::vector<int> loop;
+  int v = faces.empty() ? -1 : mesh.triangles(faces[0], 0);
+  if (!next.count(v)) v = next.begin()->first;
+  const int start = v;
+  do {
+    loop.push_back(v);
+    const auto it = next.find(v);
+    if (it == next.end() || loop.size() > next.size()) return {};
+    v = it->second;
+  } while (v != start);
+  if (loop.size() != next.size()) return {};
+  return loop;
+}
+
+}  // namespace
+
+std::string uv_obj_polygons(const Segmentation& seg, const TriMesh& input, const param::Atlas& atlas,
+                            UvObjStats* stats) {
+  check_corner_uv(seg, atlas);
+  const TriMesh& mesh = seg.mesh;
+  if (static_cast<int>(seg.source_face.size()) != mesh.num_faces())
+    throw InvalidInputError("OBJ export: the segmentation has no source face per triangle");
+  const std::vector<int> chart = chart_of_face(seg, atlas);
+
+  int num_polygons = 0;
+  std::vector<int> polygon(static_cast<size_t>(mesh.num_faces()));
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const int src = seg.source_face[static_cast<size_t>(f)];
+    if (src < 0 || src >= input.num_faces())
+      throw InvalidInputError("OBJ export: triangle " + std::to_string(f) + " has no input face");
+    polygon[static_cast<size_t>(f)] = input.polygon_of(src);
+    num_polygons = std::max(num_polygons, polygon[static_cast<size_t>(f)] + 1);
+  }
+  std::vector<std::vector<int>> faces_of(static_cast<size_t>(num_polygons));
+  for (int f = 0; f < mesh.num_faces(); ++f) faces_of[static_cast<size_t>(polygon[static_cast<size_t>(f)])].push_back(f);
+
+  UvTable uvs;
+  UvObjStats st;
+  std::string face_text;
+  for (int p = 0; p < num_polygons; ++p) {
+    const std::vector<int>& faces = faces_of[static_cast<size_t>(p)];
+    if (faces.empty()) continue;
+    // One chart, and one UV per corner vertex.
+    const int c0 = chart[static_cast<size_t>(faces[0])];
+    std::unordered_map<int, Eigen::Index> uv_row;  // vertex -> corner row
+    for (const int f : faces) {
+      const int c = chart[static_cast<size_t>(f)];
+      if (c != c0)
+        throw InvalidInputError("OBJ export: input face " + std::to_string(p) + " lies in two charts (" +
+                                std::to_string(c0) + " and " + std::to_string(c) +
+                                "); its corners would need two UVs (use --boundary edges, or write triangles)");
+      for (int k = 0; k < 3; ++k) {
+        const int v = mesh.triangles(f, k);
+        const Eigen::Index row = 3 * static_cast<Eigen::Index>(f) + k;
+        const auto [it, inserted] = uv_row.emplace(v, row);
+        if (!inserted && (atlas.corner_uv.row(it->second) - atlas.corner_uv.row(row)).cwiseAbs().maxCoeff() > 1e-12)
+          throw InvalidInputError("OBJ export: input face " + std::to_string(p) + " has two UVs at vertex " +
+                                  std::to_string(v) + " (a seam of chart " + std::to_string(c0) +
+                                  " runs through the polygon)");
+      }
+    }
+    std::vector<int> outline = faces.size() == 1
+                                   ? std::vector<int>{mesh.triangles(faces[0], 0), mesh.triangles(faces[0], 1),
+                                                      mesh.triangles(faces[0], 2)}
+                                   : polygon_outline(mesh, faces);
+    auto write_face = [&](const std::vector<int>& corners) {
+      face_text += 'f';
+      for (const int v : corners) {
+        const Eigen::Index row = uv_row.at(v);
+        const int t = uvs.index(atlas.corner_uv(row, 0), atlas.corner_uv(row, 1));
+        face_text += ' ' + std::to_string(v + 1) + '/' + std::to_string(t + 1);
+      }
+      face_text += '\n';
+      ++st.faces;
+    };
+    if (!outline.empty() && outline.size() == faces.size() + 2) {
+      write_face(outline);
+    } else {
+      // A polygon with an interior vertex or a pinched outline: its triangles instead.
+      ++st.polygons_written_as_triangles;
+      for (const int f : faces) write_face({mesh.triangles(f, 0), mesh.triangles(f, 1), mesh.triangles(f, 2)});
+    }
+  }
+  st.vertices = mesh.num_vertices();
+  st.uvs = uvs.size();
+  if (stats) *stats = st;
+  return "# paragraph unwrap: " + std::to_string(st.faces) + " faces, " + std::to_string(atlas.charts.size()) +
+         " charts, one vt per face corner\n" + vertex_lines(mesh) + uvs.text() + face_text;
+}
+
+std::string uv_obj_triangles(const Segmentation& seg, const param::Atlas& atlas, UvObjStats* stats) {
+  check_corner_uv(seg, atlas);
+  const TriMesh& mesh = seg.mesh;
+  UvTable uvs;
+  std::string face_text;
+  face_text.reserve(static_cast<size_t>(mesh.num_faces()) * 32);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    face_text += 'f';
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Index row = 3 * static_cast<Eigen::Index>(f) + k;
+      const int t = uvs.index(atlas.corner_uv(row, 0), atlas.corner_uv(row, 1));
+      face_text += ' ' + std::to_string(mesh.triangles(f, k) + 1) + '/' + std::to_string(t + 1);
+    }
+    face_text += '\n';
+  }
+  if (stats) {
+    stats->vertices = mesh.num_vertices();
+    stats->uvs = uvs.size();
+    stats->faces = mesh.num_faces();
+    stats->polygons_written_as_triangles = 0;
+  }
+  return "# paragraph unwrap: " + std::to_string(mesh.num_faces()) + " triangles, " +
+         std::to_string(atlas.charts.size()) + " charts, one vt per face corner\n" + vertex_lines(mesh) +
+         uvs.text() + face_text;
+}
+
+}  // namespace paragraph::report

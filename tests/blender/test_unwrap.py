@@ -1,0 +1,222 @@
+"""uv.paragraph_unwrap in headless Blender: a UV map per loop inside the unit square, seams equal
+to the atlas's seam edges, no flipped triangles in the read-back UVs, Object and Edit Mode, and a
+failing run that leaves the mesh as it was."""
+
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+import paragraph
+
+
+def activate(obj):
+    for other in bpy.context.scene.objects:
+        if other is not obj:
+            other.select_set(False)
+    obj.select_set(True)
+    bpy.context.view_layer.objects.active = obj
+    return obj
+
+
+def upright_torus():
+    bpy.ops.mesh.primitive_torus_add(major_segments=48, minor_segments=16, major_radius=1.0,
+                                     minor_radius=0.35, rotation=(math.pi / 2, 0.0, 0.0))
+    return bpy.context.active_object
+
+
+def subdivided_cube():
+    bpy.ops.mesh.primitive_cube_add(size=2.0)
+    obj = bpy.context.active_object
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="SELECT")
+    bpy.ops.mesh.subdivide(number_cuts=6)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return obj
+
+
+def uv_sphere():
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
+    return bpy.context.active_object
+
+
+def non_manifold_object():
+    mesh = bpy.data.meshes.new("bad")
+    mesh.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1)], [],
+                     [(0, 1, 2), (1, 0, 3), (0, 1, 4)])
+    mesh.update()
+    obj = bpy.data.objects.new("bad", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    mesh.uv_layers.new(name="UVMap")
+    layer = mesh.uv_layers["UVMap"]
+    layer.data.foreach_set("uv", np.linspace(0, 1, 2 * len(mesh.loops), dtype=np.float32))
+    mesh.edges[0].use_seam = True
+    return activate(obj)
+
+
+def loop_uvs(mesh, name):
+    layer = mesh.uv_layers[name]
+    uv = np.empty(2 * len(layer.data), dtype=np.float32)
+    layer.data.foreach_get("uv", uv)
+    return uv.reshape(-1, 2)
+
+
+def seams(mesh):
+    s = np.empty(len(mesh.edges), dtype=bool)
+    mesh.edges.foreach_get("use_seam", s)
+    return s
+
+
+def mesh_state(obj):
+    """Vertices, loops, edges, every UV map and the seams, as bytes."""
+    mesh = obj.data
+    co = np.empty(3 * len(mesh.vertices), dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    loops = np.empty(len(mesh.loops), dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", loops)
+    layers = [(layer.name, loop_uvs(mesh, layer.name).tobytes()) for layer in mesh.uv_layers]
+    active = mesh.uv_layers.active.name if mesh.uv_layers.active else None
+    groups = [g.name for g in obj.vertex_groups]
+    return (co.tobytes(), loops.tobytes(), seams(mesh).tobytes(), layers, active, groups,
+            sorted(a.name for a in mesh.attributes), obj.mode)
+
+
+def triangles_and_corners(obj):
+    """World positions, loop triangles and their loops, as the operator reads them."""
+    mesh = obj.data
+    n = len(mesh.vertices)
+    co = np.empty(3 * n)
+    mesh.vertices.foreach_get("co", co)
+    m = np.array(obj.matrix_world)
+    pos = co.reshape(n, 3) @ m[:3, :3].T + m[:3, 3]
+    mesh.calc_loop_triangles()
+    k = len(mesh.loop_triangles)
+    tris = np.empty(3 * k, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", tris)
+    loops = np.empty(3 * k, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("loops", loops)
+    return pos, tris.reshape(k, 3), loops
+
+
+def check_unwrapped(obj, name="ParaGraph", expect_charts=None):
+    mesh = obj.data
+    assert name in mesh.uv_layers
+    assert mesh.uv_layers.active.name == name
+    uv = loop_uvs(mesh, name)
+    assert len(uv) == len(mesh.loops)
+    assert np.all(np.isfinite(uv)) and uv.min() >= 0.0 and uv.max() <= 1.0
+    pos, tris, loops = triangles_and_corners(obj)
+    corner_uv = uv[loops].astype(np.float64)
+    measured = paragraph.measure_distortion(pos, tris, corner_uv)
+    assert measured["flipped"] == 0 and measured["degenerate"] == 0
+    # The seams marked are exactly the atlas's seam edges (same segmentation, recomputed).
+    ids = np.empty(len(tris), dtype=np.int32)
+    mesh.loop_triangles.foreach_get("polygon_index", ids)
+    result = paragraph.unwrap(pos, tris, ids, axis=(0.0, 0.0, 1.0))
+    edges = np.empty(2 * len(mesh.edges), dtype=np.int32)
+    mesh.edges.foreach_get("vertices", edges)
+    marked = {tuple(sorted(e)) for e in edges.reshape(-1, 2)[seams(mesh)].tolist()}
+    expected = set(map(tuple, result.seam_edges.tolist()))
+    assert len(marked) > 0
+    assert marked == expected
+    if expect_charts is not None:
+        assert len(result.charts) == expect_charts
+    return result
+
+
+def test_registered(addon):
+    assert hasattr(bpy.types, "UV_OT_paragraph_unwrap")
+    assert bpy.ops.uv.paragraph_unwrap.get_rna_type().name == "Para-Graph Unwrap"
+    entries = [f.__name__ for f in bpy.types.VIEW3D_MT_uv_map._dyn_ui_initialize()]
+    assert "_uv_menu_entry" in entries
+
+
+def test_torus(scene):
+    obj = upright_torus()
+    assert bpy.ops.uv.paragraph_unwrap() == {"FINISHED"}
+    result = check_unwrapped(obj)
+    assert result.segmentation.cycles == 1
+
+
+@pytest.mark.parametrize("make", [subdivided_cube, uv_sphere])
+def test_quad_meshes(scene, make):
+    obj = make()
+    assert any(p.loop_total == 4 for p in obj.data.polygons)
+    assert bpy.ops.uv.paragraph_unwrap() == {"FINISHED"}
+    check_unwrapped(obj)
+
+
+def test_edit_mode_and_existing_seams(scene):
+    obj = upright_torus()
+    obj.data.uv_layers.new(name="UVMap")
+    obj.data.edges[0].use_seam = True
+    bpy.ops.object.mode_set(mode="EDIT")
+    assert bpy.ops.uv.paragraph_unwrap(uv_name="Atlas") == {"FINISHED"}
+    assert obj.mode == "EDIT"
+    bpy.ops.object.mode_set(mode="OBJECT")
+    assert "UVMap" in obj.data.uv_layers and "Atlas" in obj.data.uv_layers
+    assert obj.data.edges[0].use_seam  # kept: clear_seams is off
+    # With clear_seams the marked seams are exactly ours.
+    assert bpy.ops.uv.paragraph_unwrap(uv_name="Atlas", clear_seams=True) == {"FINISHED"}
+    check_unwrapped(obj, name="Atlas")
+
+
+def test_write_groups(scene):
+    obj = upright_torus()
+    assert bpy.ops.uv.paragraph_unwrap(write_groups=True) == {"FINISHED"}
+    names = [g.name for g in obj.vertex_groups]
+    assert names and all(n.startswith("PG_") for n in names)
+    assert "paragraph_primitive" in obj.data.attributes
+
+
+def test_failure_leaves_mesh_untouched(scene, addon):
+    obj = non_manifold_object()
+    before = mesh_state(obj)
+    with pytest.raises(RuntimeError, match="non-manifold"):
+        bpy.ops.uv.paragraph_unwrap(clear_seams=True, write_groups=True)
+    assert mesh_state(obj) == before
+    # The return value, seen through execute (bpy.ops turns the ERROR report into an exception).
+    reports = []
+
+    class Operator:
+        pass
+
+    op = Operator()
+    for name, prop in addon.props.unwrap_operator_properties().items():
+        setattr(op, name, prop.keywords.get("default", ""))
+    op.uv_name, op.clear_seams, op.write_groups = "ParaGraph", True, True
+    op.report = lambda kind, message: reports.append((kind, message))
+    assert addon.operators_uv.UV_OT_paragraph_unwrap.execute(op, bpy.context) == {"CANCELLED"}
+    assert reports and reports[0][0] == {"ERROR"} and "manifold" in reports[0][1]
+    assert mesh_state(obj) == before
+
+
+def test_bad_uv_name_changes_nothing(scene):
+    obj = upright_torus()
+    before = mesh_state(obj)
+    with pytest.raises(RuntimeError, match="no UV map name"):
+        bpy.ops.uv.paragraph_unwrap(uv_name="")
+    assert mesh_state(obj) == before
+
+
+def test_panel_and_uv_menu_draw(scene, addon):
+    from test_addon import RecordingLayout  # the stand-in for UILayout
+
+    upright_torus()
+    log, menu_log = [], []
+
+    class Panel:
+        layout = RecordingLayout(log)
+
+    addon.ui.VIEW3D_PT_paragraph_unwrap.draw(Panel(), bpy.context)
+    assert ("operator", "uv.paragraph_unwrap") in log
+    drawn = {entry[1] for entry in log if entry[0] == "prop"}
+    assert drawn == set(addon.props.unwrap_properties())
+
+    class Menu:
+        layout = RecordingLayout(menu_log)
+
+    addon.ui._uv_menu_entry(Menu(), bpy.context)
+    assert ("operator", "uv.paragraph_unwrap") in menu_log
+    assert bpy.types.VIEW3D_MT_uv_map in addon.ui.UV_MENUS

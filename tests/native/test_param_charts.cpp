@@ -1,0 +1,224 @@
+// Chart parameterization: injectivity of every chart, seamless cylinder cuts, stretch bounds a
+// wrong map would break, the paper's Table 2 observation (cutting lowers stretch), and a
+// packed atlas without overlap on real meshes.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <string>
+
+#include "paragraph/mesh/io.h"
+#include "paragraph/mesh/shapes.h"
+#include "paragraph/mesh/topology.h"
+#include "paragraph/param/charts.h"
+#include "paragraph/segment/segmentation.h"
+
+using namespace paragraph;
+using namespace paragraph::param;
+
+namespace {
+
+TriMesh load(const std::string& name) { return read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/" + name); }
+
+SegmentOptions height_z(int levels) {
+  SegmentOptions o;
+  o.field.axis = Eigen::Vector3d(0, 0, 1);
+  o.levels = levels;
+  return o;
+}
+
+void expect_atlas_valid(const Segmentation& seg, const Atlas& atlas, const std::string& what) {
+  ASSERT_EQ(atlas.corner_uv.rows(), 3 * seg.mesh.num_faces()) << what;
+  EXPECT_EQ(atlas.total.flipped, 0) << what;
+  EXPECT_EQ(atlas.total.degenerate, 0) << what;
+  for (const Chart& c : atlas.charts) {
+    EXPECT_TRUE(c.injectivity.injective()) << what << ": chart of primitive " << c.primitive << " (" << c.domain
+                                           << ") flipped " << c.injectivity.flipped << " degenerate "
+                                           << c.injectivity.degenerate << " simple " << c.injectivity.boundary_simple;
+  }
+  EXPECT_GE(atlas.corner_uv.minCoeff(), 0.0) << what;
+  EXPECT_LE(atlas.corner_uv.maxCoeff(), 1.0) << what;
+  std::vector<std::vector<int>> chart_faces;
+  for (const Chart& c : atlas.charts) chart_faces.push_back(c.face_source);
+  EXPECT_FALSE(atlas_overlaps(atlas.corner_uv, chart_faces)) << what;
+  // Every face belongs to exactly one chart.
+  std::vector<int> covered(seg.mesh.num_faces(), 0);
+  for (const Chart& c : atlas.charts)
+    for (int f : c.face_source) ++covered[f];
+  for (int f = 0; f < seg.mesh.num_faces(); ++f) ASSERT_EQ(covered[f], 1) << what << " face " << f;
+  // A polygon's triangles agree on the uv of each vertex they share.
+  if (seg.mesh.polygon_ids.size()) {
+    std::map<std::pair<int, int>, Eigen::Vector2d> uv_of;
+    for (int f = 0; f < seg.mesh.num_faces(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const auto key = std::make_pair(seg.mesh.polygon_ids[f], seg.mesh.triangles(f, k));
+        const Eigen::Vector2d uv = atlas.corner_uv.row(3 * f + k).transpose();
+        auto [it, inserted] = uv_of.emplace(key, uv);
+        if (!inserted) ASSERT_EQ(it->second, uv) << what << ": polygon " << key.first << " split in uv";
+      }
+  }
+}
+
+}  // namespace
+
+TEST(Charts, FlatDiskIsNearlyIsometric) {
+  Segmentation seg = segment_mesh(disk(12, 48), height_z(4));
+  ASSERT_EQ(seg.primitives.size(), 1u);
+  const Chart chart = parameterize_primitive(seg, build_topology(seg.mesh), 0);
+  EXPECT_TRUE(chart.injectivity.injective());
+  EXPECT_EQ(chart.domain, "circle");
+  EXPECT_LT(chart.distortion.l2_normalized, 1.05);
+  EXPECT_GE(chart.distortion.l2_normalized, 1.0 - 1e-9);
+}
+
+TEST(Charts, TorusChartsAndSeamlessCylinderCuts) {
+  Segmentation seg = segment_mesh(torus(1.0, 0.4, 48, 24), height_z(16));
+  const Topology topology = build_topology(seg.mesh);
+  int cylinders = 0;
+  for (const auto& prim : seg.primitives) {
+    const Chart chart = parameterize_primitive(seg, topology, prim.id);
+    EXPECT_TRUE(chart.injectivity.injective()) << "primitive " << prim.id;
+    if (prim.type != PrimitiveType::Cylinder) continue;
+    ++cylinders;
+    EXPECT_EQ(chart.domain, "square");
+    ASSERT_EQ(chart.cuts.size(), 1u);
+    // Both copies of every cut vertex: one at s = 0, one at s = 1, at the same height.
+    ASSERT_EQ(chart.cut_copies.size(), chart.cuts.front().size());
+    for (const auto& [a, b] : chart.cut_copies) {
+      EXPECT_NEAR(chart.uv(a, 1), chart.uv(b, 1), 1e-12);
+      EXPECT_NEAR(std::abs(chart.uv(a, 0) - chart.uv(b, 0)), 1.0, 1e-12);
+    }
+  }
+  EXPECT_EQ(cylinders, 2);
+}
+
+TEST(Charts, CuttingLowersStretchOnACylinder) {
+  // Table 2 of the paper: the cut map onto the square beats the map with a free inner loop.
+  Segmentation seg = segment_mesh(open_cylinder(16, 32), height_z(4));
+  ASSERT_EQ(seg.primitives.size(), 1u);
+  const Topology topology = build_topology(seg.mesh);
+  ChartOptions annulus;
+  annulus.cylinder = CylinderDomain::Annulus;
+  ChartOptions rectangle;
+  rectangle.cylinder = CylinderDomain::Rectangle;
+  const Chart uncut = parameterize_primitive(seg, topology, 0, annulus);
+  const Chart square = parameterize_primitive(seg, topology, 0);
+  const Chart rect = parameterize_primitive(seg, topology, 0, rectangle);
+  EXPECT_TRUE(square.injectivity.injective());
+  EXPECT_TRUE(rect.injectivity.injective());
+  EXPECT_LT(square.distortion.l2_normalized, uncut.distortion.l2_normalized);
+  EXPECT_LE(rect.distortion.l2_normalized, square.distortion.l2_normalized + 1e-9);
+  // The unrolled tube of circumference 2*pi and length 2 is developable: the rectangle is
+  // close to isometric (the virtual rings along both loops cost a few percent).
+  EXPECT_LT(rect.distortion.l2_normalized, 1.10);
+}
+
+TEST(Charts, CuttingLowersStretchOnABody) {
+  Segmentation seg = segment_mesh(torus(1.0, 0.4, 48, 24), height_z(16));
+  const Topology topology = build_topology(seg.mesh);
+  for (const auto& prim : seg.primitives) {
+    if (prim.type != PrimitiveType::Body) continue;
+    // The body mapped with its longest loop on the circle and the other loops free.
+    TriMesh body;
+    std::map<int, int> local;
+    body.triangles.resize(static_cast<Eigen::Index>(prim.faces.size()), 3);
+    for (size_t i = 0; i < prim.faces.size(); ++i)
+      for (int k = 0; k < 3; ++k) {
+        const int v = seg.mesh.triangles(prim.faces[i], k);
+        auto it = local.emplace(v, static_cast<int>(local.size())).first;
+        body.triangles(i, k) = it->second;
+      }
+    body.positions.resize(static_cast<Eigen::Index>(local.size()), 3);
+    for (const auto& [v, l] : local) body.positions.row(l) = seg.mesh.positions.row(v);
+    const Topology bt = build_topology(body);
+    auto loops = mesh_boundary_loops(bt);
+    ASSERT_EQ(loops.size(), 3u);
+    std::sort(loops.begin(), loops.end(), [](const auto& a, const auto& b) { return a.size() > b.size(); });
+    std::vector<int> fixed(body.num_vertices(), -1);
+    UVs pinned(static_cast<Eigen::Index>(loops[0].size()), 2);
+    for (size_t i = 0; i < loops[0].size(); ++i) {
+      const double a = 2 * M_PI * i / loops[0].size();
+      pinned.row(i) << std::cos(a), std::sin(a);
+      fixed[loops[0][i]] = static_cast<int>(i);
+    }
+    const UVs uncut = solve_barycentric(barycentric_weights(body, bt, WeightKind::ShapePreserving), fixed, pinned);
+    const DistortionReport before = measure_distortion(body, uncut, false);
+    const Chart chart = parameterize_primitive(seg, topology, prim.id);
+    EXPECT_TRUE(chart.injectivity.injective());
+    EXPECT_EQ(chart.cuts.size(), 2u);
+    EXPECT_LT(chart.distortion.l2_normalized, before.l2_normalized) << "body " << prim.id;
+  }
+}
+
+TEST(Charts, SquareDisksStayInjective) {
+  Segmentation seg = segment_mesh(uv_sphere(16, 24), height_z(6));
+  ChartOptions square;
+  square.disk = DiskDomain::Square;
+  const Topology topology = build_topology(seg.mesh);
+  for (const auto& prim : seg.primitives) {
+    const Chart chart = parameterize_primitive(seg, topology, prim.id, square);
+    EXPECT_EQ(chart.domain, "square");
+    EXPECT_TRUE(chart.injectivity.injective()) << "primitive " << prim.id;
+  }
+}
+
+TEST(Charts, EveryWeightKindIsInjective) {
+  Segmentation seg = segment_mesh(load("eight.off"), SegmentOptions{});
+  for (WeightKind kind : {WeightKind::Uniform, WeightKind::ShapePreserving, WeightKind::MeanValue}) {
+    AtlasOptions o;
+    o.chart.weights = kind;
+    const Atlas atlas = build_atlas(seg, o);
+    expect_atlas_valid(seg, atlas, std::string("eight.off ") + to_string(kind));
+  }
+}
+
+TEST(Charts, StretchReductionKeepsInjectivityAndHelps) {
+  Segmentation seg = segment_mesh(load("torus.off"), SegmentOptions{});
+  AtlasOptions plain, reduced;
+  reduced.chart.reduce_stretch = true;
+  const Atlas a = build_atlas(seg, plain);
+  const Atlas b = build_atlas(seg, reduced);
+  expect_atlas_valid(seg, b, "torus reduced");
+  for (size_t i = 0; i < a.charts.size(); ++i)
+    EXPECT_LE(b.charts[i].distortion.l2, a.charts[i].distortion.l2 * (1 + 1e-9)) << "chart " << i;
+}
+
+TEST(Charts, AdaptiveSplitsLowerStretch) {
+  Segmentation seg = segment_mesh(load("fertility.off"), SegmentOptions{});
+  Segmentation adaptive_seg = seg;
+  const Atlas plain = build_atlas(seg);
+  AtlasOptions o;
+  o.stretch_threshold = 1.15;
+  const Atlas adaptive = build_atlas(adaptive_seg, o);
+  expect_atlas_valid(adaptive_seg, adaptive, "fertility adaptive");
+  EXPECT_TRUE(check_segmentation(adaptive_seg).empty());
+  EXPECT_GE(adaptive.charts.size(), plain.charts.size());
+  EXPECT_EQ(adaptive.charts.size(), adaptive_seg.primitives.size());
+  EXPECT_FALSE(adaptive.notes.empty());
+}
+
+class RealMeshAtlas : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RealMeshAtlas, InjectiveChartsPackedWithoutOverlap) {
+  for (BoundaryMode mode : {BoundaryMode::AlongEdges, BoundaryMode::Exact}) {
+    SegmentOptions so;
+    so.boundary = mode;
+    Segmentation seg = segment_mesh(load(GetParam()), so);
+    const Atlas atlas = build_atlas(seg);
+    expect_atlas_valid(seg, atlas, std::string(GetParam()) + (mode == BoundaryMode::Exact ? " exact" : " edges"));
+    EXPECT_EQ(atlas.charts.size(), seg.primitives.size());
+    bool cut = atlas.charts.size() > 1;
+    for (const Chart& c : atlas.charts) cut |= !c.cuts.empty();
+    EXPECT_EQ(atlas.seam_edges.empty(), !cut);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(SharedMeshes, RealMeshAtlas,
+                         ::testing::Values("eight.off", "torus.off", "fertility.off", "3holes.off", "bob_tri.obj",
+                                           "spot.obj", "horse_quad.obj", "eight.open.off", "eight.hole.off",
+                                           "hemisphere.off", "halftunnel.off", "kitten.nf20k.off", "suzanne.obj"),
+                         [](const ::testing::TestParamInfo<const char*>& info) {
+                           std::string name = info.param;
+                           for (char& c : name)
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           return name;
+                         });
