@@ -132,6 +132,12 @@ def unwrap_properties():
             ),
             default="SQUARE",
         ),
+        "relax": BoolProperty(
+            name="Relax",
+            description="Let chart boundaries move to lower the stretch (stays injective); off "
+                        "keeps the exact circle / square domains",
+            default=True,
+        ),
         "reduce_stretch": BoolProperty(
             name="Reduce Stretch",
             description="Reweight every chart by its stretch (slower; stays injective)",

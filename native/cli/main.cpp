@@ -433,6 +433,8 @@ void unwrap_usage(std::ostream& os) {
         "  --disk D           circle (default) | square: domain of cones and bodies\n"
         "  --cylinder C       square (default) | rectangle | annulus\n"
         "  --reduce-stretch   reweight the barycentric maps to lower the stretch\n"
+        "  --fixed-boundary   keep the paper's fixed domains (circle, square); by default each\n"
+        "                     chart is then relaxed with a free boundary, staying injective\n"
         "  --stretch-threshold X\n"
         "                     split charts whose normalized L2 stretch exceeds X (>= 1; default 0:\n"
         "                     no adaptive splits)\n"
@@ -475,6 +477,7 @@ paragraph::param::AtlasOptions parse_atlas_options(const ParsedArgs& a) {
     else throw UsageError("--cylinder expects square, rectangle or annulus, got '" + *v + "'");
   }
   o.chart.reduce_stretch = a.has("--reduce-stretch");
+  o.chart.relax = !a.has("--fixed-boundary");
   if (auto v = a.get("--stretch-threshold")) {
     o.stretch_threshold = parse_double("--stretch-threshold", *v, 0.0, 1e9);
     if (o.stretch_threshold > 0 && o.stretch_threshold < 1)
@@ -569,7 +572,7 @@ int run_unwrap(const std::vector<std::string>& args) {
                                   concat(kSegmentValued, {"--out", "--svg", "--png", "--weights", "--disk",
                                                           "--cylinder", "--stretch-threshold", "--max-splits",
                                                           "--margin"}),
-                                  {"--reduce-stretch", "--quiet", "--help"});
+                                  {"--reduce-stretch", "--fixed-boundary", "--quiet", "--help"});
   if (a.has("--help")) {
     unwrap_usage(std::cout);
     return 0;

@@ -222,3 +222,31 @@ INSTANTIATE_TEST_SUITE_P(SharedMeshes, RealMeshAtlas,
                              if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
                            return name;
                          });
+
+TEST(Charts, RelaxationLowersStretchAndKeepsCylindersSeamless) {
+  Segmentation seg = segment_mesh(torus(1.0, 0.4, 48, 24), height_z(16));
+  const Topology topology = build_topology(seg.mesh);
+  ChartOptions relaxed;
+  relaxed.relax = true;
+  for (const auto& prim : seg.primitives) {
+    const Chart fixed = parameterize_primitive(seg, topology, prim.id);
+    const Chart free = parameterize_primitive(seg, topology, prim.id, relaxed);
+    EXPECT_TRUE(free.injectivity.injective()) << "primitive " << prim.id;
+    EXPECT_LE(free.distortion.l2_normalized, fixed.distortion.l2_normalized + 1e-9) << "primitive " << prim.id;
+    if (prim.type != PrimitiveType::Cylinder) continue;
+    // The two copies of the cut still differ by one and the same translation (its sign says
+    // which side of the cut the copy took).
+    ASSERT_FALSE(free.cut_copies.empty());
+    const Eigen::Vector2d shift = (free.uv.row(free.cut_copies[0].second) - free.uv.row(free.cut_copies[0].first)).transpose();
+    EXPECT_GT(shift.norm(), 0.0);
+    for (const auto& [a, b] : free.cut_copies) {
+      const Eigen::Vector2d d = (free.uv.row(b) - free.uv.row(a)).transpose();
+      EXPECT_LT(std::min((d - shift).norm(), (d + shift).norm()), 1e-9 * shift.norm());
+    }
+  }
+  AtlasOptions o;
+  o.chart.relax = true;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "relaxed torus");
+  EXPECT_LT(atlas.total.l2_normalized, build_atlas(seg).total.l2_normalized);
+}

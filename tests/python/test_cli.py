@@ -429,7 +429,7 @@ def test_unwrap_exact_mode_writes_segmented_triangles(tmp_path):
 
 
 def test_unwrap_chart_options_reach_the_report(tmp_path):
-    proc, paths = unwrap(tmp_path, "torus.off", "--weights", "mean-value", "--disk", "square", "--margin", "0.02")
+    proc, paths = unwrap(tmp_path, "torus.off", "--weights", "mean-value", "--disk", "square", "--margin", "0.02", "--fixed-boundary")
     rep = json.loads(paths["json"].read_text())
     assert rep["atlas_options"]["weights"] == "mean-value"
     assert rep["atlas_options"]["disk"] == "square"

@@ -186,7 +186,7 @@ def test_flat_disk_is_nearly_isometric():
     assert result.total["l2_normalized"] < 1.1
     assert result.seam_edges.shape == (0, 2)  # one chart, no cut: nothing to mark
     boundary = result.charts[0]
-    assert boundary["domain"] == "circle" and boundary["cuts"] == []
+    assert boundary["domain"] in ("circle", "circle+relaxed") and boundary["cuts"] == []
 
 
 def test_sphere():
@@ -213,12 +213,22 @@ def test_options_on_torus(weights, cylinder):
     result = paragraph.unwrap(pos, tris, ids, axis="z", weights=weights, cylinder=cylinder)
     assert_valid_atlas(result, pos, tris, ids)
     domains = {c["domain"] for c in result.charts if c["type"] == "cylinder"}
-    assert domains <= {cylinder}
+    assert domains <= {cylinder, cylinder + "+relaxed"}
+
+
+def test_relaxation_lowers_stretch_and_stays_valid():
+    pos, quads = torus_quads(nu=48, nv=24)
+    tris, ids = triangulate_quads(quads)
+    fixed = paragraph.unwrap(pos, tris, ids, axis="z", relax=False)
+    relaxed = paragraph.unwrap(pos, tris, ids, axis="z")
+    assert_valid_atlas(relaxed, pos, tris, ids)
+    assert relaxed.total["l2_normalized"] < fixed.total["l2_normalized"]
+    assert all(c["domain"] in ("circle", "square") for c in fixed.charts)
 
 
 def test_square_disk_domain():
     pos, tris = uv_sphere()
-    result = paragraph.unwrap(pos, tris, axis="z", disk="square")
+    result = paragraph.unwrap(pos, tris, axis="z", disk="square", relax=False)
     assert_valid_atlas(result, pos, tris)
     assert {c["domain"] for c in result.charts if c["type"] == "cone"} == {"square"}
 

@@ -356,6 +356,7 @@ def unwrap(
     disk: str = "circle",
     cylinder: str = "square",
     reduce_stretch: bool = False,
+    relax: bool = True,
     stretch_threshold: float = 0.0,
     margin: float = 0.005,
 ) -> Unwrap:
@@ -375,6 +376,9 @@ def unwrap(
         disk: domain of cones and bodies, one of DISK_DOMAINS.
         cylinder: domain of cylinders, one of CYLINDER_DOMAINS ('annulus' needs no cut).
         reduce_stretch: reweight each chart by its per-vertex stretch (keeps injectivity).
+        relax: after the fixed-boundary map, let the boundary move and minimize the symmetric
+            Dirichlet energy without ever flipping a triangle or overlapping the boundary
+            (far lower stretch); False keeps the paper's circle / square domains.
         stretch_threshold: split charts whose normalized L2 stretch exceeds it along an
             iso-contour of f and re-parameterize (paper, Section 3.3); 0 = never.
         margin: gap between packed charts and to the border, in [0, 0.25).
@@ -390,13 +394,15 @@ def unwrap(
     cylinder = _choice("cylinder", cylinder, CYLINDER_DOMAINS)
     if not isinstance(reduce_stretch, (bool, np.bool_)):
         raise _option_error("reduce_stretch", reduce_stretch, "True or False")
+    if not isinstance(relax, (bool, np.bool_)):
+        raise _option_error("relax", relax, "True or False")
     stretch_threshold = _float_option("stretch_threshold", stretch_threshold, 0.0)
     margin = _float_option("margin", margin, 0.0, 0.25)
     seg = segment(positions, triangles, polygon_ids, field=field, axis=axis, center=center,
                   sources=sources, base_points=base_points, custom_field=custom_field,
                   levels=levels, boundary=boundary, max_refinement_depth=max_refinement_depth)
     result = _core.build_atlas(seg, weights=weights, disk=disk, cylinder=cylinder,
-                               reduce_stretch=bool(reduce_stretch),
+                               reduce_stretch=bool(reduce_stretch), relax=bool(relax),
                                stretch_threshold=stretch_threshold, margin=margin)
     return Unwrap(corner_uv=result["corner_uv"], seam_edges=result["seam_edges"],
                   charts=result["charts"], total=result["total"], segmentation=seg,

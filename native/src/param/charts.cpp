@@ -593,6 +593,19 @@ Chart parameterize_primitive(const Segmentation& seg, const Topology& topology, 
     chart.domain = to_string(options.disk);
     chart.uv = map_disk(chart, t, boundary, options.disk, options, -1);
   }
+  if (options.relax && chart.domain != "annulus") {
+    std::vector<PeriodicPair> periodic;
+    if (k == 2)
+      for (const auto& [original, copy] : chart.cut_copies)
+        periodic.push_back({original, copy, (chart.uv.row(copy) - chart.uv.row(original)).transpose()});
+    RelaxResult relaxed = relax_chart(chart.mesh, chart.uv, boundary, periodic, options.relax_options);
+    if (!relaxed.kept_initial) {
+      chart.uv = std::move(relaxed.uv);
+      chart.domain += "+relaxed";
+    } else {
+      chart.notes.push_back("relaxation would overlap the chart's boundary; the fixed-boundary map is kept");
+    }
+  }
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
   chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
   return chart;
@@ -697,12 +710,13 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
 
   t0 = Clock::now();
   std::vector<UVs> chart_uvs;
-  std::vector<double> areas;
+  std::vector<double> areas, uv_areas;
   for (const Chart& c : atlas.charts) {
     chart_uvs.push_back(c.uv);
     areas.push_back(c.distortion.area_3d);
+    uv_areas.push_back(c.distortion.area_uv);
   }
-  atlas.placements = pack_charts(chart_uvs, areas, options.pack);
+  atlas.placements = pack_charts(chart_uvs, areas, options.pack, uv_areas);
   atlas.corner_uv = UVs::Zero(3 * seg.mesh.num_faces(), 2);
   for (size_t i = 0; i < atlas.charts.size(); ++i) {
     const Chart& c = atlas.charts[i];

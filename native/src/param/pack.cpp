@@ -1,8 +1,8 @@
 // Packing of charts into the unit square.
 //
-// 1. Each chart's uv area is estimated by the area of the convex hull of its points (cheap, needs
-//    no triangles, and exact for the convex disk and square domains the chart maps produce);
-//    the chart is scaled by sqrt(area_3d / hull area). Charts whose ratio is undefined (no
+// 1. Each chart is scaled by sqrt(area_3d / uv area), with the uv area of its triangles when the
+//    caller gives it, else the area of the convex hull of its points (exact for the convex disk
+//    and square domains, too large for relaxed, non-convex charts). Charts whose ratio is undefined (no
 //    points, collinear points, zero 3D area) get the reference scale sqrt(sum area_3d / sum hull
 //    area) of the others, or 1.
 // 2. With options.rotate, the chart is rotated to the minimum-area bounding rectangle of its
@@ -155,8 +155,10 @@ double pack_best(std::vector<Rect>& r, const std::vector<int>& order, double g) 
 }  // namespace
 
 std::vector<ChartPlacement> pack_charts(const std::vector<UVs>& charts, const std::vector<double>& area_3d,
-                                        const PackOptions& options) {
+                                        const PackOptions& options, const std::vector<double>& area_uv) {
   const size_t n = charts.size();
+  if (!area_uv.empty() && area_uv.size() != n)
+    throw InvalidInputError("pack_charts: " + std::to_string(area_uv.size()) + " uv areas for " + std::to_string(n) + " charts");
   if (area_3d.size() != n)
     throw InvalidInputError("pack_charts: " + std::to_string(area_3d.size()) + " areas for " + std::to_string(n) + " charts");
   const double m = options.margin;
@@ -175,7 +177,7 @@ std::vector<ChartPlacement> pack_charts(const std::vector<UVs>& charts, const st
   double sum3 = 0, sum_uv = 0;
   for (size_t i = 0; i < n; ++i) {
     hulls[i] = convex_hull(charts[i]);
-    hull_area[i] = polygon_area(hulls[i]);
+    hull_area[i] = area_uv.empty() ? polygon_area(hulls[i]) : area_uv[i];
     if (hull_area[i] > 0 && area_3d[i] > 0) {
       scale[i] = std::sqrt(area_3d[i] / hull_area[i]);
       sum3 += area_3d[i];

@@ -12,6 +12,7 @@
 #include "paragraph/param/barycentric.h"
 #include "paragraph/param/metrics.h"
 #include "paragraph/param/pack.h"
+#include "paragraph/param/relax.h"
 #include "paragraph/segment/segmentation.h"
 
 namespace paragraph::param {
@@ -32,6 +33,11 @@ struct ChartOptions {
   bool center_critical_point = true;  // cones: the extremum of f goes to the disk's centre
   bool reduce_stretch = false;        // iterative reweighting after the map (keeps injectivity)
   StretchReductionOptions reduction;
+  // Free-boundary relaxation after the fixed-boundary map (relax.h): far lower stretch, still
+  // injective; a cylinder's cut copies stay tied by a translation. The domain is then no
+  // longer the circle or square (the chart's domain gets the suffix "+relaxed").
+  bool relax = false;
+  RelaxOptions relax_options;
 };
 
 struct Chart {

@@ -23,10 +23,12 @@ struct ChartPlacement {
   Eigen::Vector2d apply(const Eigen::Vector2d& p) const { return scale * (rotation * p) + offset; }
 };
 
-// charts[i]: the uv points of chart i (any layout); area_3d[i]: its surface area. Placements put
-// the charts' bounding boxes apart by at least the margin, all inside [0,1]^2.
+// charts[i]: the uv points of chart i (any layout); area_3d[i]: its surface area; area_uv[i]:
+// the area of its uv triangles (optional; the convex hull of the points stands in for it).
+// Placements put the charts' bounding boxes apart by at least the margin, inside [0,1]^2.
 std::vector<ChartPlacement> pack_charts(const std::vector<UVs>& charts,
                                         const std::vector<double>& area_3d,
-                                        const PackOptions& options = {});
+                                        const PackOptions& options = {},
+                                        const std::vector<double>& area_uv = {});
 
 }  // namespace paragraph::param

@@ -1,0 +1,38 @@
+#pragma once
+// Free-boundary relaxation of an injective chart: minimizes the symmetric Dirichlet energy
+// sum_t A_t (|J_t|^2 + |J_t^-1|^2) (minimum at isometry) from the barycentric map, with a line
+// search that never lets a triangle reach zero area, so the chart stays locally injective;
+// the boundary is checked for self-overlap and the last overlap-free iterate is kept.
+#include <vector>
+
+#include "paragraph/mesh/mesh.h"
+#include "paragraph/param/metrics.h"
+
+namespace paragraph::param {
+
+struct RelaxOptions {
+  int max_iterations = 200;
+  double tolerance = 1e-6;    // stop when the relative energy decrease per step is below it
+  int check_every = 5;        // boundary-overlap check (exact) every this many iterations
+};
+
+// Vertices tied by a translation: uv[copy] = uv[original] + offset throughout (a cylinder's
+// cut copies, so that the strip still closes seamlessly).
+struct PeriodicPair {
+  int original = -1, copy = -1;
+  Eigen::Vector2d offset = Eigen::Vector2d::Zero();
+};
+
+struct RelaxResult {
+  UVs uv;
+  int iterations = 0;
+  double energy_before = 0, energy_after = 0;  // per unit area; 4 means isometric
+  bool kept_initial = false;                   // the relaxed map overlapped: initial map kept
+};
+
+// uv: an injective map of mesh (one row per vertex) whose boundary loop is `boundary`. The
+// result is scaled to the mesh's 3D size (isometric units).
+RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv, const std::vector<int>& boundary,
+                        const std::vector<PeriodicPair>& periodic = {}, const RelaxOptions& options = {});
+
+}  // namespace paragraph::param
