@@ -442,6 +442,20 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
   }
   UVs uv = solve(m, mt, pinned, options, chart.mesh.num_faces());
   if (center >= 0 && domain == DiskDomain::Circle) center_on(uv, m.triangles, outer, center);
+  if (options.relax) {
+    // Relax inside the virtual rings, the outermost ring fixed (relax.h, Scaffold): the real
+    // boundary moves, the map stays injective.
+    Scaffold scaffold;
+    scaffold.fixed.assign(m.num_vertices(), 0);
+    for (int v : outer) scaffold.fixed[v] = 1;
+    scaffold.face_weight.assign(m.num_faces(), 1e-3);
+    std::fill(scaffold.face_weight.begin(), scaffold.face_weight.begin() + chart.mesh.num_faces(), 1.0);
+    RelaxResult relaxed = relax_chart(m, uv, outer, {}, options.relax_options, scaffold);
+    if (!relaxed.kept_initial) {
+      uv = std::move(relaxed.uv);
+      chart.domain += "+relaxed";
+    }
+  }
   return uv.topRows(ext.real_vertices);
 }
 
@@ -492,7 +506,32 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
     pinned.pin(top_layers[l].front(), {width, above});
     pinned.pin(top_layers[l].back(), {0.0, above});
   }
-  return solve(m, mt, pinned, options, chart.mesh.num_faces()).topRows(ext.real_vertices);
+  UVs uv = solve(m, mt, pinned, options, chart.mesh.num_faces());
+  if (options.relax) {
+    // Relax inside the virtual rings: their outermost chains stay on the bottom and top lines,
+    // the two sides (cut copies and virtual columns) stay tied by the translation between
+    // them, so the strip keeps closing seamlessly and cannot overlap itself.
+    Scaffold scaffold;
+    scaffold.fixed.assign(m.num_vertices(), 0);
+    for (int v : bottom_layers.back()) scaffold.fixed[v] = 1;
+    for (int v : top_layers.back()) scaffold.fixed[v] = 1;
+    scaffold.face_weight.assign(m.num_faces(), 1e-3);
+    std::fill(scaffold.face_weight.begin(), scaffold.face_weight.begin() + chart.mesh.num_faces(), 1.0);
+    std::vector<PeriodicPair> periodic;
+    auto tie = [&](int a, int b) { periodic.push_back({a, b, (uv.row(b) - uv.row(a)).transpose()}); };
+    for (const auto& [original, copy] : chart.cut_copies) tie(original, copy);
+    for (int l = 1; l < kVirtualLayers; ++l) {
+      tie(bottom_layers[l].front(), bottom_layers[l].back());
+      tie(top_layers[l].back(), top_layers[l].front());
+    }
+    const std::vector<int> outline = mesh_boundary_loops(mt).front();
+    RelaxResult relaxed = relax_chart(m, uv, outline, periodic, options.relax_options, scaffold);
+    if (!relaxed.kept_initial) {
+      uv = std::move(relaxed.uv);
+      chart.domain += "+relaxed";
+    }
+  }
+  return uv.topRows(ext.real_vertices);
 }
 
 }  // namespace
@@ -592,19 +631,6 @@ Chart parameterize_primitive(const Segmentation& seg, const Topology& topology, 
     boundary = mesh_boundary_loops(t).front();
     chart.domain = to_string(options.disk);
     chart.uv = map_disk(chart, t, boundary, options.disk, options, -1);
-  }
-  if (options.relax && chart.domain != "annulus") {
-    std::vector<PeriodicPair> periodic;
-    if (k == 2)
-      for (const auto& [original, copy] : chart.cut_copies)
-        periodic.push_back({original, copy, (chart.uv.row(copy) - chart.uv.row(original)).transpose()});
-    RelaxResult relaxed = relax_chart(chart.mesh, chart.uv, boundary, periodic, options.relax_options);
-    if (!relaxed.kept_initial) {
-      chart.uv = std::move(relaxed.uv);
-      chart.domain += "+relaxed";
-    } else {
-      chart.notes.push_back("relaxation would overlap the chart's boundary; the fixed-boundary map is kept");
-    }
   }
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
   chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);

@@ -1,10 +1,11 @@
 #include "paragraph/param/relax.h"
 
 #include <cmath>
-#include <deque>
 #include <limits>
 
 #include <Eigen/Dense>
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
 
 #include "paragraph/errors.h"
 
@@ -19,24 +20,16 @@ struct Triangle {
 
 // The optimization variables: one uv per original vertex; periodic copies follow.
 struct Variables {
-  std::vector<int> slot;  // vertex -> variable
+  std::vector<int> slot;  // vertex -> variable, -1 for a fixed vertex (at shift)
   std::vector<Eigen::Vector2d> shift;
   int count = 0;
 };
 
-double triangle_energy(const Triangle& t, const Eigen::Matrix2d& ds, Eigen::Matrix2d* grad_ds) {
+double triangle_energy(const Triangle& t, const Eigen::Matrix2d& ds) {
   const Eigen::Matrix2d j = ds * t.inverse_rest;
   const double d = j.determinant();
   if (!(d > 0)) return std::numeric_limits<double>::infinity();
-  const double frob = j.squaredNorm();
-  const double e = t.area * frob * (1 + 1 / (d * d));
-  if (grad_ds) {
-    Eigen::Matrix2d cof;
-    cof << j(1, 1), -j(1, 0), -j(0, 1), j(0, 0);
-    const Eigen::Matrix2d gj = 2 * t.area * ((1 + 1 / (d * d)) * j - (frob / (d * d * d)) * cof);
-    *grad_ds = gj * t.inverse_rest.transpose();
-  }
-  return e;
+  return t.area * j.squaredNorm() * (1 + 1 / (d * d));
 }
 
 Eigen::Matrix2d edge_matrix(const UVs& uv, const Triangle& t) {
@@ -50,30 +43,18 @@ UVs expand(const Eigen::VectorXd& x, const Variables& vars) {
   UVs uv(static_cast<Eigen::Index>(vars.slot.size()), 2);
   for (size_t v = 0; v < vars.slot.size(); ++v) {
     const int s = vars.slot[v];
-    uv.row(v) = (Eigen::Vector2d(x[2 * s], x[2 * s + 1]) + vars.shift[v]).transpose();
+    uv.row(v) = (s < 0 ? vars.shift[v] : Eigen::Vector2d(x[2 * s], x[2 * s + 1]) + vars.shift[v]).transpose();
   }
   return uv;
 }
 
-double energy(const std::vector<Triangle>& tris, const Eigen::VectorXd& x, const Variables& vars,
-              Eigen::VectorXd* grad) {
+double energy(const std::vector<Triangle>& tris, const Eigen::VectorXd& x, const Variables& vars) {
   const UVs uv = expand(x, vars);
   double e = 0;
-  if (grad) grad->setZero(x.size());
   for (const Triangle& t : tris) {
-    Eigen::Matrix2d g;
-    const double et = triangle_energy(t, edge_matrix(uv, t), grad ? &g : nullptr);
+    const double et = triangle_energy(t, edge_matrix(uv, t));
     if (!std::isfinite(et)) return et;
     e += et;
-    if (grad) {
-      const Eigen::Vector2d g1 = g.col(0), g2 = g.col(1), g0 = -(g1 + g2);
-      const Eigen::Vector2d gs[3] = {g0, g1, g2};
-      for (int k = 0; k < 3; ++k) {
-        const int s = vars.slot[t.v[k]];
-        (*grad)[2 * s] += gs[k].x();
-        (*grad)[2 * s + 1] += gs[k].y();
-      }
-    }
   }
   return e;
 }
@@ -107,10 +88,118 @@ double max_step(const std::vector<Triangle>& tris, const Eigen::VectorXd& x, con
   return 0.8 * step;
 }
 
+// One local/global step of Scalable Locally Injective Mappings (Rabinovich, Poranne, Panozzo,
+// Sorkine-Hornung 2017) for the symmetric Dirichlet energy: per triangle, the closest rotation
+// R and weights W from the singular values of J; globally, the least-squares uv minimizing
+// sum_t A_t |W_t (J_t - R_t)|^2. The sparsity pattern never changes, so it is assembled and
+// analysed once; each step only refills the values and refactors.
+class SlimSystem {
+ public:
+  SlimSystem(const std::vector<Triangle>& tris, const Variables& vars, int n) : tris_(tris), vars_(vars), n_(n) {
+    std::vector<Eigen::Triplet<double>> entries;
+    for (const Triangle& t : tris)
+      for (int r = 0; r < 6; ++r)
+        for (int c = 0; c < 6; ++c) {
+          const int i = index(t, r), j = index(t, c);
+          if (i >= 0 && j >= 0) entries.emplace_back(i, j, 1.0);
+        }
+    for (int k = 0; k < n; ++k) entries.emplace_back(k, k, 1.0);
+    a_.resize(n, n);
+    a_.setFromTriplets(entries.begin(), entries.end());
+    a_.makeCompressed();
+    slot_.reserve(tris.size() * 36);
+    for (const Triangle& t : tris)
+      for (int r = 0; r < 6; ++r)
+        for (int c = 0; c < 6; ++c) {
+          const int i = index(t, r), j = index(t, c);
+          slot_.push_back(i >= 0 && j >= 0 ? static_cast<int>(&a_.coeffRef(i, j) - a_.valuePtr()) : -1);
+        }
+    for (int k = 0; k < n; ++k) diagonal_.push_back(static_cast<int>(&a_.coeffRef(k, k) - a_.valuePtr()));
+    solver_.analyzePattern(a_);
+  }
+
+  // The global step's minimizer from the current point x (x itself if the solve fails).
+  Eigen::VectorXd target(const Eigen::VectorXd& x) {
+    const UVs uv = expand(x, vars_);
+    std::fill(a_.valuePtr(), a_.valuePtr() + a_.nonZeros(), 0.0);
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n_);
+    Eigen::Matrix<double, 3, 2> corner_gradient;
+    corner_gradient << -1, -1, 1, 0, 0, 1;
+    size_t cursor = 0;
+    for (const Triangle& t : tris_) {
+      const int* slots = &slot_[cursor];
+      cursor += 36;
+      if (!(t.area > 0)) continue;
+      const Eigen::Matrix2d j = edge_matrix(uv, t) * t.inverse_rest;
+      Eigen::JacobiSVD<Eigen::Matrix2d> svd(j, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix2d u = svd.matrixU();
+      const Eigen::Matrix2d v = svd.matrixV();
+      Eigen::Vector2d sigma = svd.singularValues();
+      if (u.determinant() * v.determinant() < 0) {  // closest rotation, not a reflection
+        u.col(1) *= -1;
+        sigma[1] *= -1;
+      }
+      Eigen::Vector2d w;
+      for (int k = 0; k < 2; ++k) {
+        const double sg = std::max(std::abs(sigma[k]), 1e-8);
+        w[k] = std::abs(sg - 1) < 1e-8 ? 2.0 : std::sqrt((sg - std::pow(sg, -3)) / (sg - 1));
+      }
+      const Eigen::Matrix2d weight = u * w.asDiagonal() * u.transpose();
+      const Eigen::Matrix2d target = weight * (u * v.transpose());
+      // J = X G, X the 2x3 corner uvs: vec(W X G) = (G^T kron W) vec(X), a 4 x 6 block.
+      const Eigen::Matrix<double, 3, 2> g = corner_gradient * t.inverse_rest;
+      Eigen::Matrix<double, 4, 6> m;
+      for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 3; ++b) m.block<2, 2>(2 * a, 2 * b) = g(b, a) * weight;
+      Eigen::Vector4d bt;
+      bt << target(0, 0), target(1, 0), target(0, 1), target(1, 1);
+      // Fixed corners and shifted copies move their constant part to the right side.
+      Eigen::Matrix<double, 6, 1> constant;
+      for (int c = 0; c < 3; ++c) constant.segment<2>(2 * c) = vars_.shift[t.v[c]];
+      const Eigen::Matrix<double, 6, 6> mtm = t.area * m.transpose() * m;
+      const Eigen::Matrix<double, 6, 1> mtb = t.area * m.transpose() * (bt - m * constant);
+      for (int r = 0; r < 6; ++r) {
+        const int i = index(t, r);
+        if (i < 0) continue;
+        rhs[i] += mtb[r];
+        for (int c = 0; c < 6; ++c)
+          if (slots[6 * r + c] >= 0) a_.valuePtr()[slots[6 * r + c]] += mtm(r, c);
+      }
+    }
+    // A small pull toward the current point removes the translation left free when nothing
+    // is fixed (a cylinder tied only to itself) and keeps the factorization definite.
+    double trace = 0;
+    for (int k : diagonal_) trace += a_.valuePtr()[k];
+    const double tiny = 1e-9 * (trace > 0 ? trace / n_ : 1.0);
+    for (int k = 0; k < n_; ++k) {
+      a_.valuePtr()[diagonal_[k]] += tiny;
+      rhs[k] += tiny * x[k];
+    }
+    solver_.factorize(a_);
+    if (solver_.info() != Eigen::Success) return x;
+    const Eigen::VectorXd out = solver_.solve(rhs);
+    return out.allFinite() ? out : x;
+  }
+
+ private:
+  int index(const Triangle& t, int r) const {
+    const int s = vars_.slot[t.v[r / 2]];
+    return s < 0 ? -1 : 2 * s + r % 2;
+  }
+
+  const std::vector<Triangle>& tris_;
+  const Variables& vars_;
+  int n_;
+  Eigen::SparseMatrix<double> a_;
+  std::vector<int> slot_, diagonal_;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver_;
+};
+
 }  // namespace
 
 RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<int>& boundary,
-                        const std::vector<PeriodicPair>& periodic, const RelaxOptions& options) {
+                        const std::vector<PeriodicPair>& periodic, const RelaxOptions& options,
+                        const Scaffold& scaffold) {
   const int nv = mesh.num_vertices();
   if (uv0.rows() != nv) throw InvalidInputError("relax_chart: expected one uv per vertex");
   std::vector<Triangle> tris;
@@ -130,9 +219,13 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
       t.area = 0;
       t.inverse_rest.setIdentity();
     }
+    const double weight = scaffold.face_weight.empty() ? 1.0 : scaffold.face_weight[f];
+    if (weight >= 0.5) {  // the chart's own triangles set the scale
+      area_3d += t.area;
+      area_uv += 0.5 * edge_matrix(uv0, t).determinant();
+    }
+    t.area *= weight;
     tris.push_back(t);
-    area_3d += t.area;
-    area_uv += 0.5 * edge_matrix(uv0, t).determinant();
   }
   RelaxResult result;
   if (tris.empty() || !(area_uv > 0)) {
@@ -148,19 +241,20 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   std::vector<int> copy_of(nv, -1);
   for (const auto& p : periodic) copy_of[p.copy] = static_cast<int>(&p - periodic.data());
   for (int v = 0; v < nv; ++v)
-    if (copy_of[v] < 0) vars.slot[v] = vars.count++;
+    if (copy_of[v] < 0 && !(scaffold.fixed.size() && scaffold.fixed[v])) vars.slot[v] = vars.count++;
+  for (int v = 0; v < nv; ++v)
+    if (vars.slot[v] < 0 && copy_of[v] < 0) vars.shift[v] = scale * uv0.row(v).transpose();
   for (const auto& p : periodic) {
     vars.slot[p.copy] = vars.slot[p.original];
     vars.shift[p.copy] = scale * p.offset;
   }
   Eigen::VectorXd x(2 * vars.count);
   for (int v = 0; v < nv; ++v)
-    if (copy_of[v] < 0) {
+    if (vars.slot[v] >= 0 && copy_of[v] < 0) {
       x[2 * vars.slot[v]] = scale * uv0(v, 0);
       x[2 * vars.slot[v] + 1] = scale * uv0(v, 1);
     }
-  Eigen::VectorXd g;
-  double e = energy(tris, x, vars, &g);
+  double e = energy(tris, x, vars);
   result.energy_before = e / area_3d;
   if (!std::isfinite(e)) {
     result.uv = uv0;
@@ -169,47 +263,25 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   }
   Eigen::VectorXd checkpoint = x;
   bool improved = false;
-  std::deque<std::pair<Eigen::VectorXd, Eigen::VectorXd>> history;  // (s, y) pairs for L-BFGS
+  SlimSystem slim(tris, vars, static_cast<int>(x.size()));
   int it = 0;
   for (; it < options.max_iterations; ++it) {
-    // L-BFGS direction (two-loop recursion).
-    Eigen::VectorXd q = -g;
-    std::vector<double> alpha(history.size());
-    for (int i = static_cast<int>(history.size()) - 1; i >= 0; --i) {
-      const auto& [s, y] = history[i];
-      alpha[i] = s.dot(q) / y.dot(s);
-      q -= alpha[i] * y;
-    }
-    if (!history.empty()) q *= history.back().first.dot(history.back().second) / history.back().second.squaredNorm();
-    for (size_t i = 0; i < history.size(); ++i) {
-      const auto& [s, y] = history[i];
-      q += s * (alpha[i] - y.dot(q) / y.dot(s));
-    }
-    if (q.dot(g) >= 0) {
-      q = -g;
-      history.clear();
-    }
-    double step = std::min(1.0, max_step(tris, x, q, vars));
+    const Eigen::VectorXd d = slim.target(x) - x;
+    double step = std::min(1.0, max_step(tris, x, d, vars));
     double e_new = 0;
-    Eigen::VectorXd x_new, g_new;
+    Eigen::VectorXd x_new;
     bool accepted = false;
-    for (int tries = 0; tries < 30; ++tries, step *= 0.5) {
-      x_new = x + step * q;
-      e_new = energy(tris, x_new, vars, &g_new);
-      if (std::isfinite(e_new) && e_new <= e + 1e-4 * step * g.dot(q)) {
+    for (int tries = 0; tries < 40; ++tries, step *= 0.5) {
+      x_new = x + step * d;
+      e_new = energy(tris, x_new, vars);
+      if (std::isfinite(e_new) && e_new < e) {
         accepted = true;
         break;
       }
     }
     if (!accepted) break;
-    const Eigen::VectorXd s = x_new - x, y = g_new - g;
-    if (y.dot(s) > 1e-300) {
-      history.emplace_back(s, y);
-      if (history.size() > 8) history.pop_front();
-    }
     const double decrease = (e - e_new) / e;
     x = std::move(x_new);
-    g = std::move(g_new);
     e = e_new;
     if ((it + 1) % options.check_every == 0) {
       if (!check_injective(mesh.triangles, expand(x, vars), boundary).injective()) {
@@ -243,7 +315,7 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   }
   result.iterations = it;
   result.uv = expand(checkpoint, vars);
-  result.energy_after = energy(tris, checkpoint, vars, nullptr) / area_3d;
+  result.energy_after = energy(tris, checkpoint, vars) / area_3d;
   result.kept_initial = !improved;
   return result;
 }
