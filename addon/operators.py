@@ -72,6 +72,24 @@ def summary(seg):
             f"{c['cylinder']} cylinders, {c['body']} bodies), {seg.cycles} Reeb cycles")
 
 
+def poll_active_mesh(context):
+    obj = context.active_object
+    return obj is not None and obj.type == "MESH"
+
+
+def active_mesh_or_report(operator, context):
+    """The active mesh object, or None after reporting why the operator cannot run."""
+    obj = context.active_object
+    if obj is None or obj.type != "MESH":
+        operator.report({"ERROR"}, "Para-Graph: the active object is not a mesh")
+        return None
+    if paragraph is None:
+        operator.report({"ERROR"}, "Para-Graph: the native module 'paragraph' is missing "
+                        f"({NATIVE_IMPORT_ERROR})")
+        return None
+    return obj
+
+
 class MESH_OT_paragraph_segment(bpy.types.Operator):
     """Segment the active mesh into cones, cylinders and bodies (vertex groups PG_*, face
     attribute paragraph_primitive)"""
@@ -84,17 +102,11 @@ class MESH_OT_paragraph_segment(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH"
+        return poll_active_mesh(context)
 
     def execute(self, context):
-        obj = context.active_object
-        if obj is None or obj.type != "MESH":
-            self.report({"ERROR"}, "Para-Graph: the active object is not a mesh")
-            return {"CANCELLED"}
-        if paragraph is None:
-            self.report({"ERROR"}, "Para-Graph: the native module 'paragraph' is missing "
-                        f"({NATIVE_IMPORT_ERROR})")
+        obj = active_mesh_or_report(self, context)
+        if obj is None:
             return {"CANCELLED"}
         world = self.space == "WORLD"
         with blender_io.object_mode(obj):

@@ -87,17 +87,11 @@ class UV_OT_paragraph_unwrap(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH"
+        return operators.poll_active_mesh(context)
 
     def execute(self, context):
-        obj = context.active_object
-        if obj is None or obj.type != "MESH":
-            self.report({"ERROR"}, "Para-Graph: the active object is not a mesh")
-            return {"CANCELLED"}
-        if paragraph is None:
-            self.report({"ERROR"}, "Para-Graph: the native module 'paragraph' is missing "
-                        f"({operators.NATIVE_IMPORT_ERROR})")
+        obj = operators.active_mesh_or_report(self, context)
+        if obj is None:
             return {"CANCELLED"}
         with blender_io.object_mode(obj):  # Edit Mode changes are flushed, and restored after
             try:

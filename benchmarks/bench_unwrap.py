@@ -143,7 +143,7 @@ class BlenderMesh:
 def bench(name, positions, triangles, polygon_ids, args, rows):
     start = time.perf_counter()
     try:
-        result = paragraph.unwrap(positions, triangles, polygon_ids, axis="z")
+        result = paragraph.unwrap(positions, triangles, polygon_ids, )
     except paragraph.ParagraphError as error:
         print(f"{name}: paragraph.unwrap failed: {error}", file=sys.stderr)
         return

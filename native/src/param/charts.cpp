@@ -362,10 +362,12 @@ struct Extension {
     return out;
   }
 
-  // Adds kVirtualLayers rings outside chain (consecutive boundary vertices in loop order,
-  // closed or open) and returns the chains of every layer, the real chain first.
+  // Adds `layers` rings outside chain (consecutive boundary vertices in loop order, closed or
+  // open), each `growth` times wider than the one before, and returns the chains of every
+  // layer, the real chain first.
   std::vector<std::vector<int>> add_layers(const TriMesh& m, const Topology& t, const std::vector<int>& loop,
-                                           const std::vector<int>& chain, bool closed) {
+                                           const std::vector<int>& chain, bool closed,
+                                           int layers = kVirtualLayers, double growth = 1.0) {
     std::unordered_map<int, size_t> position;
     for (size_t i = 0; i < loop.size(); ++i) position[loop[i]] = i;
     std::vector<Eigen::Vector3d> offset;
@@ -389,12 +391,13 @@ struct Extension {
       const double length = 0.5 * ((x - prev).norm() + (x - next).norm());
       offset.push_back(out.normalized() * length);
     }
-    std::vector<std::vector<int>> layers{chain};
-    for (int layer = 0; layer < kVirtualLayers; ++layer) {
-      const std::vector<int>& cur = layers.back();
+    std::vector<std::vector<int>> rings{chain};
+    double width = 1.0;
+    for (int layer = 0; layer < layers; ++layer, width *= growth) {
+      const std::vector<int>& cur = rings.back();
       std::vector<int> next_chain;
       for (size_t i = 0; i < cur.size(); ++i) {
-        points.push_back(points[cur[i]] + offset[i]);
+        points.push_back(points[cur[i]] + width * offset[i]);
         next_chain.push_back(static_cast<int>(points.size()) - 1);
       }
       const size_t edges = closed ? cur.size() : cur.size() - 1;
@@ -403,9 +406,9 @@ struct Extension {
         triangles.push_back({cur[j], cur[i], next_chain[i]});
         triangles.push_back({cur[j], next_chain[i], next_chain[j]});
       }
-      layers.push_back(std::move(next_chain));
+      rings.push_back(std::move(next_chain));
     }
-    return layers;
+    return rings;
   }
 };
 
@@ -421,8 +424,11 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
 // its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
              const ChartOptions& options, int center) {
+  // With relaxation the rings widen outwards, so that the chart sits well inside the circle
+  // and has room to take its own shape.
   Extension ext(chart.mesh);
-  const std::vector<int> outer = ext.add_layers(chart.mesh, t, loop, loop, true).back();
+  const std::vector<int> outer = options.relax ? ext.add_layers(chart.mesh, t, loop, loop, true, 4, 2.5).back()
+                                               : ext.add_layers(chart.mesh, t, loop, loop, true).back();
   const TriMesh m = ext.mesh();
   const Topology mt = build_topology(m);
   Pinned pinned;

@@ -12,8 +12,8 @@
 namespace paragraph::param {
 
 struct RelaxOptions {
-  int max_iterations = 200;
-  double tolerance = 3e-5;    // stop when the relative energy decrease per step is below it
+  int max_iterations = 60;
+  double tolerance = 2e-4;    // stop when the relative energy decrease per step is below it
   int check_every = 5;        // boundary-overlap check (exact) every this many iterations
 };
 
