@@ -18,7 +18,7 @@ def unwrap_arrays(arrays, options, custom_values=None):
         arrays.positions, arrays.triangles, arrays.polygon_ids,
         weights=props.WEIGHT_NAMES[options.weights], disk=props.DISK_NAMES[options.disk],
         cylinder=props.CYLINDER_NAMES[options.cylinder], reduce_stretch=options.reduce_stretch,
-        relax=options.relax,
+        relax=options.relax, single_chart=options.single_chart,
         stretch_threshold=options.stretch_threshold, margin=options.margin, **kwargs)
 
 

@@ -132,6 +132,11 @@ def unwrap_properties():
             ),
             default="SQUARE",
         ),
+        "single_chart": BoolProperty(
+            name="Single Chart",
+            description="One UV island per part: handles are cut along their contours",
+            default=False,
+        ),
         "relax": BoolProperty(
             name="Relax",
             description="Let chart boundaries move to lower the stretch (stays injective); off "

@@ -70,7 +70,7 @@ class VIEW3D_PT_paragraph_unwrap(bpy.types.Panel):
         layout.use_property_decorate = False
         settings = context.scene.paragraph
         obj = context.active_object
-        for name in ("weights", "disk", "cylinder", "relax", "reduce_stretch", "stretch_threshold",
+        for name in ("weights", "disk", "cylinder", "relax", "single_chart", "reduce_stretch", "stretch_threshold",
                      "margin", "uv_name", "clear_seams", "write_groups"):
             layout.prop(settings, name)
         column = layout.column()

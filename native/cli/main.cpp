@@ -433,6 +433,7 @@ void unwrap_usage(std::ostream& os) {
         "  --disk D           circle (default) | square: domain of cones and bodies\n"
         "  --cylinder C       square (default) | rectangle | annulus\n"
         "  --reduce-stretch   reweight the barycentric maps to lower the stretch\n"
+        "  --single-chart     one chart per component: handles cut along their contours (Figure 15)\n"
         "  --fixed-boundary   keep the paper's fixed domains (circle, square); by default each\n"
         "                     chart is then relaxed with a free boundary, staying injective\n"
         "  --stretch-threshold X\n"
@@ -478,6 +479,7 @@ paragraph::param::AtlasOptions parse_atlas_options(const ParsedArgs& a) {
   }
   o.chart.reduce_stretch = a.has("--reduce-stretch");
   o.chart.relax = !a.has("--fixed-boundary");
+  o.single_chart = a.has("--single-chart");
   if (auto v = a.get("--stretch-threshold")) {
     o.stretch_threshold = parse_double("--stretch-threshold", *v, 0.0, 1e9);
     if (o.stretch_threshold > 0 && o.stretch_threshold < 1)
@@ -502,7 +504,7 @@ void print_atlas_summary(std::ostream& os, const paragraph::param::Atlas& atlas,
   std::map<std::string, int> kinds;
   int injective = 0, flipped = 0, degenerate = 0, cuts = 0;
   for (const param::Chart& c : atlas.charts) {
-    ++kinds[std::string(to_string(c.type)) + " -> " + c.domain];
+    ++kinds[std::string(param::chart_kind(c)) + " -> " + c.domain];
     injective += c.injectivity.injective();
     flipped += c.injectivity.flipped;
     degenerate += c.injectivity.degenerate;
@@ -541,7 +543,7 @@ void print_atlas_summary(std::ostream& os, const paragraph::param::Atlas& atlas,
   for (size_t i = 0; i < atlas.charts.size() && i < kMaxRows; ++i) {
     const param::Chart& c = atlas.charts[i];
     std::snprintf(line, sizeof line, "   %5zu %5d  %-9s %-9s %8d %9.4g %9.4g %7d %4s %4zu\n", i, c.primitive,
-                  to_string(c.type), c.domain.c_str(), c.mesh.num_faces(), c.distortion.l2_normalized,
+                  param::chart_kind(c), c.domain.c_str(), c.mesh.num_faces(), c.distortion.l2_normalized,
                   c.distortion.linf_normalized, c.distortion.flipped, c.injectivity.injective() ? "yes" : "NO",
                   c.cuts.size());
     os << line;
@@ -572,7 +574,7 @@ int run_unwrap(const std::vector<std::string>& args) {
                                   concat(kSegmentValued, {"--out", "--svg", "--png", "--weights", "--disk",
                                                           "--cylinder", "--stretch-threshold", "--max-splits",
                                                           "--margin"}),
-                                  {"--reduce-stretch", "--fixed-boundary", "--quiet", "--help"});
+                                  {"--reduce-stretch", "--fixed-boundary", "--single-chart", "--quiet", "--help"});
   if (a.has("--help")) {
     unwrap_usage(std::cout);
     return 0;

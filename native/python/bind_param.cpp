@@ -95,7 +95,7 @@ py::dict distortion_dict(const param::DistortionReport& r) {
 py::dict chart_dict(const param::Chart& c) {
   py::dict d;
   d["primitive"] = c.primitive;
-  d["type"] = std::string(to_string(c.type));
+  d["type"] = std::string(param::chart_kind(c));
   d["domain"] = c.domain;
   fill_distortion(d, c.distortion);
   d["injective"] = c.injectivity.injective();
@@ -149,7 +149,7 @@ void bind_param(py::module_& m) {
   m.def(
       "build_atlas",
       [](SegmentationResult& result, const std::string& weights, const std::string& disk,
-         const std::string& cylinder, bool center_critical_point, bool reduce_stretch, bool relax,
+         const std::string& cylinder, bool center_critical_point, bool reduce_stretch, bool relax, bool single_chart,
          int stretch_iterations, double stretch_threshold, int max_splits, double margin,
          bool rotate) {
         param::AtlasOptions options;
@@ -159,6 +159,7 @@ void bind_param(py::module_& m) {
         options.chart.center_critical_point = center_critical_point;
         options.chart.reduce_stretch = reduce_stretch;
         options.chart.relax = relax;
+        options.single_chart = single_chart;
         options.chart.reduction.iterations = stretch_iterations;
         options.stretch_threshold = stretch_threshold;
         options.max_splits = max_splits;
@@ -193,7 +194,7 @@ void bind_param(py::module_& m) {
       },
       py::arg("segmentation"), py::arg("weights") = "shape-preserving",
       py::arg("disk") = "circle", py::arg("cylinder") = "square",
-      py::arg("center_critical_point") = true, py::arg("reduce_stretch") = false, py::arg("relax") = true,
+      py::arg("center_critical_point") = true, py::arg("reduce_stretch") = false, py::arg("relax") = true, py::arg("single_chart") = false,
       py::arg("stretch_iterations") = 8, py::arg("stretch_threshold") = 0.0,
       py::arg("max_splits") = 16, py::arg("margin") = 0.005, py::arg("rotate") = true,
       "Low-level build_atlas on a Segmentation (which adaptive splits modify); use "

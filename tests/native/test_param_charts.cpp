@@ -250,3 +250,25 @@ TEST(Charts, RelaxationLowersStretchAndKeepsCylindersSeamless) {
   expect_atlas_valid(seg, atlas, "relaxed torus");
   EXPECT_LT(atlas.total.l2_normalized, build_atlas(seg).total.l2_normalized);
 }
+
+TEST(Charts, SingleChartPerComponent) {
+  // Figure 15: handles cut along contours, the rest like a body, one disk per component.
+  for (const char* name : {"torus.off", "eight.off", "fertility.off", "eight.hole.off", "spot.obj", "suzanne.obj"}) {
+    for (bool relax : {false, true}) {
+      Segmentation seg = segment_mesh(load(name), SegmentOptions{});
+      AtlasOptions o;
+      o.single_chart = true;
+      o.chart.relax = relax;
+      const Atlas atlas = build_atlas(seg, o);
+      const std::string what = std::string(name) + (relax ? " relaxed" : "");
+      ASSERT_EQ(atlas.charts.size(), seg.components.size()) << what;
+      for (const Chart& c : atlas.charts) {
+        EXPECT_EQ(c.primitive, -1);
+        EXPECT_STREQ(chart_kind(c), "component");
+        // One disk: the chart mesh has exactly one boundary loop.
+        EXPECT_EQ(mesh_boundary_loops(build_topology(c.mesh)).size(), 1u) << what;
+      }
+      expect_atlas_valid(seg, atlas, what);
+    }
+  }
+}

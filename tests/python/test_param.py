@@ -107,8 +107,12 @@ def assert_valid_atlas(result, positions, triangles, polygon_ids=None):
     assert uv.shape == (3 * m, 2) and uv.dtype == np.float64
     assert np.all(np.isfinite(uv))
     assert uv.min() >= 0.0 and uv.max() <= 1.0, "a corner uv is outside [0, 1]^2"
-    # One chart per primitive, and the charts partition the faces.
-    assert sorted(c["primitive"] for c in result.charts) == list(range(len(seg.primitives)))
+    # One chart per primitive (or per component in single-chart mode), and the charts
+    # partition the faces.
+    if all(c["type"] == "component" for c in result.charts):
+        assert len(result.charts) == len(seg.components)
+    else:
+        assert sorted(c["primitive"] for c in result.charts) == list(range(len(seg.primitives)))
     faces = np.concatenate(result.chart_faces)
     assert np.array_equal(np.sort(faces), np.arange(m))
     for c in result.charts:
@@ -381,3 +385,11 @@ def test_repr_and_timings():
     assert set(result.timings) >= {"param_ms", "pack_ms", "total_ms"}
     assert all(v >= 0 for v in result.timings.values())
     assert isinstance(result.segmentation, paragraph.Segmentation)
+
+
+def test_single_chart_per_component():
+    pos, tris, ids = paragraph.read_mesh(str(DATA / "eight.off"))
+    result = paragraph.unwrap(pos, tris, ids, single_chart=True)
+    assert len(result.charts) == 1
+    assert result.charts[0]["type"] == "component"
+    assert_valid_atlas(result, pos, tris, ids)

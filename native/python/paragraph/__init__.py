@@ -357,6 +357,7 @@ def unwrap(
     cylinder: str = "square",
     reduce_stretch: bool = False,
     relax: bool = True,
+    single_chart: bool = False,
     stretch_threshold: float = 0.0,
     margin: float = 0.005,
 ) -> Unwrap:
@@ -379,6 +380,8 @@ def unwrap(
         relax: after the fixed-boundary map, let the boundary move and minimize the symmetric
             Dirichlet energy without ever flipping a triangle or overlapping the boundary
             (far lower stretch); False keeps the paper's circle / square domains.
+        single_chart: one chart per connected component (paper, Figure 15): handles are cut
+            along their contours, the rest like a body; charts then have type 'component'.
         stretch_threshold: split charts whose normalized L2 stretch exceeds it along an
             iso-contour of f and re-parameterize (paper, Section 3.3); 0 = never.
         margin: gap between packed charts and to the border, in [0, 0.25).
@@ -396,6 +399,8 @@ def unwrap(
         raise _option_error("reduce_stretch", reduce_stretch, "True or False")
     if not isinstance(relax, (bool, np.bool_)):
         raise _option_error("relax", relax, "True or False")
+    if not isinstance(single_chart, (bool, np.bool_)):
+        raise _option_error("single_chart", single_chart, "True or False")
     stretch_threshold = _float_option("stretch_threshold", stretch_threshold, 0.0)
     margin = _float_option("margin", margin, 0.0, 0.25)
     seg = segment(positions, triangles, polygon_ids, field=field, axis=axis, center=center,
@@ -403,6 +408,7 @@ def unwrap(
                   levels=levels, boundary=boundary, max_refinement_depth=max_refinement_depth)
     result = _core.build_atlas(seg, weights=weights, disk=disk, cylinder=cylinder,
                                reduce_stretch=bool(reduce_stretch), relax=bool(relax),
+                               single_chart=bool(single_chart),
                                stretch_threshold=stretch_threshold, margin=margin)
     return Unwrap(corner_uv=result["corner_uv"], seam_edges=result["seam_edges"],
                   charts=result["charts"], total=result["total"], segmentation=seg,

@@ -21,21 +21,26 @@ namespace paragraph::param {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+long long edge_key(int u, int v) {
+  return (static_cast<long long>(std::min(u, v)) << 32) | static_cast<long long>(std::max(u, v));
+}
+
 double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
 Eigen::Vector3d point(const TriMesh& m, int v) { return m.positions.row(v).transpose(); }
 
-// The primitive as a mesh of its own. A vertex where the primitive touches itself (two fans
-// of its faces meeting at one point) becomes one chart vertex per fan, so the chart is a
-// manifold surface with simple boundary loops.
-void extract_primitive(const Segmentation& seg, const Topology& t, int prim, Chart& chart) {
-  const std::vector<int>& faces = seg.primitives[prim].faces;
+// A set of faces as a mesh of its own, glued across every edge between two of its faces except
+// the cut edges. A vertex where the set touches itself (two fans of its faces meeting at one
+// point) becomes one chart vertex per fan, so the chart is a manifold surface with simple
+// boundary loops.
+void extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
+                   const std::unordered_set<long long>& cut_edges, Chart& chart) {
   std::unordered_map<int, int> local_face;
   for (size_t i = 0; i < faces.size(); ++i) local_face[faces[i]] = static_cast<int>(i);
-  // Union-find over corners (3 * local face + c): corners of one vertex in faces sharing an
-  // edge of the primitive belong to the same fan.
+  // Union-find over corners (3 * local face + c): corners of one vertex in faces glued along
+  // an edge belong to the same fan.
   const int nc = 3 * static_cast<int>(faces.size());
   std::vector<int> parent(nc);
   std::iota(parent.begin(), parent.end(), 0);
@@ -54,6 +59,7 @@ void extract_primitive(const Segmentation& seg, const Topology& t, int prim, Cha
       const int h = 3 * f + c, o = t.twin[h];
       if (o < 0 || !local_face.count(he_face(o))) continue;
       const int u = t.tail[h], v = he_head(t, h);
+      if (cut_edges.count(edge_key(u, v))) continue;
       const int a1 = find(corner_of(f, u)), a2 = find(corner_of(he_face(o), u));
       if (a1 != a2) parent[a1] = a2;
       const int b1 = find(corner_of(f, v)), b2 = find(corner_of(he_face(o), v));
@@ -560,7 +566,8 @@ Chart parameterize_primitive(const Segmentation& seg, const Topology& topology, 
   Chart chart;
   chart.primitive = prim;
   chart.type = seg.primitives[prim].type;
-  extract_primitive(seg, topology, prim, chart);
+  chart.component = seg.primitives[prim].component;
+  extract_faces(seg, topology, seg.primitives[prim].faces, {}, chart);
   Topology t = build_topology(chart.mesh);
   std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
   const int k = static_cast<int>(loops.size());
@@ -643,18 +650,93 @@ Chart parameterize_primitive(const Segmentation& seg, const Topology& topology, 
   return chart;
 }
 
+const char* chart_kind(const Chart& chart) { return chart.primitive < 0 ? "component" : to_string(chart.type); }
+
+Chart parameterize_component(const Segmentation& seg, const Topology& topology, int component,
+                             const ChartOptions& options) {
+  Chart chart;
+  chart.component = component;
+  chart.type = PrimitiveType::Body;
+  std::vector<int> faces;
+  for (int f = 0; f < seg.mesh.num_faces(); ++f)
+    if (seg.primitives[seg.primitive_of_face[f]].component == component) faces.push_back(f);
+  if (faces.empty()) throw InvalidInputError("parameterize_component: no component " + std::to_string(component));
+  // A spanning tree of the component's shape graph keeps primitives glued; every shared loop
+  // off the tree closes a cycle of the graph, a handle, and is cut open.
+  std::vector<int> owner;  // union-find over primitives
+  owner.resize(seg.primitives.size());
+  std::iota(owner.begin(), owner.end(), 0);
+  auto find = [&](int x) {
+    while (owner[x] != x) x = owner[x] = owner[owner[x]];
+    return x;
+  };
+  std::vector<const BoundaryLoop*> cut_loops, tree_loops;
+  int mesh_loops = 0;
+  for (const BoundaryLoop& loop : seg.loops) {
+    if (seg.primitives[loop.primitive_a].component != component) continue;
+    if (loop.primitive_b < 0) {
+      ++mesh_loops;
+      continue;
+    }
+    const int a = find(loop.primitive_a), b = find(loop.primitive_b);
+    if (a == b) {
+      cut_loops.push_back(&loop);
+    } else {
+      owner[a] = b;
+      tree_loops.push_back(&loop);
+    }
+  }
+  std::unordered_set<long long> cut_edges;
+  for (const BoundaryLoop* loop : cut_loops) {
+    const auto& v = loop->vertices;
+    for (size_t i = 0; i < v.size(); ++i) cut_edges.insert(edge_key(v[i], v[(i + 1) % v.size()]));
+  }
+  // A closed genus-0 component needs a boundary: a slit along half of one contour (a whole
+  // contour would cut it in two).
+  const bool slit = cut_loops.empty() && mesh_loops == 0 && !tree_loops.empty();
+  if (slit) {
+    const auto& v = tree_loops.front()->vertices;
+    for (size_t i = 0; i < std::max<size_t>(2, v.size() / 2) && i + 1 < v.size(); ++i)
+      cut_edges.insert(edge_key(v[i], v[i + 1]));
+  }
+  extract_faces(seg, topology, faces, cut_edges, chart);
+  Topology t = build_topology(chart.mesh);
+  const int k = static_cast<int>(mesh_boundary_loops(t).size());
+  const int genus = (2 - euler_characteristic(t) - k) / 2;
+  if (k == 0 || genus != 0) {
+    std::ostringstream msg;
+    msg << "component " << component << " does not open into a disk with holes (genus " << genus << ", " << k
+        << " loops after cutting " << cut_loops.size() << " contours)";
+    throw TopologyError(msg.str());
+  }
+  if (k > 1) {
+    cut_to_disk(chart, options);
+    t = build_topology(chart.mesh);
+  }
+  const std::vector<int> boundary = mesh_boundary_loops(t).front();
+  chart.domain = to_string(options.disk);
+  chart.uv = map_disk(chart, t, boundary, options.disk, options, -1);
+  chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
+  chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
+  std::ostringstream note;
+  note << "one chart for component " << component << ": cut " << cut_loops.size() << " contour(s)"
+       << (slit ? ", a slit along half a contour" : "") << " and " << chart.cuts.size() << " path(s)";
+  chart.notes.push_back(note.str());
+  return chart;
+}
+
 namespace {
 
-// Charts of the given primitives, computed on both cores.
-std::vector<Chart> chart_all(const Segmentation& seg, const Topology& topology, const std::vector<int>& prims,
-                             const ChartOptions& options) {
-  std::vector<Chart> charts(prims.size());
-  std::vector<std::string> errors(prims.size());
+// count charts made by make(i), computed on both cores; errors name what failed.
+template <typename Make>
+std::vector<Chart> chart_all(size_t count, Make make) {
+  std::vector<Chart> charts(count);
+  std::vector<std::string> errors(count);
   std::atomic<size_t> next{0};
   auto work = [&]() {
-    for (size_t i; (i = next++) < prims.size();) {
+    for (size_t i; (i = next++) < count;) {
       try {
-        charts[i] = parameterize_primitive(seg, topology, prims[i], options);
+        charts[i] = make(i);
       } catch (const std::exception& e) {
         errors[i] = e.what();
       }
@@ -663,9 +745,20 @@ std::vector<Chart> chart_all(const Segmentation& seg, const Topology& topology, 
   std::thread helper(work);
   work();
   helper.join();
-  for (size_t i = 0; i < prims.size(); ++i)
-    if (!errors[i].empty()) throw TopologyError("chart of primitive " + std::to_string(prims[i]) + ": " + errors[i]);
+  for (size_t i = 0; i < count; ++i)
+    if (!errors[i].empty()) throw TopologyError(errors[i]);
   return charts;
+}
+
+std::vector<Chart> chart_primitives(const Segmentation& seg, const Topology& topology, const std::vector<int>& prims,
+                                    const ChartOptions& options) {
+  return chart_all(prims.size(), [&](size_t i) {
+    try {
+      return parameterize_primitive(seg, topology, prims[i], options);
+    } catch (const std::exception& e) {
+      throw TopologyError("chart of primitive " + std::to_string(prims[i]) + ": " + e.what());
+    }
+  });
 }
 
 // f at the centre of a chart's high-stretch part: the area-weighted mean of f over its
@@ -696,11 +789,18 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   Atlas atlas;
   auto t0 = Clock::now();
   const Topology topology = build_topology(seg.mesh);
-  std::vector<int> all(seg.primitives.size());
-  std::iota(all.begin(), all.end(), 0);
-  atlas.charts = chart_all(seg, topology, all, options.chart);
+  if (options.single_chart) {
+    atlas.charts = chart_all(seg.components.size(), [&](size_t c) {
+      return parameterize_component(seg, topology, static_cast<int>(c), options.chart);
+    });
+    for (const Chart& c : atlas.charts) atlas.notes.insert(atlas.notes.end(), c.notes.begin(), c.notes.end());
+  } else {
+    std::vector<int> all(seg.primitives.size());
+    std::iota(all.begin(), all.end(), 0);
+    atlas.charts = chart_primitives(seg, topology, all, options.chart);
+  }
 
-  if (options.stretch_threshold > 0) {
+  if (options.stretch_threshold > 0 && !options.single_chart) {
     std::unordered_set<int> refused;
     for (int splits = 0; splits < options.max_splits;) {
       int worst = -1;
@@ -730,7 +830,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
            << c.distortion.l2_normalized << " > " << options.stretch_threshold << ") along f = " << value
            << " into " << pieces.size() << " primitives";
       atlas.notes.push_back(note.str());
-      std::vector<Chart> fresh = chart_all(seg, topology, pieces, options.chart);
+      std::vector<Chart> fresh = chart_primitives(seg, topology, pieces, options.chart);
       atlas.charts[worst] = std::move(fresh[0]);
       for (size_t i = 1; i < fresh.size(); ++i) atlas.charts.push_back(std::move(fresh[i]));
       // Ids of other primitives do not move in split_primitive, but their types may not

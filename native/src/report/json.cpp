@@ -537,7 +537,7 @@ std::string unwrap_report_json(const Segmentation& seg, const TriMesh& input, co
     w.begin_object();
     w.key("id").value(static_cast<int>(i));
     w.key("primitive").value(c.primitive);
-    w.key("type").value(to_string(c.type));
+    w.key("type").value(param::chart_kind(c));
     w.key("domain").value(c.domain);
     w.key("faces").value(c.mesh.num_faces());
     w.key("vertices").value(c.mesh.num_vertices());
@@ -584,6 +584,7 @@ std::string unwrap_report_json(const Segmentation& seg, const TriMesh& input, co
     w.key("center_critical_point").value(o.chart.center_critical_point);
     w.key("reduce_stretch").value(o.chart.reduce_stretch);
     w.key("relax").value(o.chart.relax);
+    w.key("single_chart").value(o.single_chart);
     w.key("reduction_iterations").value(o.chart.reduction.iterations);
     w.key("stretch_threshold").value(o.stretch_threshold);
     w.key("max_splits").value(o.max_splits);

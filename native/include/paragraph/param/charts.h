@@ -41,7 +41,8 @@ struct ChartOptions {
 };
 
 struct Chart {
-  int primitive = -1;
+  int primitive = -1;                  // -1: a whole component (single-chart mode)
+  int component = -1;
   PrimitiveType type = PrimitiveType::Cone;
   std::string domain;                  // "circle", "square", "rectangle", "annulus"
   TriMesh mesh;                        // the primitive's own mesh, cut open (disk unless annulus)
@@ -55,9 +56,19 @@ struct Chart {
   std::vector<std::string> notes;
 };
 
+// "cone", "cylinder", "body", or "component" for a single-chart map of a whole component.
+const char* chart_kind(const Chart& chart);
+
 // Parameterizes one primitive. Throws TopologyError if the primitive is not a genus-0 surface
 // with at least one boundary loop (segment_mesh guarantees it is).
 Chart parameterize_primitive(const Segmentation& segmentation, const Topology& topology, int primitive,
+                             const ChartOptions& options = {});
+
+// Single-chart map of a whole component (paper, Figure 15): the handles the Reeb graph exposes
+// are cut open along their contours (the shared loops off a spanning tree of the shape graph),
+// which leaves a genus-0 surface; it is then cut like a body until one boundary remains and
+// mapped as a disk.
+Chart parameterize_component(const Segmentation& segmentation, const Topology& topology, int component,
                              const ChartOptions& options = {});
 
 struct AtlasOptions {
@@ -68,6 +79,7 @@ struct AtlasOptions {
   // 0 turns it off.
   double stretch_threshold = 0.0;
   int max_splits = 16;
+  bool single_chart = false;  // one chart per connected component (no adaptive splits then)
 };
 
 struct Atlas {
