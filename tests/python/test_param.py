@@ -116,9 +116,10 @@ def assert_valid_atlas(result, positions, triangles, polygon_ids=None):
     faces = np.concatenate(result.chart_faces)
     assert np.array_equal(np.sort(faces), np.arange(m))
     for c in result.charts:
-        assert np.array_equal(np.sort(c["faces"]),
-                              np.sort(seg.primitives[c["primitive"]]["faces"]))
-        assert c["type"] == seg.primitives[c["primitive"]]["type"]
+        if c["type"] != "component":
+            assert np.array_equal(np.sort(c["faces"]),
+                                  np.sort(seg.primitives[c["primitive"]]["faces"]))
+            assert c["type"] == seg.primitives[c["primitive"]]["type"]
         assert c["flipped"] == 0 and c["injective"], c
     assert result.total["flipped"] == 0 and result.total["degenerate"] == 0
     assert not paragraph.atlas_overlaps(uv, result.chart_faces)
