@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include <Eigen/Dense>
 #include <Eigen/Sparse>
@@ -91,79 +92,98 @@ double max_step(const std::vector<Triangle>& tris, const Eigen::VectorXd& x, con
 // One local/global step of Scalable Locally Injective Mappings (Rabinovich, Poranne, Panozzo,
 // Sorkine-Hornung 2017) for the symmetric Dirichlet energy: per triangle, the closest rotation
 // R and weights W from the singular values of J; globally, the least-squares uv minimizing
-// sum_t A_t |W_t (J_t - R_t)|^2. The sparsity pattern never changes, so it is assembled and
-// analysed once; each step only refills the values and refactors.
+// sum_t A_t |W_t (J_t - R_t)|^2. SLIM's W is a 2x2 matrix that couples u and v; its isotropic
+// mean keeps them apart, so one factorization of a Laplacian-sized matrix serves both
+// coordinates, several times cheaper per step. The relaxation takes isotropic steps while they
+// descend and coupled ones after. The pattern never changes: it is assembled and analysed once,
+// each step refills and refactors.
 class SlimSystem {
  public:
-  SlimSystem(const std::vector<Triangle>& tris, const Variables& vars, int n) : tris_(tris), vars_(vars), n_(n) {
+  // coupled: one unknown per (variable, coordinate); else one per variable, two right sides.
+  SlimSystem(const std::vector<Triangle>& tris, const Variables& vars, bool coupled)
+      : tris_(tris), vars_(vars), dofs_(coupled ? 2 : 1), n_(vars.count * dofs_) {
+    const int block = 3 * dofs_;
     std::vector<Eigen::Triplet<double>> entries;
     for (const Triangle& t : tris)
-      for (int r = 0; r < 6; ++r)
-        for (int c = 0; c < 6; ++c) {
+      for (int r = 0; r < block; ++r)
+        for (int c = 0; c < block; ++c) {
           const int i = index(t, r), j = index(t, c);
           if (i >= 0 && j >= 0) entries.emplace_back(i, j, 1.0);
         }
-    for (int k = 0; k < n; ++k) entries.emplace_back(k, k, 1.0);
-    a_.resize(n, n);
+    for (int k = 0; k < n_; ++k) entries.emplace_back(k, k, 1.0);
+    a_.resize(n_, n_);
     a_.setFromTriplets(entries.begin(), entries.end());
     a_.makeCompressed();
-    slot_.reserve(tris.size() * 36);
     for (const Triangle& t : tris)
-      for (int r = 0; r < 6; ++r)
-        for (int c = 0; c < 6; ++c) {
+      for (int r = 0; r < block; ++r)
+        for (int c = 0; c < block; ++c) {
           const int i = index(t, r), j = index(t, c);
           slot_.push_back(i >= 0 && j >= 0 ? static_cast<int>(&a_.coeffRef(i, j) - a_.valuePtr()) : -1);
         }
-    for (int k = 0; k < n; ++k) diagonal_.push_back(static_cast<int>(&a_.coeffRef(k, k) - a_.valuePtr()));
+    for (int k = 0; k < n_; ++k) diagonal_.push_back(static_cast<int>(&a_.coeffRef(k, k) - a_.valuePtr()));
     solver_.analyzePattern(a_);
   }
 
-  // The global step's minimizer from the current point x (x itself if the solve fails).
+  // The global step's minimizer from x ((u, v) interleaved per variable), or x if it fails.
   Eigen::VectorXd target(const Eigen::VectorXd& x) {
     const UVs uv = expand(x, vars_);
     std::fill(a_.valuePtr(), a_.valuePtr() + a_.nonZeros(), 0.0);
-    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n_);
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n_, 3 - dofs_);  // 2 columns, or 1 if coupled
     Eigen::Matrix<double, 3, 2> corner_gradient;
     corner_gradient << -1, -1, 1, 0, 0, 1;
+    const int block = 3 * dofs_;
     size_t cursor = 0;
     for (const Triangle& t : tris_) {
       const int* slots = &slot_[cursor];
-      cursor += 36;
+      cursor += block * block;
       if (!(t.area > 0)) continue;
       const Eigen::Matrix2d j = edge_matrix(uv, t) * t.inverse_rest;
       Eigen::JacobiSVD<Eigen::Matrix2d> svd(j, Eigen::ComputeFullU | Eigen::ComputeFullV);
       Eigen::Matrix2d u = svd.matrixU();
       const Eigen::Matrix2d v = svd.matrixV();
-      Eigen::Vector2d sigma = svd.singularValues();
-      if (u.determinant() * v.determinant() < 0) {  // closest rotation, not a reflection
-        u.col(1) *= -1;
-        sigma[1] *= -1;
-      }
-      Eigen::Vector2d w;
+      const Eigen::Vector2d sigma = svd.singularValues();
+      if (u.determinant() * v.determinant() < 0) u.col(1) *= -1;  // a rotation, not a reflection
+      Eigen::Vector2d w2;  // squared SLIM weights of the two singular directions
       for (int k = 0; k < 2; ++k) {
-        const double sg = std::max(std::abs(sigma[k]), 1e-8);
-        w[k] = std::abs(sg - 1) < 1e-8 ? 2.0 : std::sqrt((sg - std::pow(sg, -3)) / (sg - 1));
+        const double sg = std::max(sigma[k], 1e-8);
+        w2[k] = std::abs(sg - 1) < 1e-8 ? 4.0 : (sg - std::pow(sg, -3)) / (sg - 1);
       }
-      const Eigen::Matrix2d weight = u * w.asDiagonal() * u.transpose();
-      const Eigen::Matrix2d target = weight * (u * v.transpose());
-      // J = X G, X the 2x3 corner uvs: vec(W X G) = (G^T kron W) vec(X), a 4 x 6 block.
-      const Eigen::Matrix<double, 3, 2> g = corner_gradient * t.inverse_rest;
-      Eigen::Matrix<double, 4, 6> m;
-      for (int a = 0; a < 2; ++a)
-        for (int b = 0; b < 3; ++b) m.block<2, 2>(2 * a, 2 * b) = g(b, a) * weight;
-      Eigen::Vector4d bt;
-      bt << target(0, 0), target(1, 0), target(0, 1), target(1, 1);
-      // Fixed corners and shifted copies move their constant part to the right side.
-      Eigen::Matrix<double, 6, 1> constant;
+      const Eigen::Matrix2d rotation = u * v.transpose();
+      const Eigen::Matrix<double, 3, 2> g = corner_gradient * t.inverse_rest;  // J = X G
+      Eigen::Matrix<double, 6, 1> constant;  // fixed corners and shifted copies
       for (int c = 0; c < 3; ++c) constant.segment<2>(2 * c) = vars_.shift[t.v[c]];
-      const Eigen::Matrix<double, 6, 6> mtm = t.area * m.transpose() * m;
-      const Eigen::Matrix<double, 6, 1> mtb = t.area * m.transpose() * (bt - m * constant);
-      for (int r = 0; r < 6; ++r) {
-        const int i = index(t, r);
-        if (i < 0) continue;
-        rhs[i] += mtb[r];
-        for (int c = 0; c < 6; ++c)
-          if (slots[6 * r + c] >= 0) a_.valuePtr()[slots[6 * r + c]] += mtm(r, c);
+      if (dofs_ == 1) {
+        // |J - R|^2 weighted by the mean squared weight: normal matrix G G^T per coordinate.
+        const double w = t.area * 0.5 * (w2[0] + w2[1]);
+        const Eigen::Matrix3d ggt = w * g * g.transpose();
+        Eigen::Matrix<double, 3, 2> fixed_part;
+        for (int c = 0; c < 3; ++c) fixed_part.row(c) = constant.segment<2>(2 * c).transpose();
+        const Eigen::Matrix<double, 3, 2> local = w * g * rotation.transpose() - ggt * fixed_part;
+        for (int r = 0; r < 3; ++r) {
+          const int i = index(t, r);
+          if (i < 0) continue;
+          rhs.row(i) += local.row(r);
+          for (int c = 0; c < 3; ++c)
+            if (slots[3 * r + c] >= 0) a_.valuePtr()[slots[3 * r + c]] += ggt(r, c);
+        }
+      } else {
+        // vec(W X G) = (G^T kron W) vec(X): a 4 x 6 block over the corners' (u, v).
+        const Eigen::Matrix2d weight = u * w2.cwiseSqrt().asDiagonal() * u.transpose();
+        const Eigen::Matrix2d wr = weight * rotation;
+        Eigen::Matrix<double, 4, 6> m;
+        for (int a = 0; a < 2; ++a)
+          for (int b = 0; b < 3; ++b) m.block<2, 2>(2 * a, 2 * b) = g(b, a) * weight;
+        Eigen::Vector4d bt;
+        bt << wr(0, 0), wr(1, 0), wr(0, 1), wr(1, 1);
+        const Eigen::Matrix<double, 6, 6> mtm = t.area * m.transpose() * m;
+        const Eigen::Matrix<double, 6, 1> mtb = t.area * m.transpose() * (bt - m * constant);
+        for (int r = 0; r < 6; ++r) {
+          const int i = index(t, r);
+          if (i < 0) continue;
+          rhs(i, 0) += mtb[r];
+          for (int c = 0; c < 6; ++c)
+            if (slots[6 * r + c] >= 0) a_.valuePtr()[slots[6 * r + c]] += mtm(r, c);
+        }
       }
     }
     // A small pull toward the current point removes the translation left free when nothing
@@ -173,23 +193,28 @@ class SlimSystem {
     const double tiny = 1e-9 * (trace > 0 ? trace / n_ : 1.0);
     for (int k = 0; k < n_; ++k) {
       a_.valuePtr()[diagonal_[k]] += tiny;
-      rhs[k] += tiny * x[k];
+      for (int c = 0; c < rhs.cols(); ++c) rhs(k, c) += tiny * x[k * rhs.cols() + c];
     }
     solver_.factorize(a_);
     if (solver_.info() != Eigen::Success) return x;
-    const Eigen::VectorXd out = solver_.solve(rhs);
-    return out.allFinite() ? out : x;
+    const Eigen::MatrixXd solved = solver_.solve(rhs);
+    if (!solved.allFinite()) return x;
+    // Row-major flattening gives (u, v) interleaved in both layouts.
+    Eigen::VectorXd out(x.size());
+    for (int k = 0; k < n_; ++k)
+      for (int c = 0; c < solved.cols(); ++c) out[k * solved.cols() + c] = solved(k, c);
+    return out;
   }
 
  private:
   int index(const Triangle& t, int r) const {
-    const int s = vars_.slot[t.v[r / 2]];
-    return s < 0 ? -1 : 2 * s + r % 2;
+    const int s = vars_.slot[t.v[r / dofs_]];
+    return s < 0 ? -1 : dofs_ * s + r % dofs_;
   }
 
   const std::vector<Triangle>& tris_;
   const Variables& vars_;
-  int n_;
+  int dofs_, n_;
   Eigen::SparseMatrix<double> a_;
   std::vector<int> slot_, diagonal_;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver_;
@@ -263,19 +288,31 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   }
   Eigen::VectorXd checkpoint = x;
   bool improved = false;
-  SlimSystem slim(tris, vars, static_cast<int>(x.size()));
+  SlimSystem isotropic(tris, vars, false);
+  std::unique_ptr<SlimSystem> coupled;
   int it = 0;
   for (; it < options.max_iterations; ++it) {
-    const Eigen::VectorXd d = slim.target(x) - x;
-    double step = std::min(1.0, max_step(tris, x, d, vars));
     double e_new = 0;
     Eigen::VectorXd x_new;
     bool accepted = false;
-    for (int tries = 0; tries < 40; ++tries, step *= 0.5) {
-      x_new = x + step * d;
-      e_new = energy(tris, x_new, vars);
-      if (std::isfinite(e_new) && e_new < e) {
-        accepted = true;
+    // Isotropic steps while they make progress, then coupled ones.
+    for (int attempt = 0; attempt < 2 && !accepted; ++attempt) {
+      SlimSystem* system = coupled ? coupled.get() : &isotropic;
+      const Eigen::VectorXd d = system->target(x) - x;
+      double step = std::min(1.0, max_step(tris, x, d, vars));
+      for (int tries = 0; tries < 40; ++tries, step *= 0.5) {
+        x_new = x + step * d;
+        e_new = energy(tris, x_new, vars);
+        if (std::isfinite(e_new) && e_new < e) {
+          accepted = true;
+          break;
+        }
+      }
+      const bool stalled = !accepted || (e - e_new) / e < 10 * options.tolerance;
+      if (stalled && !coupled) {
+        coupled = std::make_unique<SlimSystem>(tris, vars, true);
+        if (accepted) break;
+      } else if (!accepted) {
         break;
       }
     }
