@@ -134,6 +134,10 @@ UVs solve(const TriMesh& m, const Topology& t, const Pinned& pinned, const Chart
   UVs uv = solve_barycentric(w, pinned.fixed, pinned.uv);
   if (!options.reduce_stretch) return uv;
   UVs reduced = reduce_stretch(m, w, pinned.fixed, pinned.uv, options.reduction).uv;
+  // Strongly uneven weights make the system ill-conditioned: keep the reweighted map only if
+  // no triangle came out flipped or flat in floating point, and only if it helps.
+  const DistortionReport all = measure_distortion(m, reduced, false);
+  if (all.flipped > 0 || all.degenerate > 0) return uv;
   std::vector<int> faces(real_faces < 0 ? m.num_faces() : real_faces);
   std::iota(faces.begin(), faces.end(), 0);
   if (measure_distortion(m, reduced, false, faces).l2 < measure_distortion(m, uv, false, faces).l2) uv = std::move(reduced);
@@ -449,7 +453,12 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
     for (size_t i = 0; i < outer.size(); ++i) {
       const double u = 4 * s[i];
       const int side = std::min(3, static_cast<int>(u));
-      pinned.pin(outer[i], corners[side] + (u - side) * (corners[(side + 1) % 4] - corners[side]));
+      // Each side bows out by a hair, so the domain is strictly convex: on exactly straight
+      // sides, long runs of pinned vertices leave the solve ill-conditioned near them.
+      const double t = u - side;
+      const Eigen::Vector2d along = corners[(side + 1) % 4] - corners[side];
+      const Eigen::Vector2d outward(along.y(), -along.x());
+      pinned.pin(outer[i], corners[side] + t * along + 0.01 * std::sin(M_PI * t) * outward);
     }
   }
   UVs uv = solve(m, mt, pinned, options, chart.mesh.num_faces());
