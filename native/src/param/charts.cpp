@@ -700,11 +700,14 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
     const auto& v = loop->vertices;
     for (size_t i = 0; i < v.size(); ++i) cut_edges.insert(edge_key(v[i], v[(i + 1) % v.size()]));
   }
-  // A closed genus-0 component needs a boundary: a slit along half of one contour (a whole
-  // contour would cut it in two).
+  // A closed genus-0 component needs a boundary: a slit along half of its longest contour (a
+  // whole contour would cut it in two; a short one would map the sphere through a pinhole).
   const bool slit = cut_loops.empty() && mesh_loops == 0 && !tree_loops.empty();
   if (slit) {
-    const auto& v = tree_loops.front()->vertices;
+    const auto longest = std::max_element(tree_loops.begin(), tree_loops.end(), [](const auto* a, const auto* b) {
+      return a->vertices.size() < b->vertices.size();
+    });
+    const auto& v = (*longest)->vertices;
     for (size_t i = 0; i < std::max<size_t>(2, v.size() / 2) && i + 1 < v.size(); ++i)
       cut_edges.insert(edge_key(v[i], v[i + 1]));
   }
