@@ -240,8 +240,9 @@ def test_square_disk_domain():
 
 def test_reduce_stretch_does_not_increase_stretch():
     pos, tris = uv_sphere(rings=16, segments=32)
-    plain = paragraph.unwrap(pos, tris, axis="z")
-    reduced = paragraph.unwrap(pos, tris, axis="z", reduce_stretch=True)
+    # The guarantee is the reweighting's, on the barycentric maps (relaxation starts from them).
+    plain = paragraph.unwrap(pos, tris, axis="z", relax=False)
+    reduced = paragraph.unwrap(pos, tris, axis="z", reduce_stretch=True, relax=False)
     assert_valid_atlas(reduced, pos, tris)
     for a, b in zip(sorted(plain.charts, key=lambda c: c["primitive"]),
                     sorted(reduced.charts, key=lambda c: c["primitive"])):

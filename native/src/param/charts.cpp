@@ -464,8 +464,15 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
   UVs uv = solve(m, mt, pinned, options, chart.mesh.num_faces());
   if (center >= 0 && domain == DiskDomain::Circle) center_on(uv, m.triangles, outer, center);
   if (options.relax) {
-    // Relax inside the virtual rings, the outermost ring fixed (relax.h, Scaffold): the real
-    // boundary moves, the map stays injective.
+    // The chart alone, its boundary free behind the barrier (relax.h). Should that still end
+    // in an overlap (the exact check caught what the barrier did not), the chart is relaxed
+    // again inside its virtual rings, the outermost ring fixed (relax.h, Scaffold).
+    const UVs real = uv.topRows(ext.real_vertices);
+    RelaxResult free = relax_chart(chart.mesh, real, loop, {}, options.relax_options);
+    if (!free.stopped_by_overlap && !free.kept_initial) {
+      chart.domain += "+relaxed";
+      return free.uv;
+    }
     Scaffold scaffold;
     scaffold.fixed.assign(m.num_vertices(), 0);
     for (int v : outer) scaffold.fixed[v] = 1;
@@ -529,7 +536,22 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
   }
   UVs uv = solve(m, mt, pinned, options, chart.mesh.num_faces());
   if (options.relax) {
-    // Relax inside the virtual rings: their outermost chains stay on the bottom and top lines,
+    // The chart alone (as for disks), the cut copies tied by one translation that is itself
+    // optimized: the strip picks its own circumference and shear.
+    std::vector<PeriodicPair> free_ties;
+    for (const auto& [original, copy] : chart.cut_copies) {
+      // Either copy may be on the right; one translation ties them right minus left.
+      const bool copy_right = uv(copy, 0) > uv(original, 0);
+      const int left = copy_right ? original : copy, right = copy_right ? copy : original;
+      free_ties.push_back({left, right, (uv.row(right) - uv.row(left)).transpose()});
+    }
+    const UVs real = uv.topRows(ext.real_vertices);
+    RelaxResult free = relax_chart(chart.mesh, real, loop, free_ties, options.relax_options, {}, true);
+    if (!free.stopped_by_overlap && !free.kept_initial) {
+      chart.domain += "+relaxed";
+      return free.uv;
+    }
+    // Else inside the virtual rings: their outermost chains stay on the bottom and top lines,
     // the two sides (cut copies and virtual columns) stay tied by the translation between
     // them, so the strip keeps closing seamlessly and cannot overlap itself.
     Scaffold scaffold;

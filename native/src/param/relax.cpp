@@ -1,37 +1,38 @@
 #include "paragraph/param/relax.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <string>
 
 #include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 
+#include "boundary_barrier.h"
 #include "paragraph/errors.h"
 
 namespace paragraph::param {
 namespace {
 
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
 struct Triangle {
   int v[3];
   double area;
+  bool real;  // one of the chart's own triangles, not a virtual one of a scaffold
   Eigen::Matrix2d inverse_rest;  // inverse of the 3D edge matrix in a local frame
 };
 
-// The optimization variables: one uv per original vertex; periodic copies follow.
+// The optimization variables: one uv per original vertex; periodic copies follow, at the
+// original's uv plus a fixed shift, or plus a shared translation variable (`extra`).
 struct Variables {
-  std::vector<int> slot;  // vertex -> variable, -1 for a fixed vertex (at shift)
+  std::vector<int> slot;   // vertex -> variable, -1 for a fixed vertex (at shift)
+  std::vector<int> extra;  // vertex -> the translation variable added to it, or -1
   std::vector<Eigen::Vector2d> shift;
   int count = 0;
 };
-
-double triangle_energy(const Triangle& t, const Eigen::Matrix2d& ds) {
-  const Eigen::Matrix2d j = ds * t.inverse_rest;
-  const double d = j.determinant();
-  if (!(d > 0)) return std::numeric_limits<double>::infinity();
-  return t.area * j.squaredNorm() * (1 + 1 / (d * d));
-}
 
 Eigen::Matrix2d edge_matrix(const UVs& uv, const Triangle& t) {
   Eigen::Matrix2d ds;
@@ -40,181 +41,188 @@ Eigen::Matrix2d edge_matrix(const UVs& uv, const Triangle& t) {
   return ds;
 }
 
-UVs expand(const Eigen::VectorXd& x, const Variables& vars) {
-  UVs uv(static_cast<Eigen::Index>(vars.slot.size()), 2);
-  for (size_t v = 0; v < vars.slot.size(); ++v) {
-    const int s = vars.slot[v];
-    uv.row(v) = (s < 0 ? vars.shift[v] : Eigen::Vector2d(x[2 * s], x[2 * s + 1]) + vars.shift[v]).transpose();
-  }
-  return uv;
-}
+// The relaxation's objective: symmetric Dirichlet energy of the triangles plus, for a chart
+// without a scaffold, the boundary barrier.
+struct Problem {
+  std::vector<Triangle> tris;
+  Variables vars;
+  const detail::BoundaryBarrier* barrier = nullptr;
 
-double energy(const std::vector<Triangle>& tris, const Eigen::VectorXd& x, const Variables& vars) {
-  const UVs uv = expand(x, vars);
-  double e = 0;
-  for (const Triangle& t : tris) {
-    const double et = triangle_energy(t, edge_matrix(uv, t));
-    if (!std::isfinite(et)) return et;
-    e += et;
-  }
-  return e;
-}
-
-// Largest step along d that keeps every triangle's uv area positive (times 0.8).
-double max_step(const std::vector<Triangle>& tris, const Eigen::VectorXd& x, const Eigen::VectorXd& d,
-                const Variables& vars) {
-  const UVs uv = expand(x, vars);
-  Variables dir_vars = vars;
-  for (auto& s : dir_vars.shift) s.setZero();
-  const UVs du = expand(d, dir_vars);
-  double step = std::numeric_limits<double>::infinity();
-  for (const Triangle& t : tris) {
-    const Eigen::Matrix2d a = edge_matrix(uv, t), b = edge_matrix(du, t);
-    // det(a + s b) = det a + s c1 + s^2 det b
-    const double c0 = a.determinant(), c2 = b.determinant();
-    const double c1 = a(0, 0) * b(1, 1) + b(0, 0) * a(1, 1) - a(0, 1) * b(1, 0) - b(0, 1) * a(1, 0);
-    double root = std::numeric_limits<double>::infinity();
-    if (std::abs(c2) < 1e-300) {
-      if (c1 < 0) root = -c0 / c1;
-    } else {
-      const double disc = c1 * c1 - 4 * c2 * c0;
-      if (disc >= 0) {
-        const double sq = std::sqrt(disc);
-        for (double r : {(-c1 - sq) / (2 * c2), (-c1 + sq) / (2 * c2)})
-          if (r > 0) root = std::min(root, r);
-      }
+  // uv of every vertex; with_shift false gives the uv displacement of a direction.
+  UVs expand(const Eigen::VectorXd& x, bool with_shift = true) const {
+    UVs uv(static_cast<Eigen::Index>(vars.slot.size()), 2);
+    for (size_t v = 0; v < vars.slot.size(); ++v) {
+      Eigen::Vector2d p = with_shift ? vars.shift[v] : Eigen::Vector2d::Zero();
+      if (vars.slot[v] >= 0) p += x.segment<2>(2 * vars.slot[v]);
+      if (vars.extra[v] >= 0) p += x.segment<2>(2 * vars.extra[v]);
+      uv.row(v) = p.transpose();
     }
-    step = std::min(step, root);
+    return uv;
   }
-  return 0.8 * step;
-}
 
-// One local/global step of Scalable Locally Injective Mappings (Rabinovich, Poranne, Panozzo,
-// Sorkine-Hornung 2017) for the symmetric Dirichlet energy: per triangle, the closest rotation
-// R and weights W from the singular values of J; globally, the least-squares uv minimizing
-// sum_t A_t |W_t (J_t - R_t)|^2. SLIM's W is a 2x2 matrix that couples u and v; its isotropic
-// mean keeps them apart, so one factorization of a Laplacian-sized matrix serves both
-// coordinates, several times cheaper per step. The relaxation takes isotropic steps while they
-// descend and coupled ones after. The pattern never changes: it is assembled and analysed once,
-// each step refills and refactors.
-class SlimSystem {
- public:
-  // coupled: one unknown per (variable, coordinate); else one per variable, two right sides.
-  SlimSystem(const std::vector<Triangle>& tris, const Variables& vars, bool coupled)
-      : tris_(tris), vars_(vars), dofs_(coupled ? 2 : 1), n_(vars.count * dofs_) {
-    const int block = 3 * dofs_;
-    std::vector<Eigen::Triplet<double>> entries;
-    for (const Triangle& t : tris)
-      for (int r = 0; r < block; ++r)
-        for (int c = 0; c < block; ++c) {
-          const int i = index(t, r), j = index(t, c);
-          if (i >= 0 && j >= 0) entries.emplace_back(i, j, 1.0);
+  void add_vertex_gradient(int v, const Eigen::Vector2d& g, Eigen::VectorXd& gradient) const {
+    if (vars.slot[v] >= 0) gradient.segment<2>(2 * vars.slot[v]) += g;
+    if (vars.extra[v] >= 0) gradient.segment<2>(2 * vars.extra[v]) += g;
+  }
+
+  // The energy (infinity if a triangle is flipped or flat, or the boundary touches itself);
+  // real_part receives that of the chart's own triangles; gradient, if given, is overwritten.
+  double evaluate(const Eigen::VectorXd& x, double* real_part, Eigen::VectorXd* gradient) const {
+    const UVs uv = expand(x);
+    if (gradient) gradient->setZero(x.size());
+    double e = 0, real = 0;
+    for (const Triangle& t : tris) {
+      const Eigen::Matrix2d j = edge_matrix(uv, t) * t.inverse_rest;
+      const double d = j.determinant();
+      if (!(d > 0)) return kInf;
+      const double n2 = j.squaredNorm(), inv_d2 = 1 / (d * d);
+      const double et = t.area * n2 * (1 + inv_d2);
+      e += et;
+      if (t.real) real += et;
+      if (!gradient) continue;
+      // d|J|^2 = 2J, d det = cofactor(J): dE/dJ = A (2 J (1 + 1/d^2) - 2 |J|^2 / d^3 cof(J)).
+      Eigen::Matrix2d cofactor;
+      cofactor << j(1, 1), -j(1, 0), -j(0, 1), j(0, 0);
+      const Eigen::Matrix2d de_dj = t.area * (2 * (1 + inv_d2) * j - 2 * n2 * inv_d2 / d * cofactor);
+      const Eigen::Matrix2d de_ds = de_dj * t.inverse_rest.transpose();  // columns: corners 1 and 2
+      add_vertex_gradient(t.v[0], -(de_ds.col(0) + de_ds.col(1)), *gradient);
+      add_vertex_gradient(t.v[1], de_ds.col(0), *gradient);
+      add_vertex_gradient(t.v[2], de_ds.col(1), *gradient);
+    }
+    if (barrier) {
+      UVs barrier_gradient;
+      if (gradient) barrier_gradient.setZero(uv.rows(), 2);
+      e += barrier->energy(uv, gradient ? &barrier_gradient : nullptr);
+      if (!std::isfinite(e)) return kInf;
+      if (gradient)
+        for (Eigen::Index v = 0; v < uv.rows(); ++v)
+          add_vertex_gradient(static_cast<int>(v), barrier_gradient.row(v).transpose(), *gradient);
+    }
+    if (real_part) *real_part = real;
+    return e;
+  }
+
+  // Largest step along d (at most 1) that keeps every triangle's uv area positive and the
+  // boundary off itself, times 0.8.
+  double max_step(const Eigen::VectorXd& x, const Eigen::VectorXd& d) const {
+    const UVs uv = expand(x), du = expand(d, false);
+    double step = kInf;
+    for (const Triangle& t : tris) {
+      const Eigen::Matrix2d a = edge_matrix(uv, t), b = edge_matrix(du, t);
+      // det(a + s b) = det a + s c1 + s^2 det b
+      const double c0 = a.determinant(), c2 = b.determinant();
+      const double c1 = a(0, 0) * b(1, 1) + b(0, 0) * a(1, 1) - a(0, 1) * b(1, 0) - b(0, 1) * a(1, 0);
+      double root = kInf;
+      if (std::abs(c2) < 1e-300) {
+        if (c1 < 0) root = -c0 / c1;
+      } else {
+        const double disc = c1 * c1 - 4 * c2 * c0;
+        if (disc >= 0) {
+          const double sq = std::sqrt(disc);
+          for (double r : {(-c1 - sq) / (2 * c2), (-c1 + sq) / (2 * c2)})
+            if (r > 0) root = std::min(root, r);
         }
+      }
+      step = std::min(step, root);
+    }
+    step = std::min(1.0, 0.8 * step);
+    if (barrier) step = std::min(step, 0.8 * barrier->first_contact(uv, du, step / 0.8));
+    return step;
+  }
+};
+
+// The quadratic proxy of SLIM (Rabinovich, Poranne, Panozzo, Sorkine-Hornung 2017), isotropic:
+// P = sum_t A_t w_t G_t G_t^T per coordinate, with w_t the mean of SLIM's squared weights at the
+// current singular values, so that P matches the energy's Hessian near the current map. P is
+// factorized only now and then and reused for several steps (in the manner of Kovalsky, Galun
+// and Lipman's accelerated quadratic proxy, 2016): a step is then one gradient and one pair of
+// triangular solves, which is what makes large charts affordable. The pattern never changes: it
+// is assembled and analysed once.
+class Proxy {
+ public:
+  // Per triangle, corner pair (r, c) and the up to two variables of each corner: 36 entries.
+  static constexpr int kEntries = 36;
+
+  explicit Proxy(const Problem& problem) : problem_(problem), n_(problem.vars.count) {
+    const Variables& vars = problem.vars;
+    auto for_each_entry = [&](const Triangle& t, auto&& visit) {
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) {
+          const int rows[2] = {vars.slot[t.v[r]], vars.extra[t.v[r]]};
+          const int cols[2] = {vars.slot[t.v[c]], vars.extra[t.v[c]]};
+          for (int i : rows)
+            for (int j : cols) visit(i, j);
+        }
+    };
+    std::vector<Eigen::Triplet<double>> entries;
+    for (const Triangle& t : problem.tris)
+      for_each_entry(t, [&](int i, int j) {
+        if (i >= 0 && j >= 0) entries.emplace_back(i, j, 1.0);
+      });
     for (int k = 0; k < n_; ++k) entries.emplace_back(k, k, 1.0);
     a_.resize(n_, n_);
     a_.setFromTriplets(entries.begin(), entries.end());
     a_.makeCompressed();
-    for (const Triangle& t : tris)
-      for (int r = 0; r < block; ++r)
-        for (int c = 0; c < block; ++c) {
-          const int i = index(t, r), j = index(t, c);
-          slot_.push_back(i >= 0 && j >= 0 ? static_cast<int>(&a_.coeffRef(i, j) - a_.valuePtr()) : -1);
-        }
+    for (const Triangle& t : problem.tris)
+      for_each_entry(t, [&](int i, int j) {
+        slot_.push_back(i >= 0 && j >= 0 ? static_cast<int>(&a_.coeffRef(i, j) - a_.valuePtr()) : -1);
+      });
     for (int k = 0; k < n_; ++k) diagonal_.push_back(static_cast<int>(&a_.coeffRef(k, k) - a_.valuePtr()));
     solver_.analyzePattern(a_);
   }
 
-  // The global step's minimizer from x ((u, v) interleaved per variable), or x if it fails.
-  Eigen::VectorXd target(const Eigen::VectorXd& x) {
-    const UVs uv = expand(x, vars_);
+  // Refills and refactorizes P at x; false if the factorization failed.
+  bool refresh(const Eigen::VectorXd& x) {
+    const UVs uv = problem_.expand(x);
     std::fill(a_.valuePtr(), a_.valuePtr() + a_.nonZeros(), 0.0);
-    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n_, 3 - dofs_);  // 2 columns, or 1 if coupled
     Eigen::Matrix<double, 3, 2> corner_gradient;
     corner_gradient << -1, -1, 1, 0, 0, 1;
-    const int block = 3 * dofs_;
     size_t cursor = 0;
-    for (const Triangle& t : tris_) {
+    for (const Triangle& t : problem_.tris) {
       const int* slots = &slot_[cursor];
-      cursor += block * block;
+      cursor += kEntries;
       if (!(t.area > 0)) continue;
       const Eigen::Matrix2d j = edge_matrix(uv, t) * t.inverse_rest;
-      Eigen::JacobiSVD<Eigen::Matrix2d> svd(j, Eigen::ComputeFullU | Eigen::ComputeFullV);
-      Eigen::Matrix2d u = svd.matrixU();
-      const Eigen::Matrix2d v = svd.matrixV();
-      const Eigen::Vector2d sigma = svd.singularValues();
-      if (u.determinant() * v.determinant() < 0) u.col(1) *= -1;  // a rotation, not a reflection
-      Eigen::Vector2d w2;  // squared SLIM weights of the two singular directions
-      for (int k = 0; k < 2; ++k) {
-        const double sg = std::max(sigma[k], 1e-8);
-        w2[k] = std::abs(sg - 1) < 1e-8 ? 4.0 : (sg - std::pow(sg, -3)) / (sg - 1);
+      // Singular values of a 2x2 matrix in closed form.
+      const double p = 0.5 * (j(0, 0) + j(1, 1)), q = 0.5 * (j(0, 0) - j(1, 1));
+      const double r = 0.5 * (j(1, 0) + j(0, 1)), s = 0.5 * (j(1, 0) - j(0, 1));
+      const double big = std::hypot(p, s), small = std::hypot(q, r);
+      double w = 0;
+      for (double sigma : {big + small, std::abs(big - small)}) {
+        const double sg = std::max(sigma, 1e-8);
+        w += 0.5 * (std::abs(sg - 1) < 1e-8 ? 4.0 : (sg - 1 / (sg * sg * sg)) / (sg - 1));
       }
-      const Eigen::Matrix2d rotation = u * v.transpose();
-      const Eigen::Matrix<double, 3, 2> g = corner_gradient * t.inverse_rest;  // J = X G
-      Eigen::Matrix<double, 6, 1> constant;  // fixed corners and shifted copies
-      for (int c = 0; c < 3; ++c) constant.segment<2>(2 * c) = vars_.shift[t.v[c]];
-      if (dofs_ == 1) {
-        // |J - R|^2 weighted by the mean squared weight: normal matrix G G^T per coordinate.
-        const double w = t.area * 0.5 * (w2[0] + w2[1]);
-        const Eigen::Matrix3d ggt = w * g * g.transpose();
-        Eigen::Matrix<double, 3, 2> fixed_part;
-        for (int c = 0; c < 3; ++c) fixed_part.row(c) = constant.segment<2>(2 * c).transpose();
-        const Eigen::Matrix<double, 3, 2> local = w * g * rotation.transpose() - ggt * fixed_part;
-        for (int r = 0; r < 3; ++r) {
-          const int i = index(t, r);
-          if (i < 0) continue;
-          rhs.row(i) += local.row(r);
-          for (int c = 0; c < 3; ++c)
-            if (slots[3 * r + c] >= 0) a_.valuePtr()[slots[3 * r + c]] += ggt(r, c);
-        }
-      } else {
-        // vec(W X G) = (G^T kron W) vec(X): a 4 x 6 block over the corners' (u, v).
-        const Eigen::Matrix2d weight = u * w2.cwiseSqrt().asDiagonal() * u.transpose();
-        const Eigen::Matrix2d wr = weight * rotation;
-        Eigen::Matrix<double, 4, 6> m;
-        for (int a = 0; a < 2; ++a)
-          for (int b = 0; b < 3; ++b) m.block<2, 2>(2 * a, 2 * b) = g(b, a) * weight;
-        Eigen::Vector4d bt;
-        bt << wr(0, 0), wr(1, 0), wr(0, 1), wr(1, 1);
-        const Eigen::Matrix<double, 6, 6> mtm = t.area * m.transpose() * m;
-        const Eigen::Matrix<double, 6, 1> mtb = t.area * m.transpose() * (bt - m * constant);
-        for (int r = 0; r < 6; ++r) {
-          const int i = index(t, r);
-          if (i < 0) continue;
-          rhs(i, 0) += mtb[r];
-          for (int c = 0; c < 6; ++c)
-            if (slots[6 * r + c] >= 0) a_.valuePtr()[slots[6 * r + c]] += mtm(r, c);
-        }
-      }
+      // Clamped: triangles crushed by orders of magnitude would leave P too ill-conditioned
+      // to factorize, and any positive weights still give a descent direction.
+      w = std::min(w, 1e4);
+      const Eigen::Matrix<double, 3, 2> g = corner_gradient * t.inverse_rest;  // J = X^T G
+      const Eigen::Matrix3d ggt = t.area * w * g * g.transpose();
+      for (int k = 0; k < kEntries; ++k)
+        if (slots[k] >= 0) a_.valuePtr()[slots[k]] += ggt(k / 12, (k / 4) % 3);
     }
-    // A small pull toward the current point removes the translation left free when nothing
-    // is fixed (a cylinder tied only to itself) and keeps the factorization definite.
+    // A small diagonal term pins the translation left free when nothing is fixed (a cylinder
+    // tied only to itself) and keeps the factorization definite.
     double trace = 0;
     for (int k : diagonal_) trace += a_.valuePtr()[k];
     const double tiny = 1e-9 * (trace > 0 ? trace / n_ : 1.0);
-    for (int k = 0; k < n_; ++k) {
-      a_.valuePtr()[diagonal_[k]] += tiny;
-      for (int c = 0; c < rhs.cols(); ++c) rhs(k, c) += tiny * x[k * rhs.cols() + c];
-    }
+    for (int k : diagonal_) a_.valuePtr()[k] += tiny;
     solver_.factorize(a_);
-    if (solver_.info() != Eigen::Success) return x;
+    return solver_.info() == Eigen::Success;
+  }
+
+  // The quasi-Newton direction -(2P)^-1 gradient (2P is the proxy's Hessian).
+  Eigen::VectorXd direction(const Eigen::VectorXd& gradient) const {
+    Eigen::MatrixXd rhs(n_, 2);
+    for (int k = 0; k < n_; ++k) rhs.row(k) = -0.5 * gradient.segment<2>(2 * k).transpose();
     const Eigen::MatrixXd solved = solver_.solve(rhs);
-    if (!solved.allFinite()) return x;
-    // Row-major flattening gives (u, v) interleaved in both layouts.
-    Eigen::VectorXd out(x.size());
-    for (int k = 0; k < n_; ++k)
-      for (int c = 0; c < solved.cols(); ++c) out[k * solved.cols() + c] = solved(k, c);
+    Eigen::VectorXd out(gradient.size());
+    for (int k = 0; k < n_; ++k) out.segment<2>(2 * k) = solved.row(k).transpose();
     return out;
   }
 
  private:
-  int index(const Triangle& t, int r) const {
-    const int s = vars_.slot[t.v[r / dofs_]];
-    return s < 0 ? -1 : dofs_ * s + r % dofs_;
-  }
-
-  const std::vector<Triangle>& tris_;
-  const Variables& vars_;
-  int dofs_, n_;
+  const Problem& problem_;
+  int n_;
   Eigen::SparseMatrix<double> a_;
   std::vector<int> slot_, diagonal_;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver_;
@@ -224,10 +232,12 @@ class SlimSystem {
 
 RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<int>& boundary,
                         const std::vector<PeriodicPair>& periodic, const RelaxOptions& options,
-                        const Scaffold& scaffold) {
+                        const Scaffold& scaffold, bool free_offset) {
   const int nv = mesh.num_vertices();
   if (uv0.rows() != nv) throw InvalidInputError("relax_chart: expected one uv per vertex");
-  std::vector<Triangle> tris;
+  for (int v : boundary)
+    if (v < 0 || v >= nv) throw InvalidInputError("relax_chart: boundary vertex " + std::to_string(v) + " out of range");
+  Problem problem;
   double area_3d = 0, area_uv = 0;
   for (int f = 0; f < mesh.num_faces(); ++f) {
     Triangle t;
@@ -245,90 +255,128 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
       t.inverse_rest.setIdentity();
     }
     const double weight = scaffold.face_weight.empty() ? 1.0 : scaffold.face_weight[f];
-    if (weight >= 0.5) {  // the chart's own triangles set the scale
+    t.real = weight >= 0.5;
+    if (t.real) {  // the chart's own triangles set the scale
       area_3d += t.area;
       area_uv += 0.5 * edge_matrix(uv0, t).determinant();
     }
     t.area *= weight;
-    tris.push_back(t);
+    problem.tris.push_back(t);
   }
   RelaxResult result;
-  if (tris.empty() || !(area_uv > 0)) {
-    result.uv = uv0;
-    result.kept_initial = true;
-    return result;
-  }
+  result.uv = uv0;
+  result.kept_initial = true;
+  if (problem.tris.empty() || !(area_uv > 0) || !(area_3d > 0)) return result;
+
   // Variables, with periodic copies tied to their originals.
-  Variables vars;
+  Variables& vars = problem.vars;
   vars.slot.assign(nv, -1);
+  vars.extra.assign(nv, -1);
   vars.shift.assign(nv, Eigen::Vector2d::Zero());
   const double scale = std::sqrt(area_3d / area_uv);
-  std::vector<int> copy_of(nv, -1);
-  for (const auto& p : periodic) copy_of[p.copy] = static_cast<int>(&p - periodic.data());
+  std::vector<char> is_copy(nv, 0);
+  for (const auto& p : periodic) is_copy[p.copy] = 1;
   for (int v = 0; v < nv; ++v)
-    if (copy_of[v] < 0 && !(scaffold.fixed.size() && scaffold.fixed[v])) vars.slot[v] = vars.count++;
+    if (!is_copy[v] && !(scaffold.fixed.size() && scaffold.fixed[v])) vars.slot[v] = vars.count++;
   for (int v = 0; v < nv; ++v)
-    if (vars.slot[v] < 0 && copy_of[v] < 0) vars.shift[v] = scale * uv0.row(v).transpose();
+    if (vars.slot[v] < 0 && !is_copy[v]) vars.shift[v] = scale * uv0.row(v).transpose();
+  const int translation = free_offset && !periodic.empty() ? vars.count++ : -1;
   for (const auto& p : periodic) {
     vars.slot[p.copy] = vars.slot[p.original];
-    vars.shift[p.copy] = scale * p.offset;
+    if (translation >= 0) vars.extra[p.copy] = translation;
+    else vars.shift[p.copy] = scale * p.offset;
   }
   Eigen::VectorXd x(2 * vars.count);
   for (int v = 0; v < nv; ++v)
-    if (vars.slot[v] >= 0 && copy_of[v] < 0) {
-      x[2 * vars.slot[v]] = scale * uv0(v, 0);
-      x[2 * vars.slot[v] + 1] = scale * uv0(v, 1);
-    }
-  double e = energy(tris, x, vars);
-  result.energy_before = e / area_3d;
-  if (!std::isfinite(e)) {
-    result.uv = uv0;
-    result.kept_initial = true;
-    return result;
+    if (vars.slot[v] >= 0 && !is_copy[v]) x.segment<2>(2 * vars.slot[v]) = scale * uv0.row(v).transpose();
+  if (translation >= 0) {
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (const auto& p : periodic) mean += p.offset;
+    x.segment<2>(2 * translation) = scale * mean / static_cast<double>(periodic.size());
   }
-  Eigen::VectorXd checkpoint = x;
+
+  // Without a scaffold the boundary barrier keeps the boundary off itself. It acts within a
+  // tenth of an edge's 3D length, weighted like the energy of a triangle on a mean edge.
+  std::unique_ptr<detail::BoundaryBarrier> barrier;
+  if (scaffold.fixed.empty() && boundary.size() >= 4) {
+    std::vector<double> reach(boundary.size());
+    double mean_length = 0;
+    for (size_t i = 0; i < boundary.size(); ++i) {
+      reach[i] = 0.1 * (mesh.positions.row(boundary[(i + 1) % boundary.size()]) - mesh.positions.row(boundary[i])).norm();
+      mean_length += (mesh.positions.row(boundary[(i + 1) % boundary.size()]) - mesh.positions.row(boundary[i])).norm() / boundary.size();
+    }
+    barrier = std::make_unique<detail::BoundaryBarrier>(boundary, std::move(reach), mean_length * mean_length);
+    problem.barrier = barrier.get();
+  }
+
+  double e_real = 0;
+  double e = problem.evaluate(x, &e_real, nullptr);
+  result.energy_before = e / area_3d;
+  if (!std::isfinite(e)) return result;
+
+  Eigen::VectorXd checkpoint = x, gradient;
   bool improved = false;
-  SlimSystem isotropic(tris, vars, false);
-  std::unique_ptr<SlimSystem> coupled;
+  Proxy proxy(problem);
+  int stale = 0;           // steps since the proxy was refactorized
+  bool fresh = false;      // this step uses a proxy refactorized at x
+  double fresh_real = 0;   // the chart's own energy after the previous fresh step
   int it = 0;
   for (; it < options.max_iterations; ++it) {
-    double e_new = 0;
+    if (stale == 0 || stale >= options.refresh_every) {
+      if (!proxy.refresh(x)) break;
+      stale = 0;
+      fresh = true;
+    }
+    ++stale;
+    problem.evaluate(x, nullptr, &gradient);
+    const Eigen::VectorXd d = proxy.direction(gradient);
+    const double slope = gradient.dot(d);
+    double e_new = e, e_real_new = e_real;
     Eigen::VectorXd x_new;
     bool accepted = false;
-    // Isotropic steps while they make progress, then coupled ones.
-    for (int attempt = 0; attempt < 2 && !accepted; ++attempt) {
-      SlimSystem* system = coupled ? coupled.get() : &isotropic;
-      const Eigen::VectorXd d = system->target(x) - x;
-      double step = std::min(1.0, max_step(tris, x, d, vars));
-      for (int tries = 0; tries < 40; ++tries, step *= 0.5) {
+    if (slope < 0) {
+      // Backtracking from the largest safe step, with Armijo's sufficient decrease.
+      double step = problem.max_step(x, d);
+      for (int tries = 0; tries < 30 && step > 0; ++tries, step *= 0.5) {
         x_new = x + step * d;
-        e_new = energy(tris, x_new, vars);
-        if (std::isfinite(e_new) && e_new < e) {
+        e_new = problem.evaluate(x_new, &e_real_new, nullptr);
+        if (std::isfinite(e_new) && e_new <= e + 1e-4 * step * slope && e_new < e) {
           accepted = true;
           break;
         }
       }
-      const bool stalled = !accepted || (e - e_new) / e < 10 * options.tolerance;
-      if (stalled && !coupled) {
-        coupled = std::make_unique<SlimSystem>(tris, vars, true);
-        if (accepted) break;
-      } else if (!accepted) {
-        break;
-      }
     }
-    if (!accepted) break;
+    if (!accepted) {
+      // No descent with this proxy: refactorize it at x, or stop if it was fresh already.
+      if (fresh) break;
+      stale = 0;
+      continue;
+    }
     const double decrease = (e - e_new) / e;
+    bool converged = false;
+    if (fresh) {
+      // Inside a scaffold the virtual triangles may keep creeping long after the chart itself
+      // has settled: either settling counts.
+      converged = decrease < options.tolerance ||
+                  (fresh_real > 0 && std::abs(fresh_real - e_real_new) < options.tolerance * e_real_new);
+      fresh_real = e_real_new;
+    } else if (decrease < 10 * options.tolerance) {
+      stale = 0;  // slow progress on a stale proxy means the proxy is stale, not converged
+    }
+    fresh = false;
     x = std::move(x_new);
     e = e_new;
+    e_real = e_real_new;
     if ((it + 1) % options.check_every == 0) {
-      if (!check_injective(mesh.triangles, expand(x, vars), boundary).injective()) {
-        // The boundary ran into itself since the last checkpoint: keep the farthest
-        // overlap-free point on the way there, then stop.
+      if (!check_injective(mesh.triangles, problem.expand(x), boundary).injective()) {
+        // The boundary ran into itself since the last checkpoint (inexact arithmetic beat the
+        // barrier, or a scaffold without one): keep the farthest overlap-free point on the way
+        // there, then stop.
         double lo = 0, hi = 1;
         for (int b = 0; b < 8; ++b) {
           const double mid = 0.5 * (lo + hi);
           const Eigen::VectorXd trial = checkpoint + mid * (x - checkpoint);
-          if (check_injective(mesh.triangles, expand(trial, vars), boundary).injective()) lo = mid;
+          if (check_injective(mesh.triangles, problem.expand(trial), boundary).injective()) lo = mid;
           else hi = mid;
         }
         if (lo > 0) {
@@ -336,24 +384,30 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
           improved = true;
         }
         x = checkpoint;
+        result.stopped_by_overlap = true;
         break;
       }
       checkpoint = x;
       improved = true;
     }
-    if (decrease < options.tolerance) {
+    if (converged) {
       ++it;
       break;
     }
   }
-  if (checkpoint.data() != x.data() && check_injective(mesh.triangles, expand(x, vars), boundary).injective()) {
-    checkpoint = x;
-    improved = true;
+  if ((checkpoint - x).squaredNorm() > 0) {
+    if (check_injective(mesh.triangles, problem.expand(x), boundary).injective()) {
+      checkpoint = x;
+      improved = true;
+    } else {
+      result.stopped_by_overlap = true;
+    }
   }
   result.iterations = it;
-  result.uv = expand(checkpoint, vars);
-  result.energy_after = energy(tris, checkpoint, vars) / area_3d;
-  result.kept_initial = !improved;
+  if (!improved) return result;
+  result.uv = problem.expand(checkpoint);
+  result.energy_after = problem.evaluate(checkpoint, nullptr, nullptr) / area_3d;
+  result.kept_initial = false;
   return result;
 }
 

@@ -1,9 +1,11 @@
 #pragma once
 // Free-boundary relaxation of an injective chart: minimizes the symmetric Dirichlet energy
-// sum_t A_t (|J_t|^2 + |J_t^-1|^2) (minimum at isometry) from the barycentric map by local/global
-// (SLIM) steps, with a line search that never lets a triangle reach zero area, so the chart
-// stays locally injective; the boundary is checked for self-overlap and the last overlap-free
-// iterate is kept.
+// sum_t A_t (|J_t|^2 + |J_t^-1|^2) (minimum at isometry) from the barycentric map, by
+// quasi-Newton steps on SLIM's quadratic proxy (refactorized only every few steps), with a line
+// search that never lets a triangle reach zero area. The chart stays globally injective: a
+// chart without a scaffold has a barrier on its boundary (no vertex may come near an edge, and
+// no step may carry one across), a chart with one is kept inside it. An exact check of the
+// boundary every few steps backs both up: on an overlap the last overlap-free iterate is kept.
 #include <vector>
 
 #include "paragraph/mesh/mesh.h"
@@ -12,9 +14,10 @@
 namespace paragraph::param {
 
 struct RelaxOptions {
-  int max_iterations = 60;
-  double tolerance = 2e-4;    // stop when the relative energy decrease per step is below it
-  int check_every = 5;        // boundary-overlap check (exact) every this many iterations
+  int max_iterations = 300;
+  double tolerance = 1e-4;    // converged when a step on a fresh proxy lowers the energy by less (relative)
+  int check_every = 10;       // exact injectivity check every this many iterations
+  int refresh_every = 10;     // at most this many steps between refactorizations of the proxy
 };
 
 // Vertices tied by a translation: uv[copy] = uv[original] + offset throughout (a cylinder's
@@ -28,11 +31,12 @@ struct RelaxResult {
   UVs uv;
   int iterations = 0;
   double energy_before = 0, energy_after = 0;  // per unit area; 4 means isometric
-  bool kept_initial = false;                   // the relaxed map overlapped: initial map kept
+  bool kept_initial = false;        // no overlap-free improvement: the initial map is kept
+  bool stopped_by_overlap = false;  // stopped early because the boundary ran into itself
 };
 
 // Optional scaffold: vertices that stay where they are (fixed[v] != 0) and a weight per
-// triangle (default 1). Relaxing a chart inside its virtual rings, with the outer ring fixed on
+// triangle (default 1). With a scaffold the boundary barrier is off. Relaxing a chart inside its virtual rings, with the outer ring fixed on
 // a convex curve and the virtual triangles weighted lightly, lets the real boundary move while
 // the map stays a flip-free map of a disk onto a convex domain, hence globally injective: the
 // boundary can never run into itself.
@@ -42,9 +46,11 @@ struct Scaffold {
 };
 
 // uv: an injective map of mesh (one row per vertex) whose boundary loop is `boundary`. The
-// result is scaled to the 3D size of the weighted triangles (isometric units).
+// result is scaled to the 3D size of the weighted triangles (isometric units). free_offset:
+// the periodic pairs share one translation, optimized with the map (their offsets must be
+// equal; a free cylinder then picks its own circumference and shear).
 RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv, const std::vector<int>& boundary,
                         const std::vector<PeriodicPair>& periodic = {}, const RelaxOptions& options = {},
-                        const Scaffold& scaffold = {});
+                        const Scaffold& scaffold = {}, bool free_offset = false);
 
 }  // namespace paragraph::param

@@ -1,0 +1,109 @@
+// Free-boundary relaxation: the boundary barrier keeps a chart injective whose isometric
+// flattening overlaps itself, and a developable tube relaxes to an isometry once the translation
+// between its cut copies is free.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "paragraph/mesh/shapes.h"
+#include "paragraph/mesh/topology.h"
+#include "paragraph/param/barycentric.h"
+#include "paragraph/param/charts.h"
+#include "paragraph/param/metrics.h"
+#include "paragraph/param/relax.h"
+#include "paragraph/segment/segmentation.h"
+
+using namespace paragraph;
+using namespace paragraph::param;
+
+namespace {
+
+// One and a half turns of a ramp: the annulus 0.1 <= r <= 1 wound round a helix,
+// z = 0.05 theta, theta in [0, 3 pi]. Nearly flat and too wide to bend, so its isometric
+// flattening is nearly a planar annulus sector of one and a half turns, which overlaps itself:
+// free of a barrier, the relaxation runs the ramp's two ends into each other (checked: with the
+// barrier switched off this test fails).
+TriMesh ramp(int nr, int nt) {
+  TriMesh m;
+  const double sweep = 3 * M_PI;
+  m.positions.resize((nr + 1) * (nt + 1), 3);
+  for (int i = 0; i <= nr; ++i)
+    for (int j = 0; j <= nt; ++j) {
+      const double r = 0.1 + 0.9 * i / nr, t = sweep * j / nt;
+      m.positions.row(i * (nt + 1) + j) << r * std::cos(t), r * std::sin(t), 0.05 * t;
+    }
+  m.triangles.resize(2 * nr * nt, 3);
+  int f = 0;
+  for (int i = 0; i < nr; ++i)
+    for (int j = 0; j < nt; ++j) {
+      const int a = i * (nt + 1) + j, b = a + 1, c = a + nt + 2, d = a + nt + 1;
+      m.triangles.row(f++) << a, b, c;
+      m.triangles.row(f++) << a, c, d;
+    }
+  return m;
+}
+
+// Barycentric map with the boundary pinned on the unit circle by chord length.
+UVs tutte_on_circle(const TriMesh& m, const std::vector<int>& loop) {
+  const Topology t = build_topology(m);
+  std::vector<double> s(loop.size() + 1, 0.0);
+  for (size_t i = 0; i < loop.size(); ++i)
+    s[i + 1] = s[i] + (m.positions.row(loop[(i + 1) % loop.size()]) - m.positions.row(loop[i])).norm();
+  std::vector<int> fixed(m.num_vertices(), -1);
+  UVs fixed_uv(static_cast<Eigen::Index>(loop.size()), 2);
+  for (size_t i = 0; i < loop.size(); ++i) {
+    const double a = 2 * M_PI * s[i] / s.back();
+    fixed[loop[i]] = static_cast<int>(i);
+    fixed_uv.row(i) << std::cos(a), std::sin(a);
+  }
+  return solve_barycentric(barycentric_weights(m, t, WeightKind::ShapePreserving), fixed, fixed_uv);
+}
+
+}  // namespace
+
+TEST(Relax, BarrierKeepsAnOverlappingFlatteningInjective) {
+  const TriMesh m = ramp(24, 120);
+  const std::vector<int> loop = mesh_boundary_loops(build_topology(m)).front();
+  const UVs start = tutte_on_circle(m, loop);
+  ASSERT_TRUE(check_injective(m.triangles, start, loop).injective());
+  const RelaxResult r = relax_chart(m, start, loop);
+  EXPECT_FALSE(r.kept_initial);
+  EXPECT_FALSE(r.stopped_by_overlap) << "the barrier let the boundary run into itself";
+  const InjectivityReport report = check_injective(m.triangles, r.uv, loop);
+  EXPECT_TRUE(report.injective()) << "flipped " << report.flipped << " degenerate " << report.degenerate
+                                  << " simple " << report.boundary_simple;
+  EXPECT_LT(r.energy_after, r.energy_before);
+  const double before = measure_distortion(m, start, false).l2_normalized;
+  const double after = measure_distortion(m, r.uv, false).l2_normalized;
+  EXPECT_LT(after, 0.8 * before);
+}
+
+TEST(Relax, LongTubeRelaxesToAnIsometry) {
+  // Radius 1, length 10: the square's unit aspect is far from the tube's 2 pi : 10.
+  TriMesh tube = open_cylinder(40, 24);
+  tube.positions.col(2) *= 5.0;
+  SegmentOptions o;
+  o.field.axis = Eigen::Vector3d(0, 0, 1);
+  Segmentation seg = segment_mesh(tube, o);
+  ASSERT_EQ(seg.primitives.size(), 1u);
+  ASSERT_EQ(seg.primitives[0].type, PrimitiveType::Cylinder);
+  const Topology topology = build_topology(seg.mesh);
+  ChartOptions relaxed;
+  relaxed.relax = true;
+  const Chart fixed = parameterize_primitive(seg, topology, 0);
+  const Chart free = parameterize_primitive(seg, topology, 0, relaxed);
+  EXPECT_TRUE(free.injectivity.injective());
+  EXPECT_GT(fixed.distortion.l2_normalized, 1.1);
+  EXPECT_LT(free.distortion.l2_normalized, 1.01);
+  // The strip still closes: every cut copy sits one and the same translation from its vertex.
+  ASSERT_FALSE(free.cut_copies.empty());
+  const Eigen::Vector2d shift = (free.uv.row(free.cut_copies[0].second) - free.uv.row(free.cut_copies[0].first)).transpose();
+  for (const auto& [a, b] : free.cut_copies) {
+    const Eigen::Vector2d d = (free.uv.row(b) - free.uv.row(a)).transpose();
+    EXPECT_LT(std::min((d - shift).norm(), (d + shift).norm()), 1e-9 * shift.norm());
+  }
+  // A relaxed chart is in isometric units: the translation is the tube's circumference, the
+  // perimeter of the 24-gon, which the fixed square's unit width is far from.
+  const double perimeter = 24 * 2 * std::sin(M_PI / 24);
+  EXPECT_NEAR(shift.norm(), perimeter, 0.01 * perimeter);
+}
