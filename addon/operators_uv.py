@@ -1,5 +1,5 @@
-"""The unwrap operator: segments the active mesh, parameterizes every primitive into one packed
-atlas (paper, Section 3) and writes it as a UV map with seams. As in operators.py, everything is
+"""The unwrap operator: segments the active mesh, parameterizes it into one packed atlas of
+charts per primitive or per part (paper, Section 3) and writes it as a UV map with seams. As in operators.py, everything is
 computed and checked first and written only after success."""
 
 import bpy
@@ -18,8 +18,9 @@ def unwrap_arrays(arrays, options, custom_values=None):
         arrays.positions, arrays.triangles, arrays.polygon_ids,
         weights=props.WEIGHT_NAMES[options.weights], disk=props.DISK_NAMES[options.disk],
         cylinder=props.CYLINDER_NAMES[options.cylinder], reduce_stretch=options.reduce_stretch,
-        relax=options.relax, single_chart=options.single_chart,
-        stretch_threshold=options.stretch_threshold, margin=options.margin, **kwargs)
+        relax=options.relax, charts=props.CHART_NAMES[options.charts],
+        stretch_threshold=options.stretch_threshold if options.relax else 0.0,
+        margin=options.margin, **kwargs)
 
 
 def plan_loop_uvs(arrays, result):

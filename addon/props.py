@@ -21,6 +21,7 @@ WEIGHT_NAMES = {"SHAPE_PRESERVING": "shape-preserving", "UNIFORM": "uniform",
                 "MEAN_VALUE": "mean-value"}
 DISK_NAMES = {"CIRCLE": "circle", "SQUARE": "square"}
 CYLINDER_NAMES = {"SQUARE": "square", "RECTANGLE": "rectangle", "ANNULUS": "annulus"}
+CHART_NAMES = {"AUTO": "auto", "PRIMITIVES": "primitives", "COMPONENTS": "components"}
 
 
 def segment_properties():
@@ -132,10 +133,17 @@ def unwrap_properties():
             ),
             default="SQUARE",
         ),
-        "single_chart": BoolProperty(
-            name="Single Chart",
-            description="One UV island per part: handles are cut along their contours",
-            default=False,
+        "charts": EnumProperty(
+            name="Charts",
+            description="How faces are grouped into UV islands",
+            items=(
+                ("AUTO", "Auto", "One island per part where that keeps the stretch within the "
+                 "threshold, else one per primitive"),
+                ("PRIMITIVES", "Per Primitive", "One island per primitive (cone, cylinder, body)"),
+                ("COMPONENTS", "Per Part", "One island per connected part: handles are cut "
+                 "along their contours"),
+            ),
+            default="AUTO",
         ),
         "relax": BoolProperty(
             name="Relax",
@@ -150,8 +158,10 @@ def unwrap_properties():
         ),
         "stretch_threshold": FloatProperty(
             name="Stretch Threshold",
-            description="Split charts whose normalized L2 stretch exceeds this (0: never)",
-            default=0.0, min=0.0, soft_max=4.0,
+            description="Normalized L2 stretch aimed at (1 = no distortion; 0: off): charts "
+                        "above it are split, and Auto keeps parts within it as one island. "
+                        "Used only with Relax (the exact domains rarely come within it)",
+            default=1.1, min=0.0, soft_max=4.0,
         ),
         "margin": FloatProperty(
             name="Margin", description="Gap between charts, as a fraction of the UV square",

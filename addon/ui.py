@@ -70,9 +70,11 @@ class VIEW3D_PT_paragraph_unwrap(bpy.types.Panel):
         layout.use_property_decorate = False
         settings = context.scene.paragraph
         obj = context.active_object
-        for name in ("weights", "disk", "cylinder", "relax", "single_chart", "reduce_stretch", "stretch_threshold",
+        for name in ("charts", "weights", "disk", "cylinder", "relax", "reduce_stretch", "stretch_threshold",
                      "margin", "uv_name", "clear_seams", "write_groups"):
-            layout.prop(settings, name)
+            row = layout.row()
+            row.active = name != "stretch_threshold" or settings.relax
+            row.prop(settings, name)
         column = layout.column()
         column.enabled = obj is not None and obj.type == "MESH"
         add_unwrap_button(column, settings)

@@ -11,7 +11,7 @@
 # A first argument that is not an option replaces the mesh (outputs then go to out/demo-NAME);
 # the other arguments are passed to `paragraph segment` and `paragraph unwrap` (--field and
 # --out override the defaults; chart options such as --weights, --disk, --cylinder,
-# --reduce-stretch, --stretch-threshold, --margin go to unwrap only).
+# --charts, --reduce-stretch, --fixed-boundary, --stretch-threshold, --margin go to unwrap only).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -37,15 +37,15 @@ prev=""
 for a in "$@"; do
   case "$prev" in
     --out) out="$a"; prev=""; continue ;;
-    --weights|--disk|--cylinder|--stretch-threshold|--max-splits|--margin)
+    --weights|--disk|--cylinder|--charts|--stretch-threshold|--max-splits|--margin)
       chart_args+=("$a"); prev=""; continue ;;
   esac
   case "$a" in
     --out) prev="$a"; continue ;;
     --out=*) out="${a#--out=}"; prev=""; continue ;;
-    --weights|--disk|--cylinder|--stretch-threshold|--max-splits|--margin)
+    --weights|--disk|--cylinder|--charts|--stretch-threshold|--max-splits|--margin)
       chart_args+=("$a"); prev="$a"; continue ;;
-    --weights=*|--disk=*|--cylinder=*|--stretch-threshold=*|--max-splits=*|--margin=*|--reduce-stretch)
+    --weights=*|--disk=*|--cylinder=*|--charts=*|--stretch-threshold=*|--max-splits=*|--margin=*|--reduce-stretch|--fixed-boundary)
       chart_args+=("$a"); prev=""; continue ;;
     --field|--field=*) have_field=1 ;;
   esac

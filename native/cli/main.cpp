@@ -421,9 +421,10 @@ int run_segment(const std::vector<std::string>& args) {
 void unwrap_usage(std::ostream& os) {
   os << "usage: paragraph unwrap MESH --out OUT.obj [options]\n"
         "\n"
-        "Segments MESH like 'paragraph segment', parameterizes every primitive (cones and bodies\n"
-        "to a disk, cylinders cut open to a square), packs the charts into the unit square and\n"
-        "writes OUT.obj with one texture coordinate per face corner.\n"
+        "Segments MESH like 'paragraph segment', parameterizes it (a component as one chart\n"
+        "where that keeps the stretch low, else every primitive: cones and bodies to a disk,\n"
+        "cylinders cut open to a square, then relaxed), packs the charts into the unit square\n"
+        "and writes OUT.obj with one texture coordinate per face corner.\n"
         "\n"
         "segmentation options:\n"
      << kSegmentOptionsHelp
@@ -433,12 +434,17 @@ void unwrap_usage(std::ostream& os) {
         "  --disk D           circle (default) | square: domain of cones and bodies\n"
         "  --cylinder C       square (default) | rectangle | annulus\n"
         "  --reduce-stretch   reweight the barycentric maps to lower the stretch\n"
-        "  --single-chart     one chart per component: handles cut along their contours (Figure 15)\n"
+        "  --charts L         auto (default): a component stays one chart when its normalized\n"
+        "                     L2 stretch is within the threshold, else one chart per primitive |\n"
+        "                     primitives: one chart per primitive | components: one chart per\n"
+        "                     component, handles cut along their contours (Figure 15)\n"
         "  --fixed-boundary   keep the paper's fixed domains (circle, square); by default each\n"
         "                     chart is then relaxed with a free boundary, staying injective\n"
         "  --stretch-threshold X\n"
-        "                     split charts whose normalized L2 stretch exceeds X (>= 1; default 0:\n"
-        "                     no adaptive splits)\n"
+        "                     the normalized L2 stretch aimed at (>= 1, or 0 for off): primitive\n"
+        "                     charts above it are split along an iso-contour (Section 3.3), and\n"
+        "                     --charts auto keeps components within it whole (default 1.1; 0 with\n"
+        "                     --fixed-boundary)\n"
         "  --max-splits N     at most N adaptive splits in all (default 16)\n"
         "  --margin X         gap between packed charts, fraction of the atlas side (default 0.005)\n"
         "\n"
@@ -479,7 +485,15 @@ paragraph::param::AtlasOptions parse_atlas_options(const ParsedArgs& a) {
   }
   o.chart.reduce_stretch = a.has("--reduce-stretch");
   o.chart.relax = !a.has("--fixed-boundary");
-  o.single_chart = a.has("--single-chart");
+  o.layout = ChartLayout::Auto;
+  if (auto v = a.get("--charts")) {
+    if (*v == "auto") o.layout = ChartLayout::Auto;
+    else if (*v == "primitives") o.layout = ChartLayout::Primitives;
+    else if (*v == "components") o.layout = ChartLayout::Components;
+    else throw UsageError("--charts expects auto, primitives or components, got '" + *v + "'");
+  }
+  // The paper's fixed domains rarely come within 1.1: there the default is no target.
+  o.stretch_threshold = o.chart.relax ? 1.1 : 0.0;
   if (auto v = a.get("--stretch-threshold")) {
     o.stretch_threshold = parse_double("--stretch-threshold", *v, 0.0, 1e9);
     if (o.stretch_threshold > 0 && o.stretch_threshold < 1)
@@ -572,9 +586,9 @@ int run_unwrap(const std::vector<std::string>& args) {
   using namespace paragraph;
   const ParsedArgs a = parse_args(args,
                                   concat(kSegmentValued, {"--out", "--svg", "--png", "--weights", "--disk",
-                                                          "--cylinder", "--stretch-threshold", "--max-splits",
-                                                          "--margin"}),
-                                  {"--reduce-stretch", "--fixed-boundary", "--single-chart", "--quiet", "--help"});
+                                                          "--cylinder", "--charts", "--stretch-threshold",
+                                                          "--max-splits", "--margin"}),
+                                  {"--reduce-stretch", "--fixed-boundary", "--quiet", "--help"});
   if (a.has("--help")) {
     unwrap_usage(std::cout);
     return 0;

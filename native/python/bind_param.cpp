@@ -43,6 +43,14 @@ param::DiskDomain disk_from(const std::string& name) {
   return enum_from(names, name, "disk");
 }
 
+param::ChartLayout layout_from(const std::string& name) {
+  static const std::map<std::string, param::ChartLayout> names = {
+      {"auto", param::ChartLayout::Auto},
+      {"primitives", param::ChartLayout::Primitives},
+      {"components", param::ChartLayout::Components}};
+  return enum_from(names, name, "charts");
+}
+
 param::CylinderDomain cylinder_from(const std::string& name) {
   static const std::map<std::string, param::CylinderDomain> names = {
       {"square", param::CylinderDomain::Square},
@@ -149,7 +157,7 @@ void bind_param(py::module_& m) {
   m.def(
       "build_atlas",
       [](SegmentationResult& result, const std::string& weights, const std::string& disk,
-         const std::string& cylinder, bool center_critical_point, bool reduce_stretch, bool relax, bool single_chart,
+         const std::string& cylinder, bool center_critical_point, bool reduce_stretch, bool relax, const std::string& layout,
          int stretch_iterations, double stretch_threshold, int max_splits, double margin,
          bool rotate) {
         param::AtlasOptions options;
@@ -159,7 +167,7 @@ void bind_param(py::module_& m) {
         options.chart.center_critical_point = center_critical_point;
         options.chart.reduce_stretch = reduce_stretch;
         options.chart.relax = relax;
-        options.single_chart = single_chart;
+        options.layout = layout_from(layout);
         options.chart.reduction.iterations = stretch_iterations;
         options.stretch_threshold = stretch_threshold;
         options.max_splits = max_splits;
@@ -194,8 +202,8 @@ void bind_param(py::module_& m) {
       },
       py::arg("segmentation"), py::arg("weights") = "shape-preserving",
       py::arg("disk") = "circle", py::arg("cylinder") = "square",
-      py::arg("center_critical_point") = true, py::arg("reduce_stretch") = false, py::arg("relax") = true, py::arg("single_chart") = false,
-      py::arg("stretch_iterations") = 8, py::arg("stretch_threshold") = 0.0,
+      py::arg("center_critical_point") = true, py::arg("reduce_stretch") = false, py::arg("relax") = true, py::arg("charts") = "auto",
+      py::arg("stretch_iterations") = 8, py::arg("stretch_threshold") = 1.1,
       py::arg("max_splits") = 16, py::arg("margin") = 0.005, py::arg("rotate") = true,
       "Low-level build_atlas on a Segmentation (which adaptive splits modify); use "
       "paragraph.unwrap(). Returns a dict: corner_uv, seam_edges, charts, total, notes, timings.");

@@ -302,12 +302,15 @@ class RecordingLayout:
     def __init__(self, log):
         self.log = log
         self.enabled = True
+        self.active = True
         self.use_property_split = False
         self.use_property_decorate = True
 
     def prop(self, data, name, **kw):
         assert name in data.bl_rna.properties, name
         self.log.append(("prop", name))
+        if not self.active:
+            self.log.append(("inactive", name))
 
     def prop_search(self, data, name, search_data, search_name, **kw):
         assert name in data.bl_rna.properties and hasattr(search_data, search_name)
@@ -323,6 +326,9 @@ class RecordingLayout:
 
     def column(self, **kw):
         return self
+
+    def row(self, **kw):
+        return RecordingLayout(self.log)
 
     def separator(self, **kw):
         self.log.append(("separator",))

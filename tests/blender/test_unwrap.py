@@ -213,6 +213,13 @@ def test_panel_and_uv_menu_draw(scene, addon):
     assert ("operator", "uv.paragraph_unwrap") in log
     drawn = {entry[1] for entry in log if entry[0] == "prop"}
     assert drawn == set(addon.props.unwrap_properties())
+    assert not any(entry[0] == "inactive" for entry in log)
+    # The stretch threshold only applies to relaxed charts: greyed out without relaxation.
+    bpy.context.scene.paragraph.relax = False
+    log.clear()
+    addon.ui.VIEW3D_PT_paragraph_unwrap.draw(Panel(), bpy.context)
+    assert [entry[1] for entry in log if entry[0] == "inactive"] == ["stretch_threshold"]
+    bpy.context.scene.paragraph.relax = True
 
     class Menu:
         layout = RecordingLayout(menu_log)

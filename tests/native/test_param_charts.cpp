@@ -257,7 +257,7 @@ TEST(Charts, SingleChartPerComponent) {
     for (bool relax : {false, true}) {
       Segmentation seg = segment_mesh(load(name), SegmentOptions{});
       AtlasOptions o;
-      o.single_chart = true;
+      o.layout = ChartLayout::Components;
       o.chart.relax = relax;
       const Atlas atlas = build_atlas(seg, o);
       const std::string what = std::string(name) + (relax ? " relaxed" : "");
@@ -270,5 +270,42 @@ TEST(Charts, SingleChartPerComponent) {
       }
       expect_atlas_valid(seg, atlas, what);
     }
+  }
+}
+
+TEST(Charts, AutoLayoutKeepsComponentsWholeOnlyWithinTheThreshold) {
+  AtlasOptions o;
+  o.chart.relax = true;
+  o.layout = ChartLayout::Auto;
+  o.stretch_threshold = 1.1;
+  // A torus of revolution opens into one chart well within 1.1.
+  {
+    Segmentation seg = segment_mesh(load("torus.off"), SegmentOptions{});
+    const Atlas atlas = build_atlas(seg, o);
+    expect_atlas_valid(seg, atlas, "torus auto");
+    ASSERT_EQ(atlas.charts.size(), 1u);
+    EXPECT_STREQ(chart_kind(atlas.charts[0]), "component");
+    EXPECT_LE(atlas.charts[0].distortion.l2_normalized, 1.1);
+    ASSERT_FALSE(atlas.notes.empty());
+    EXPECT_NE(atlas.notes[0].find("kept as one chart"), std::string::npos) << atlas.notes[0];
+  }
+  // The cow as one chart is far above it: it is charted per primitive, and the primitives
+  // above the threshold are split until the atlas is within it.
+  {
+    Segmentation seg = segment_mesh(load("spot.obj"), SegmentOptions{});
+    const size_t primitives = seg.primitives.size();
+    const Atlas atlas = build_atlas(seg, o);
+    expect_atlas_valid(seg, atlas, "spot auto");
+    for (const Chart& c : atlas.charts) EXPECT_GE(c.primitive, 0);
+    EXPECT_GT(atlas.charts.size(), primitives);
+    EXPECT_NE(atlas.notes[0].find("charted per primitive"), std::string::npos) << atlas.notes[0];
+    EXPECT_LE(atlas.total.l2_normalized, 1.1);
+  }
+  // Without a threshold Auto is Primitives.
+  {
+    Segmentation seg = segment_mesh(load("torus.off"), SegmentOptions{});
+    AtlasOptions off = o;
+    off.stretch_threshold = 0;
+    EXPECT_EQ(build_atlas(seg, off).charts.size(), seg.primitives.size());
   }
 }

@@ -29,7 +29,7 @@ TriMesh load(const std::string& name) { return read_mesh(std::string(PARAGRAPH_T
 std::string describe(const AtlasOptions& o) {
   std::ostringstream s;
   s << to_string(o.chart.weights) << " disk=" << to_string(o.chart.disk) << " cyl=" << to_string(o.chart.cylinder)
-    << " relax=" << o.chart.relax << " reduce=" << o.chart.reduce_stretch << " single=" << o.single_chart
+    << " relax=" << o.chart.relax << " reduce=" << o.chart.reduce_stretch << " charts=" << to_string(o.layout)
     << " threshold=" << o.stretch_threshold;
   return s.str();
 }
@@ -137,14 +137,14 @@ void run(const TriMesh& mesh, const SegmentOptions& so, const std::vector<AtlasO
 }
 
 AtlasOptions options(WeightKind w, DiskDomain d, CylinderDomain c, bool relax, bool reduce = false,
-                     bool single = false, double threshold = 0) {
+                     ChartLayout layout = ChartLayout::Primitives, double threshold = 0) {
   AtlasOptions o;
   o.chart.weights = w;
   o.chart.disk = d;
   o.chart.cylinder = c;
   o.chart.relax = relax;
   o.chart.reduce_stretch = reduce;
-  o.single_chart = single;
+  o.layout = layout;
   o.stretch_threshold = threshold;
   return o;
 }
@@ -164,7 +164,8 @@ const CylinderDomain kCylinders[] = {CylinderDomain::Square, CylinderDomain::Rec
 }  // namespace
 
 // Every combination of weights, disk, cylinder and relaxation, with stretch reduction,
-// single-chart mode and adaptive splits on top, on the genus-2 eight in both boundary modes.
+// per-component and auto layouts and adaptive splits on top, on the genus-2 eight in both
+// boundary modes.
 TEST(ParamStress, FullOptionSweepOnEight) {
   const TriMesh eight = load("eight.off");
   for (BoundaryMode mode : {BoundaryMode::AlongEdges, BoundaryMode::Exact}) {
@@ -177,27 +178,37 @@ TEST(ParamStress, FullOptionSweepOnEight) {
             all.push_back(options(w, d, c, relax));
           }
     for (bool relax : {false, true}) {
-      all.push_back(options(WeightKind::MeanValue, DiskDomain::Square, CylinderDomain::Square, relax, true, true));
-      all.push_back(options(WeightKind::Uniform, DiskDomain::Circle, CylinderDomain::Rectangle, relax, false, true));
+      all.push_back(options(WeightKind::MeanValue, DiskDomain::Square, CylinderDomain::Square, relax, true,
+                            ChartLayout::Components));
+      all.push_back(options(WeightKind::Uniform, DiskDomain::Circle, CylinderDomain::Rectangle, relax, false,
+                            ChartLayout::Components));
       all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Square, CylinderDomain::Rectangle, relax, true));
-      all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, relax, false, false, 1.2));
+      all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, relax, false,
+                            ChartLayout::Primitives, 1.2));
+      all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, relax, false,
+                            ChartLayout::Auto, 1.1));
     }
-    all.push_back(options(WeightKind::Uniform, DiskDomain::Square, CylinderDomain::Annulus, false, true, false, 1.2));
+    all.push_back(options(WeightKind::Uniform, DiskDomain::Square, CylinderDomain::Annulus, false, true,
+                          ChartLayout::Primitives, 1.2));
     run(eight, field(FieldKind::Height, 16, mode), all,
         std::string("eight.off height 16 ") + (mode == BoundaryMode::Exact ? "exact" : "edges"));
   }
 }
 
 // Quads stay whole in uv under every cylinder domain, stretch reduction, adaptive splits and
-// single-chart mode.
+// per-component and auto layouts.
 TEST(ParamStress, QuadMeshKeepsPolygonsWholeUnderEveryOption) {
   const TriMesh horse = load("horse_quad.obj");
   std::vector<AtlasOptions> all;
   for (CylinderDomain c : kCylinders)
     for (bool relax : {false, true}) all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Circle, c, relax));
   all.push_back(options(WeightKind::MeanValue, DiskDomain::Square, CylinderDomain::Rectangle, false, true));
-  all.push_back(options(WeightKind::Uniform, DiskDomain::Circle, CylinderDomain::Square, true, false, false, 1.2));
-  all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, true, false, true));
+  all.push_back(options(WeightKind::Uniform, DiskDomain::Circle, CylinderDomain::Square, true, false,
+                        ChartLayout::Primitives, 1.2));
+  all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, true, false,
+                        ChartLayout::Components));
+  all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, true, false,
+                        ChartLayout::Auto, 1.1));
   run(horse, field(FieldKind::Height, 16), all, "horse_quad height 16");
   run(horse, field(FieldKind::Geodesic, 8),
       {options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, false)}, "horse_quad geodesic 8");
@@ -289,13 +300,14 @@ TEST(ParamStress, RotatedAndNoisyCopies) {
   }
 }
 
-// Three components, triangles and quads mixed: per-primitive and single-chart atlases.
+// Three components, triangles and quads mixed: per-primitive, per-component and auto atlases.
 TEST(ParamStress, SuzanneComponentsInBothModes) {
   const TriMesh suzanne = load("suzanne.obj");
   std::vector<AtlasOptions> all;
-  for (bool single : {false, true})
+  for (ChartLayout layout : {ChartLayout::Primitives, ChartLayout::Components, ChartLayout::Auto})
     for (bool relax : {false, true})
-      all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, relax, false, single));
+      all.push_back(options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, relax, false,
+                            layout, layout == ChartLayout::Auto ? 1.1 : 0.0));
   for (BoundaryMode mode : {BoundaryMode::AlongEdges, BoundaryMode::Exact})
     for (int levels : {2, 16, 48})
       run(suzanne, field(FieldKind::Height, levels, mode), all,

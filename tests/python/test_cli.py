@@ -364,7 +364,7 @@ def test_help_lists_unwrap():
     assert "unwrap" in run("--help", check=0).stdout
     out = run("unwrap", "--help", check=0).stdout
     for opt in ("--out", "--json", "--svg", "--png", "--weights", "--disk", "--cylinder", "--reduce-stretch",
-                "--stretch-threshold", "--margin", "--field", "--levels", "--boundary"):
+                "--charts", "--stretch-threshold", "--margin", "--field", "--levels", "--boundary"):
         assert opt in out
 
 
@@ -395,12 +395,18 @@ def test_unwrap_end_to_end(tmp_path, mesh):
         assert key in rep
     assert rep["atlas"]["flipped"] == 0
     assert rep["atlas"]["overlaps"] is False
-    assert rep["atlas"]["charts"] == len(rep["charts"]) == rep["primitive_counts"]["total"]
-    assert sorted(c["primitive"] for c in rep["charts"]) == sorted(p["id"] for p in rep["primitives"])
+    assert rep["atlas"]["charts"] == len(rep["charts"])
+    assert rep["atlas_options"]["charts"] == "auto"
+    # Charts (auto layout): whole components, and primitives of the other components, which
+    # together cover every triangle once.
+    assert sum(c["faces"] for c in rep["charts"]) == rep["mesh"]["segmented_triangles"]
+    prims = [c["primitive"] for c in rep["charts"] if c["type"] != "component"]
+    assert len(set(prims)) == len(prims) and set(prims) <= {p["id"] for p in rep["primitives"]}
     assert sum(c["flipped"] for c in rep["charts"]) == 0
     assert rep["timings_ms"]["param"] >= 0 and rep["timings_ms"]["pack"] >= 0
     for c in rep["charts"]:
-        assert c["type"] in ("cone", "cylinder", "body") and c["domain"]
+        assert c["type"] in ("cone", "cylinder", "body", "component") and c["domain"]
+        assert (c["primitive"] == -1) == (c["type"] == "component")
         assert c["l2_normalized"] is None or c["l2_normalized"] >= 1 - 1e-9
     # Seams exist exactly where a vertex has more than one vt, and only then.
     vt_of_vertex = {}
@@ -416,6 +422,20 @@ def test_unwrap_end_to_end(tmp_path, mesh):
     assert width == height == 1024
     pixels = {raw[i : i + 3] for i in range(1, len(raw) - 3, 3 * 97)}
     assert b"\xff\xff\xff" in pixels and len(pixels) > 5
+
+
+@pytest.mark.parametrize("layout", ["primitives", "components"])
+def test_unwrap_chart_layouts(tmp_path, layout):
+    proc, paths = unwrap(tmp_path, "fertility.off", "--charts", layout)
+    assert proc.returncode == 0, proc.stderr
+    rep = json.loads(paths["json"].read_text())
+    assert rep["atlas_options"]["charts"] == layout
+    assert rep["atlas"]["flipped"] == 0 and rep["atlas"]["overlaps"] is False
+    if layout == "components":
+        assert [c["type"] for c in rep["charts"]] == ["component"]
+    else:
+        # One chart per primitive, more after adaptive splits (which add primitives too).
+        assert sorted(c["primitive"] for c in rep["charts"]) == sorted(p["id"] for p in rep["primitives"])
 
 
 def test_unwrap_exact_mode_writes_segmented_triangles(tmp_path):
@@ -446,6 +466,7 @@ def test_unwrap_chart_options_reach_the_report(tmp_path):
         (("unwrap", DATA / "torus.off", "--out", "x.obj", "--cylinder", "disk"), "--cylinder"),
         (("unwrap", DATA / "torus.off", "--out", "x.obj", "--margin", "-1"), "--margin"),
         (("unwrap", DATA / "torus.off", "--out", "x.obj", "--stretch-threshold", "0.5"), "--stretch-threshold"),
+        (("unwrap", DATA / "torus.off", "--out", "x.obj", "--charts", "islands"), "--charts"),
     ],
 )
 def test_unwrap_usage_errors_exit_2(args, fragment):

@@ -255,16 +255,34 @@ def test_real_meshes(name):
     pos, tris, ids = paragraph.read_mesh(DATA / name)
     result = paragraph.unwrap(pos, tris, ids)
     assert_valid_atlas(result, pos, tris, ids)
-    assert len(result.charts) == len(result.segmentation.primitives)
+    per_primitive = paragraph.unwrap(pos, tris, ids, charts="primitives", stretch_threshold=0)
+    assert_valid_atlas(per_primitive, pos, tris, ids)
+    assert len(per_primitive.charts) == len(per_primitive.segmentation.primitives)
+
+
+def test_auto_layout_keeps_low_stretch_components_whole():
+    # A torus opens into one chart within the default 1.1; the cow does not, and is charted
+    # per primitive, split until the atlas is within it.
+    pos, tris, ids = paragraph.read_mesh(DATA / "torus.off")
+    torus = paragraph.unwrap(pos, tris, ids)
+    assert [c["type"] for c in torus.charts] == ["component"]
+    assert torus.total["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
+    assert any("kept as one chart" in n for n in torus.notes)
+    pos, tris, ids = paragraph.read_mesh(DATA / "spot.obj")
+    cow = paragraph.unwrap(pos, tris, ids)
+    assert_valid_atlas(cow, pos, tris, ids)
+    assert all(c["type"] != "component" for c in cow.charts)
+    assert any("charted per primitive" in n for n in cow.notes)
+    assert cow.total["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
 
 
 def test_stretch_threshold_splits_and_stays_valid():
     pos, tris, ids = paragraph.read_mesh(DATA / "eight.off")
-    base = paragraph.unwrap(pos, tris, ids)
+    base = paragraph.unwrap(pos, tris, ids, charts="primitives", stretch_threshold=0)
     worst = max(c["l2_normalized"] for c in base.charts)
-    split = paragraph.unwrap(pos, tris, ids, stretch_threshold=0.5 * (1 + worst))
+    split = paragraph.unwrap(pos, tris, ids, charts="primitives", stretch_threshold=0.5 * (1 + worst))
     assert_valid_atlas(split, pos, tris, ids)
-    assert len(split.charts) >= len(base.charts)
+    assert len(split.charts) > len(base.charts)
     assert len(split.charts) == len(split.segmentation.primitives)
 
 
@@ -326,7 +344,7 @@ def test_atlas_overlaps_detects_overlap():
 
 def test_packed_charts_from_unwrap_are_checked_for_overlap():
     pos, tris = uv_sphere()
-    result = paragraph.unwrap(pos, tris, axis="z")
+    result = paragraph.unwrap(pos, tris, axis="z", charts="primitives")
     uv = result.corner_uv.copy()
     # Move chart 1 onto chart 0: now they overlap.
     f0, f1 = result.chart_faces[0], result.chart_faces[1]
@@ -345,6 +363,7 @@ def test_packed_charts_from_unwrap_are_checked_for_overlap():
     ({"cylinder": "disk"}, "cylinder"),
     ({"reduce_stretch": "yes"}, "reduce_stretch"),
     ({"stretch_threshold": -1.0}, "stretch_threshold"),
+    ({"charts": "islands"}, "charts"),
     ({"margin": 0.3}, "margin"),
     ({"margin": "wide"}, "margin"),
     ({"levels": 0}, "levels"),
@@ -389,9 +408,9 @@ def test_repr_and_timings():
     assert isinstance(result.segmentation, paragraph.Segmentation)
 
 
-def test_single_chart_per_component():
+def test_components_layout_gives_one_chart_per_component():
     pos, tris, ids = paragraph.read_mesh(str(DATA / "eight.off"))
-    result = paragraph.unwrap(pos, tris, ids, single_chart=True)
+    result = paragraph.unwrap(pos, tris, ids, charts="components")
     assert len(result.charts) == 1
     assert result.charts[0]["type"] == "component"
     assert_valid_atlas(result, pos, tris, ids)

@@ -48,6 +48,8 @@ __version__ = "0.1.0"
 __all__ = [
     "FIELDS",
     "BOUNDARY_MODES",
+    "CHART_LAYOUTS",
+    "DEFAULT_STRETCH_THRESHOLD",
     "InvalidInputError",
     "ParagraphError",
     "Segmentation",
@@ -75,6 +77,10 @@ WEIGHTS = ("shape-preserving", "uniform", "mean-value")
 DISK_DOMAINS = ("circle", "square")
 #: Parameter domains of cylinders, unwrap(cylinder=...).
 CYLINDER_DOMAINS = ("square", "rectangle", "annulus")
+#: How unwrap(charts=...) groups faces into charts.
+CHART_LAYOUTS = ("auto", "primitives", "components")
+#: The normalized L2 stretch unwrap() aims at by default when it relaxes.
+DEFAULT_STRETCH_THRESHOLD = 1.1
 
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
@@ -273,7 +279,7 @@ def _float_option(name: str, value, minimum: float, maximum: float = float("inf"
 
 @dataclass(frozen=True)
 class Unwrap:
-    """Result of paragraph.unwrap(): a packed atlas of one chart per primitive.
+    """Result of paragraph.unwrap(): a packed atlas of charts (per primitive or per component).
 
     Attributes:
         corner_uv: float64 (3F, 2), the uv of corner c of face f in row 3f + c, over the faces
@@ -289,7 +295,8 @@ class Unwrap:
             area_uv, cuts (list of int32 vertex paths), notes.
         total: the same distortion measures over the whole packed atlas.
         segmentation: the Segmentation the charts come from (after any adaptive splits).
-        notes: what adaptive splitting did, and why.
+        notes: which components stayed one chart (auto layout), what adaptive splitting did,
+            and why.
         timings: param_ms, pack_ms, total_ms of the parameterization (segmentation timings
             are in segmentation.timings).
     """
@@ -357,16 +364,17 @@ def unwrap(
     cylinder: str = "square",
     reduce_stretch: bool = False,
     relax: bool = True,
-    single_chart: bool = False,
-    stretch_threshold: float = 0.0,
+    charts: str = "auto",
+    stretch_threshold: Optional[float] = None,
     margin: float = 0.005,
 ) -> Unwrap:
-    """Segments a mesh and parameterizes every primitive into one packed atlas (Sections 2-3).
+    """Segments a mesh and parameterizes it into one packed atlas (Sections 2-3).
 
     Cones map to a disk, cylinders are cut along a shortest path between their loops and
     unfolded, bodies are cut until one boundary remains; each chart is a barycentric map onto
-    a convex domain (injective by Tutte / Floater), scaled to its 3D area and packed into
-    [0, 1]^2.
+    a convex domain (injective by Tutte / Floater), then relaxed with a free boundary, scaled
+    to its 3D area and packed into [0, 1]^2. With charts='auto' a whole component is one
+    chart wherever that keeps the stretch within stretch_threshold.
 
     Args:
         positions, triangles, polygon_ids, field ... max_refinement_depth: as in segment().
@@ -380,10 +388,15 @@ def unwrap(
         relax: after the fixed-boundary map, let the boundary move and minimize the symmetric
             Dirichlet energy without ever flipping a triangle or overlapping the boundary
             (far lower stretch); False keeps the paper's circle / square domains.
-        single_chart: one chart per connected component (paper, Figure 15): handles are cut
-            along their contours, the rest like a body; charts then have type 'component'.
-        stretch_threshold: split charts whose normalized L2 stretch exceeds it along an
-            iso-contour of f and re-parameterize (paper, Section 3.3); 0 = never.
+        charts: one of CHART_LAYOUTS. 'primitives': one chart per primitive. 'components':
+            one chart per connected component (paper, Figure 15): handles are cut along their
+            contours, the rest like a body; such charts have type 'component'. 'auto': per
+            component, its one chart if that chart's normalized L2 stretch is within
+            stretch_threshold, else one chart per primitive (notes say which and why).
+        stretch_threshold: the normalized L2 stretch aimed at: primitive charts above it are
+            split along an iso-contour of f and re-parameterized (paper, Section 3.3), and
+            charts='auto' keeps components within it whole; 0 = neither. Default
+            DEFAULT_STRETCH_THRESHOLD (1.1) when relax is on, 0 with the fixed domains.
         margin: gap between packed charts and to the border, in [0, 0.25).
 
     Returns:
@@ -399,8 +412,9 @@ def unwrap(
         raise _option_error("reduce_stretch", reduce_stretch, "True or False")
     if not isinstance(relax, (bool, np.bool_)):
         raise _option_error("relax", relax, "True or False")
-    if not isinstance(single_chart, (bool, np.bool_)):
-        raise _option_error("single_chart", single_chart, "True or False")
+    charts = _choice("charts", charts, CHART_LAYOUTS)
+    if stretch_threshold is None:
+        stretch_threshold = DEFAULT_STRETCH_THRESHOLD if relax else 0.0
     stretch_threshold = _float_option("stretch_threshold", stretch_threshold, 0.0)
     margin = _float_option("margin", margin, 0.0, 0.25)
     seg = segment(positions, triangles, polygon_ids, field=field, axis=axis, center=center,
@@ -408,7 +422,7 @@ def unwrap(
                   levels=levels, boundary=boundary, max_refinement_depth=max_refinement_depth)
     result = _core.build_atlas(seg, weights=weights, disk=disk, cylinder=cylinder,
                                reduce_stretch=bool(reduce_stretch), relax=bool(relax),
-                               single_chart=bool(single_chart),
+                               charts=charts,
                                stretch_threshold=stretch_threshold, margin=margin)
     return Unwrap(corner_uv=result["corner_uv"], seam_edges=result["seam_edges"],
                   charts=result["charts"], total=result["total"], segmentation=seg,

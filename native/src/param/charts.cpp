@@ -581,6 +581,15 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
 
 const char* to_string(DiskDomain domain) { return domain == DiskDomain::Circle ? "circle" : "square"; }
 
+const char* to_string(ChartLayout layout) {
+  switch (layout) {
+    case ChartLayout::Primitives: return "primitives";
+    case ChartLayout::Components: return "components";
+    case ChartLayout::Auto: return "auto";
+  }
+  return "unknown";
+}
+
 const char* to_string(CylinderDomain domain) {
   switch (domain) {
     case CylinderDomain::Square: return "square";
@@ -761,26 +770,31 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
 
 namespace {
 
-// count charts made by make(i), computed on both cores; errors name what failed.
+// count charts made by make(i), computed on both cores. A chart that fails throws, naming what
+// failed, unless `errors` is given: it then gets the message (and the chart stays empty).
 template <typename Make>
-std::vector<Chart> chart_all(size_t count, Make make) {
+std::vector<Chart> chart_all(size_t count, Make make, std::vector<std::string>* errors = nullptr) {
   std::vector<Chart> charts(count);
-  std::vector<std::string> errors(count);
+  std::vector<std::string> failed(count);
   std::atomic<size_t> next{0};
   auto work = [&]() {
     for (size_t i; (i = next++) < count;) {
       try {
         charts[i] = make(i);
       } catch (const std::exception& e) {
-        errors[i] = e.what();
+        failed[i] = e.what();
       }
     }
   };
   std::thread helper(work);
   work();
   helper.join();
-  for (size_t i = 0; i < count; ++i)
-    if (!errors[i].empty()) throw TopologyError(errors[i]);
+  if (errors) {
+    *errors = std::move(failed);
+  } else {
+    for (size_t i = 0; i < count; ++i)
+      if (!failed[i].empty()) throw TopologyError(failed[i]);
+  }
   return charts;
 }
 
@@ -823,24 +837,48 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   Atlas atlas;
   auto t0 = Clock::now();
   const Topology topology = build_topology(seg.mesh);
-  if (options.single_chart) {
-    atlas.charts = chart_all(seg.components.size(), [&](size_t c) {
+  const int components = static_cast<int>(seg.components.size());
+  const bool try_whole = options.layout == ChartLayout::Components ||
+                         (options.layout == ChartLayout::Auto && options.stretch_threshold > 0);
+  std::vector<char> whole(components, 0);  // components mapped as one chart
+  if (try_whole) {
+    std::vector<std::string> errors;
+    const bool strict = options.layout == ChartLayout::Components;
+    std::vector<Chart> charts = chart_all(components, [&](size_t c) {
       return parameterize_component(seg, topology, static_cast<int>(c), options.chart);
-    });
-    for (const Chart& c : atlas.charts) atlas.notes.insert(atlas.notes.end(), c.notes.begin(), c.notes.end());
-  } else {
-    std::vector<int> all(seg.primitives.size());
-    std::iota(all.begin(), all.end(), 0);
-    atlas.charts = chart_primitives(seg, topology, all, options.chart);
+    }, strict ? nullptr : &errors);
+    for (int c = 0; c < components; ++c) {
+      Chart& chart = charts[c];
+      std::ostringstream note;
+      if (strict) {
+        whole[c] = 1;
+      } else if (!errors[c].empty()) {
+        note << "component " << c << " charted per primitive: no single chart (" << errors[c] << ")";
+      } else if (!chart.injectivity.injective() || chart.distortion.l2_normalized > options.stretch_threshold) {
+        note << "component " << c << " charted per primitive: one chart would have normalized L2 stretch "
+             << chart.distortion.l2_normalized << (chart.injectivity.injective() ? "" : " and not be injective")
+             << " (threshold " << options.stretch_threshold << ")";
+      } else {
+        whole[c] = 1;
+        note << "component " << c << " kept as one chart: normalized L2 stretch " << chart.distortion.l2_normalized
+             << " <= " << options.stretch_threshold;
+      }
+      if (!note.str().empty()) atlas.notes.push_back(note.str());
+      if (whole[c]) atlas.charts.push_back(std::move(chart));
+    }
   }
+  std::vector<int> prims;
+  for (const auto& p : seg.primitives)
+    if (!whole[p.component]) prims.push_back(p.id);
+  for (Chart& c : chart_primitives(seg, topology, prims, options.chart)) atlas.charts.push_back(std::move(c));
 
-  if (options.stretch_threshold > 0 && !options.single_chart) {
+  if (options.stretch_threshold > 0 && options.layout != ChartLayout::Components) {
     std::unordered_set<int> refused;
     for (int splits = 0; splits < options.max_splits;) {
       int worst = -1;
       for (size_t i = 0; i < atlas.charts.size(); ++i) {
         const Chart& c = atlas.charts[i];
-        if (c.distortion.l2_normalized > options.stretch_threshold && !refused.count(c.primitive) &&
+        if (c.primitive >= 0 && c.distortion.l2_normalized > options.stretch_threshold && !refused.count(c.primitive) &&
             (worst < 0 || c.distortion.l2_normalized > atlas.charts[worst].distortion.l2_normalized))
           worst = static_cast<int>(i);
       }
@@ -869,7 +907,8 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       for (size_t i = 1; i < fresh.size(); ++i) atlas.charts.push_back(std::move(fresh[i]));
       // Ids of other primitives do not move in split_primitive, but their types may not
       // change either; refresh the type of every chart from the segmentation.
-      for (auto& chart : atlas.charts) chart.type = seg.primitives[chart.primitive].type;
+      for (auto& chart : atlas.charts)
+        if (chart.primitive >= 0) chart.type = seg.primitives[chart.primitive].type;
     }
   }
   atlas.param_ms = ms_since(t0);

@@ -584,7 +584,7 @@ std::string unwrap_report_json(const Segmentation& seg, const TriMesh& input, co
     w.key("center_critical_point").value(o.chart.center_critical_point);
     w.key("reduce_stretch").value(o.chart.reduce_stretch);
     w.key("relax").value(o.chart.relax);
-    w.key("single_chart").value(o.single_chart);
+    w.key("charts").value(param::to_string(o.layout));
     w.key("reduction_iterations").value(o.chart.reduction.iterations);
     w.key("stretch_threshold").value(o.stretch_threshold);
     w.key("max_splits").value(o.max_splits);

@@ -41,7 +41,7 @@ struct ChartOptions {
 };
 
 struct Chart {
-  int primitive = -1;                  // -1: a whole component (single-chart mode)
+  int primitive = -1;                  // -1: a whole component (Components or Auto layout)
   int component = -1;
   PrimitiveType type = PrimitiveType::Cone;
   std::string domain;                  // "circle", "square", "rectangle", "annulus"
@@ -71,15 +71,24 @@ Chart parameterize_primitive(const Segmentation& segmentation, const Topology& t
 Chart parameterize_component(const Segmentation& segmentation, const Topology& topology, int component,
                              const ChartOptions& options = {});
 
+enum class ChartLayout {
+  Primitives,  // one chart per primitive (Section 3)
+  Components,  // one chart per connected component (Figure 15)
+  Auto,        // per component: one chart if its stretch is within stretch_threshold, else
+               // one chart per primitive (with adaptive splits); fewer islands where they pay
+};
+const char* to_string(ChartLayout layout);
+
 struct AtlasOptions {
   ChartOptions chart;
   PackOptions pack;
-  // Adaptive segmentation (Section 3.3): charts whose normalized L2 stretch exceeds this are
-  // split along an iso-contour of f and re-parameterized, at most max_splits times in all.
-  // 0 turns it off.
+  ChartLayout layout = ChartLayout::Primitives;
+  // The stretch the atlas aims at. Adaptive segmentation (Section 3.3): primitive charts
+  // whose normalized L2 stretch exceeds it are split along an iso-contour of f and
+  // re-parameterized, at most max_splits times in all. In Auto layout a component stays one
+  // chart when that chart's stretch is within it. 0 turns both off (Auto is then Primitives).
   double stretch_threshold = 0.0;
   int max_splits = 16;
-  bool single_chart = false;  // one chart per connected component (no adaptive splits then)
 };
 
 struct Atlas {
@@ -88,7 +97,7 @@ struct Atlas {
   UVs corner_uv;                           // 3F by 2 over Segmentation::mesh faces (3f + c)
   std::vector<std::pair<int, int>> seam_edges;  // Segmentation::mesh vertex pairs, u < v
   DistortionReport total;                  // over the packed atlas
-  std::vector<std::string> notes;          // adaptive splits and why
+  std::vector<std::string> notes;          // components kept whole, adaptive splits, and why
   double param_ms = 0, pack_ms = 0;
 };
 
