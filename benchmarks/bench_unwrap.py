@@ -1,5 +1,6 @@
-"""Unwrap benchmark: Para-Graph's atlas against Blender's Smart UV Project, and Blender's
-Angle Based (ABF) and Conformal (LSCM) unwrap run on Para-Graph's seams.
+"""Unwrap benchmark: Para-Graph's atlas (default auto layout, and one chart per primitive)
+against Blender's Smart UV Project, and Blender's Angle Based (ABF) and Conformal (LSCM)
+unwrap run on the seams of Para-Graph's default atlas.
 
 A program that prints a table, not a test. Every result is measured the same way: per-corner
 UVs read back (for Blender, from the UV map of a triangle mesh), then paragraph.measure_distortion
@@ -141,16 +142,18 @@ class BlenderMesh:
 
 
 def bench(name, positions, triangles, polygon_ids, args, rows):
-    start = time.perf_counter()
-    try:
-        result = paragraph.unwrap(positions, triangles, polygon_ids, )
-    except paragraph.ParagraphError as error:
-        print(f"{name}: paragraph.unwrap failed: {error}", file=sys.stderr)
-        return
-    seconds = time.perf_counter() - start
-    ours = result.corner_uv_for(triangles)
-    rows.append(measure(name, "para-graph", seconds, positions, triangles, ours))
-    if args.no_blender:
+    result = None
+    for method, layout in (("para-graph", "auto"), ("para-graph prims", "primitives")):
+        start = time.perf_counter()
+        try:
+            run = paragraph.unwrap(positions, triangles, polygon_ids, charts=layout)
+        except paragraph.ParagraphError as error:
+            print(f"{name}: paragraph.unwrap(charts={layout!r}) failed: {error}", file=sys.stderr)
+            continue
+        seconds = time.perf_counter() - start
+        rows.append(measure(name, method, seconds, positions, triangles, run.corner_uv_for(triangles)))
+        result = result or run
+    if result is None or args.no_blender:
         return
     import bpy
 
@@ -192,6 +195,21 @@ def main():
         linf = f"{r[5]:.3f}" if math.isfinite(r[5]) else "inf"
         l2 = f"{r[4]:.3f}" if math.isfinite(r[4]) else "inf"
         print(f"{r[0]:<18}{r[1]:>8}  {r[2]:<19}{r[3]:>10.1f}{l2:>9}{linf:>11}{r[6]:>9}{r[7]:>9}")
+    if args.no_blender:
+        return
+    # The targets of the parameterization issue, for the default unwrap against smart_project:
+    # no flips, normalized L2 <= 1.10, at most a quarter of the islands, no slower.
+    print()
+    print(f"{'mesh':<18}{'L2<=1.10':>10}{'flips=0':>9}{'islands<=1/4':>14}{'time<=smart':>13}")
+    by_mesh = {}
+    for r in rows:
+        by_mesh.setdefault(r[0], {})[r[2]] = r
+    for mesh, methods in by_mesh.items():
+        ours, smart = methods.get("para-graph"), methods.get("smart_project")
+        if not ours or not smart:
+            continue
+        marks = (ours[4] <= 1.10, ours[6] == 0, 4 * ours[7] <= smart[7], ours[3] <= smart[3])
+        print(f"{mesh:<18}" + "".join(f"{'yes' if m else 'no':>{w}}" for m, w in zip(marks, (10, 9, 14, 13))))
 
 
 if __name__ == "__main__":

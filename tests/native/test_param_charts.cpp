@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <map>
+#include <set>
 #include <string>
 
 #include "paragraph/mesh/io.h"
@@ -307,5 +308,58 @@ TEST(Charts, AutoLayoutKeepsComponentsWholeOnlyWithinTheThreshold) {
     AtlasOptions off = o;
     off.stretch_threshold = 0;
     EXPECT_EQ(build_atlas(seg, off).charts.size(), seg.primitives.size());
+  }
+}
+
+TEST(Charts, ExactModeInsertsTheCutsIntoTheMesh) {
+  // Figure 5: in exact mode a cylinder's or body's cut is the pre-image of its segment,
+  // inserted into the triangulation, not an edge path near it.
+  for (const char* name : {"torus.off", "eight.off", "fertility.off"}) {
+    SegmentOptions so;
+    so.boundary = BoundaryMode::Exact;
+    so.levels = 8;
+    Segmentation seg = segment_mesh(load(name), so);
+    const int vertices_before = seg.mesh.num_vertices();
+    AtlasOptions o;
+    o.chart.relax = true;
+    const Atlas atlas = build_atlas(seg, o);
+    const std::string what = std::string(name) + " exact";
+    expect_atlas_valid(seg, atlas, what);
+    const auto problems = check_segmentation(seg);
+    EXPECT_TRUE(problems.empty()) << what << ": " << (problems.empty() ? "" : problems.front());
+    EXPECT_GT(seg.mesh.num_vertices(), vertices_before) << what;
+    ASSERT_EQ(static_cast<int>(seg.field.size()), seg.mesh.num_vertices());
+    ASSERT_EQ(static_cast<int>(seg.source_vertex.size()), seg.mesh.num_vertices());
+    const Topology topology = build_topology(seg.mesh);
+    std::set<std::pair<int, int>> edges;
+    for (int h = 0; h < 3 * seg.mesh.num_faces(); ++h) {
+      const int u = topology.tail[h], v = he_head(topology, h);
+      edges.emplace(std::min(u, v), std::max(u, v));
+    }
+    int inserted_cuts = 0, new_vertices_on_cuts = 0;
+    for (const Chart& c : atlas.charts) {
+      if (c.type == PrimitiveType::Cone) continue;
+      bool inserted = false;
+      for (const auto& n : c.notes) inserted |= n.find("inserted into the mesh") != std::string::npos;
+      if (!inserted) continue;
+      ++inserted_cuts;
+      for (const auto& cut : c.cuts) {
+        ASSERT_GE(cut.size(), 2u);
+        // A chain of mesh edges whose inner vertices are the inserted crossings (or old
+        // vertices the segment passes through).
+        for (size_t i = 1; i < cut.size(); ++i)
+          EXPECT_TRUE(edges.count({std::min(cut[i - 1], cut[i]), std::max(cut[i - 1], cut[i])})) << what;
+        for (size_t i = 1; i + 1 < cut.size(); ++i) new_vertices_on_cuts += seg.source_vertex[cut[i]] < 0 && cut[i] >= vertices_before;
+      }
+      if (c.type != PrimitiveType::Cylinder) continue;
+      // The strip still closes: every copy one translation from its vertex.
+      const Eigen::Vector2d shift = (c.uv.row(c.cut_copies[0].second) - c.uv.row(c.cut_copies[0].first)).transpose();
+      for (const auto& [a, b] : c.cut_copies) {
+        const Eigen::Vector2d d = (c.uv.row(b) - c.uv.row(a)).transpose();
+        EXPECT_LT(std::min((d - shift).norm(), (d + shift).norm()), 1e-9 * shift.norm()) << what;
+      }
+    }
+    EXPECT_GT(inserted_cuts, 0) << what;
+    EXPECT_GT(new_vertices_on_cuts, 0) << what;
   }
 }

@@ -293,6 +293,32 @@ std::pair<int, int> closest_pair(const UVs& uv, const std::vector<int>& a, const
   return best;
 }
 
+// The map a cut is found on: the plain barycentric map with the outer loop on the unit circle
+// and the other loops free.
+UVs cut_map(const TriMesh& m, const Topology& t, const std::vector<int>& outer, const ChartOptions& options) {
+  ChartOptions plain;
+  plain.weights = options.weights;
+  return solve(m, t, pin_on_circle(m, outer), plain);
+}
+
+// The shortest segment from the outer loop (loops[0]) to an inner one: its ends (p, q) and the
+// index of the inner loop.
+std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const std::vector<std::vector<int>>& loops) {
+  std::pair<int, int> best{-1, -1};
+  size_t nearest = 1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (size_t l = 1; l < loops.size(); ++l) {
+    const auto pq = closest_pair(uv, loops[0], loops[l]);
+    const double d = (uv.row(pq.first) - uv.row(pq.second)).norm();
+    if (d < best_d) {
+      best_d = d;
+      best = pq;
+      nearest = l;
+    }
+  }
+  return {best, nearest};
+}
+
 // Cuts a cylinder or body open until one boundary loop remains (Sections 3.1.1 and 3.1.2):
 // map with the longest loop on the unit circle and the others free, cut along the pre-image
 // of the shortest segment from the outer loop to the nearest inner one, repeat.
@@ -301,21 +327,8 @@ void cut_to_disk(Chart& chart, const ChartOptions& options) {
     const Topology t = build_topology(chart.mesh);
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
     if (loops.size() <= 1) return;
-    ChartOptions plain;  // the cut is found on the plain barycentric map
-    plain.weights = options.weights;
-    const UVs uv = solve(chart.mesh, t, pin_on_circle(chart.mesh, loops[0]), plain);
-    std::pair<int, int> best{-1, -1};
-    size_t nearest = 1;
-    double best_d = std::numeric_limits<double>::infinity();
-    for (size_t l = 1; l < loops.size(); ++l) {
-      const auto pq = closest_pair(uv, loops[0], loops[l]);
-      const double d = (uv.row(pq.first) - uv.row(pq.second)).norm();
-      if (d < best_d) {
-        best_d = d;
-        best = pq;
-        nearest = l;
-      }
-    }
+    const UVs uv = cut_map(chart.mesh, t, loops[0], options);
+    const auto [best, nearest] = shortest_cut_segment(uv, loops);
     std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
     for (const auto& loop : loops)
       for (int v : loop) on_boundary[v] = 1;
@@ -326,6 +339,233 @@ void cut_to_disk(Chart& chart, const ChartOptions& options) {
     chart.cuts.push_back(std::move(cut));
     cut_open(chart, t, path);
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Exact cuts (Section 3.1.1, Figure 5): in exact boundary mode the cut is not an edge path near
+// the segment's pre-image but the pre-image itself, inserted into Segmentation::mesh.
+
+// The cut edges of vertex paths, as edge keys.
+std::unordered_set<long long> path_edges(const std::vector<std::vector<int>>& paths) {
+  std::unordered_set<long long> keys;
+  for (const auto& path : paths)
+    for (size_t i = 1; i < path.size(); ++i) keys.insert(edge_key(path[i - 1], path[i]));
+  return keys;
+}
+
+// Inserts the pre-image of the straight segment from uv(p) to uv(q) (chart vertices of `chart`,
+// an extraction of primitive `prim`, mapped by uv) into seg.mesh: a vertex wherever the segment
+// crosses an edge, the crossed triangles split so that the pre-image is a chain of edges.
+// Returns that chain from p to q as vertices of seg.mesh, or an empty path, leaving seg as it
+// was, when the segment leaves the chart or its pre-image is not one chain.
+std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart, const UVs& uv, int p, int q) {
+  const Eigen::Vector2d a = uv.row(p).transpose(), d = uv.row(q).transpose() - a;
+  const double length = d.norm();
+  if (!(length > 0)) return {};
+  const int nv = chart.mesh.num_vertices(), nf = chart.mesh.num_faces();
+  // Signed distance to the segment's line (0 within rounding: the line runs through the
+  // vertex) and position along it.
+  // A vertex within a twentieth of its shortest uv edge from the line counts as on it, so that
+  // no inserted vertex lands right next to an old one (a sliver triangle); the chain then runs
+  // through that vertex, off the exact pre-image by at most that much.
+  const Topology ct = build_topology(chart.mesh);
+  std::vector<double> side(nv), along(nv), shortest(nv, std::numeric_limits<double>::infinity());
+  for (int h = 0; h < 3 * nf; ++h) {
+    const int u = ct.tail[h], w = he_head(ct, h);
+    const double l = (uv.row(u) - uv.row(w)).norm();
+    shortest[u] = std::min(shortest[u], l);
+    shortest[w] = std::min(shortest[w], l);
+  }
+  for (int v = 0; v < nv; ++v) {
+    const Eigen::Vector2d x = uv.row(v).transpose() - a;
+    side[v] = (d.x() * x.y() - d.y() * x.x()) / length;
+    along[v] = d.dot(x) / (length * length);
+    if (std::abs(side[v]) <= 0.05 * shortest[v]) side[v] = 0;
+  }
+  side[p] = side[q] = 0;
+  auto on_segment = [](double s) { return s > -1e-12 && s < 1 + 1e-12; };
+  // Plan: the crossing of every chart edge the segment crosses.
+  struct Crossing {
+    int id;     // the new vertex of seg.mesh
+    double t;   // from the edge's lower chart vertex
+  };
+  std::unordered_map<long long, Crossing> crossing;
+  const int first_new = seg.mesh.num_vertices();
+  for (int h = 0; h < 3 * nf; ++h) {
+    const int u = ct.tail[h], w = he_head(ct, h);
+    if (u > w && ct.twin[h] >= 0) continue;  // each interior edge once
+    if (!(side[u] * side[w] < 0)) continue;
+    const double t = side[u] / (side[u] - side[w]);
+    if (!on_segment((1 - t) * along[u] + t * along[w])) continue;
+    if (ct.twin[h] < 0) return {};  // the segment leaves the chart
+    const int lo = std::min(u, w), hi = std::max(u, w);
+    const int id = first_new + static_cast<int>(crossing.size());
+    crossing.emplace(edge_key(lo, hi), Crossing{id, lo == u ? t : 1 - t});
+  }
+  auto cut_at = [&](int u, int w) -> const Crossing* {
+    auto it = crossing.find(edge_key(u, w));
+    return it == crossing.end() ? nullptr : &it->second;
+  };
+  // Plan the split faces (chart face -> triangles over chart vertices and new seg vertices,
+  // the new ones tagged by an offset) and the chain's edges.
+  constexpr int kNew = 1 << 30;  // tags a new vertex id in the plan
+  struct Split {
+    int face;
+    std::vector<std::array<int, 3>> triangles;
+  };
+  std::vector<Split> splits;
+  std::vector<std::pair<int, int>> chain;  // in seg vertex ids (new ones final)
+  auto seg_vertex = [&](int x) { return x >= kNew ? x - kNew : chart.vertex_source[x]; };
+  for (int f = 0; f < nf; ++f) {
+    int cut_edges = 0, zero = -1;
+    for (int c = 0; c < 3; ++c) {
+      const int u = chart.mesh.triangles(f, c), w = chart.mesh.triangles(f, (c + 1) % 3);
+      cut_edges += cut_at(u, w) != nullptr;
+      if (side[u] == 0 && on_segment(along[u])) zero = c;
+    }
+    if (cut_edges == 0) {
+      // The chain may run along an edge whose two ends lie on the line.
+      for (int c = 0; c < 3; ++c) {
+        const int u = chart.mesh.triangles(f, c), w = chart.mesh.triangles(f, (c + 1) % 3);
+        if (side[u] == 0 && side[w] == 0 && on_segment(along[u]) && on_segment(along[w]))
+          chain.emplace_back(chart.vertex_source[u], chart.vertex_source[w]);
+      }
+      continue;
+    }
+    Split split{f, {}};
+    if (cut_edges == 2) {
+      // Corner k alone on its side: the triangle (k, on kk1, on kk2) and the quadrilateral
+      // beyond it along its shorter diagonal, as insert_isocontours does.
+      int k = 0;
+      for (int c = 0; c < 3; ++c) {
+        const int x = chart.mesh.triangles(f, c);
+        const int y = chart.mesh.triangles(f, (c + 1) % 3), z = chart.mesh.triangles(f, (c + 2) % 3);
+        if (cut_at(x, y) && cut_at(z, x)) k = c;
+      }
+      const int x = chart.mesh.triangles(f, k), y = chart.mesh.triangles(f, (k + 1) % 3),
+                z = chart.mesh.triangles(f, (k + 2) % 3);
+      const int pxy = kNew + cut_at(x, y)->id, pzx = kNew + cut_at(z, x)->id;
+      split.triangles.push_back({x, pxy, pzx});
+      auto position = [&](int id) -> Eigen::Vector3d {
+        if (id < kNew) return point(chart.mesh, id);
+        for (const auto& [key, cr] : crossing)
+          if (cr.id == id - kNew) {
+            const int lo = static_cast<int>(key >> 32), hi = static_cast<int>(key & 0xffffffff);
+            return (1 - cr.t) * point(chart.mesh, lo) + cr.t * point(chart.mesh, hi);
+          }
+        return Eigen::Vector3d::Zero();
+      };
+      if ((position(pxy) - point(chart.mesh, z)).squaredNorm() <= (point(chart.mesh, y) - position(pzx)).squaredNorm()) {
+        split.triangles.push_back({pxy, y, z});
+        split.triangles.push_back({pxy, z, pzx});
+      } else {
+        split.triangles.push_back({pxy, y, pzx});
+        split.triangles.push_back({y, z, pzx});
+      }
+      chain.emplace_back(pxy - kNew, pzx - kNew);
+    } else if (cut_edges == 1 && zero >= 0) {
+      // The line runs through corner `zero` and crosses the opposite edge.
+      const int x = chart.mesh.triangles(f, zero), y = chart.mesh.triangles(f, (zero + 1) % 3),
+                z = chart.mesh.triangles(f, (zero + 2) % 3);
+      const Crossing* cr = cut_at(y, z);
+      if (!cr) return {};
+      const int pyz = kNew + cr->id;
+      split.triangles.push_back({x, y, pyz});
+      split.triangles.push_back({x, pyz, z});
+      chain.emplace_back(chart.vertex_source[x], pyz - kNew);
+    } else {
+      return {};  // the line enters a triangle and does not leave it: not one chain
+    }
+    splits.push_back(std::move(split));
+  }
+  // The chain must lead from p to q.
+  const int ps = chart.vertex_source[p], qs = chart.vertex_source[q];
+  std::unordered_map<int, std::vector<int>> next;
+  for (const auto& [u, w] : chain) {
+    next[u].push_back(w);
+    next[w].push_back(u);
+  }
+  std::unordered_map<int, int> came_from{{ps, ps}};
+  std::queue<int> frontier;
+  frontier.push(ps);
+  while (!frontier.empty() && !came_from.count(qs)) {
+    const int u = frontier.front();
+    frontier.pop();
+    for (int w : next[u])
+      if (came_from.emplace(w, u).second) frontier.push(w);
+  }
+  if (!came_from.count(qs) || crossing.empty()) return {};
+  std::vector<int> path{qs};
+  while (path.back() != ps) path.push_back(came_from.at(path.back()));
+  std::reverse(path.begin(), path.end());
+  // Inside, the chain may not touch the chart's boundary: the cut would split the chart.
+  std::unordered_set<int> boundary_sources;
+  for (int h = 0; h < 3 * nf; ++h)
+    if (ct.twin[h] < 0) boundary_sources.insert(chart.vertex_source[ct.tail[h]]);
+  for (size_t i = 1; i + 1 < path.size(); ++i)
+    if (path[i] < first_new && boundary_sources.count(path[i])) return {};
+
+  // Apply: new vertices (position and f interpolated along their edge), then the faces.
+  const int added = static_cast<int>(crossing.size());
+  seg.mesh.positions.conservativeResize(first_new + added, 3);
+  seg.field.conservativeResize(first_new + added);
+  seg.source_vertex.resize(first_new + added, -1);
+  for (const auto& [key, cr] : crossing) {
+    const int lo = chart.vertex_source[static_cast<int>(key >> 32)];
+    const int hi = chart.vertex_source[static_cast<int>(key & 0xffffffff)];
+    seg.mesh.positions.row(cr.id) = (1 - cr.t) * seg.mesh.positions.row(lo) + cr.t * seg.mesh.positions.row(hi);
+    seg.field[cr.id] = (1 - cr.t) * seg.field[lo] + cr.t * seg.field[hi];
+  }
+  int total = seg.mesh.num_faces();
+  for (const Split& split : splits) total += static_cast<int>(split.triangles.size()) - 1;
+  int next_face = seg.mesh.num_faces();
+  seg.mesh.triangles.conservativeResize(total, 3);
+  for (const Split& split : splits) {
+    const int f = chart.face_source[split.face];
+    for (size_t i = 0; i < split.triangles.size(); ++i) {
+      const int target = i == 0 ? f : next_face++;
+      for (int c = 0; c < 3; ++c) seg.mesh.triangles(target, c) = seg_vertex(split.triangles[i][c]);
+      if (i == 0) continue;
+      seg.source_face.push_back(seg.source_face[f]);
+      seg.primitive_of_face.push_back(prim);
+      seg.primitives[prim].faces.push_back(target);
+    }
+  }
+  for (auto& comp : seg.components)
+    if (comp.component == seg.primitives[prim].component) comp.faces = 0;
+  for (const auto& pr : seg.primitives)
+    for (auto& comp : seg.components)
+      if (comp.component == pr.component && comp.component == seg.primitives[prim].component)
+        comp.faces += static_cast<int>(pr.faces.size());
+  return path;
+}
+
+// The cuts of a cylinder or body in exact mode, inserted into seg.mesh one at a time, each
+// found as cut_to_disk finds it (the longest loop on the circle, the others free, the shortest
+// segment from it to the nearest inner loop) on the primitive cut open along the earlier ones.
+// Stops early, with a note, if a segment cannot be inserted; cut_to_disk then finishes along
+// edges.
+std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, const ChartOptions& options,
+                                                std::vector<std::string>& notes) {
+  std::vector<std::vector<int>> cuts;
+  for (;;) {
+    const Topology topology = build_topology(seg.mesh);
+    Chart chart;
+    extract_faces(seg, topology, seg.primitives[prim].faces, path_edges(cuts), chart);
+    const Topology t = build_topology(chart.mesh);
+    const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
+    if (loops.size() <= 1) break;
+    const UVs uv = cut_map(chart.mesh, t, loops[0], options);
+    const std::pair<int, int> best = shortest_cut_segment(uv, loops).first;
+    std::vector<int> path = insert_segment(seg, prim, chart, uv, best.first, best.second);
+    if (path.empty()) {
+      notes.push_back("exact cut: the shortest segment between two loops of primitive " + std::to_string(prim) +
+                      " leaves the map or does not lift to one chain; cut along edges instead");
+      break;
+    }
+    cuts.push_back(std::move(path));
+  }
+  return cuts;
 }
 
 // Moves the image of vertex c to the centre of the unit disk by the disk automorphism
@@ -577,6 +817,10 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
   return uv.topRows(ext.real_vertices);
 }
 
+// A primitive's chart; in exact mode the cuts inserted into the mesh come in exact_cuts.
+Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
+                                 const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts);
+
 }  // namespace
 
 const char* to_string(DiskDomain domain) { return domain == DiskDomain::Circle ? "circle" : "square"; }
@@ -601,6 +845,13 @@ const char* to_string(CylinderDomain domain) {
 
 Chart parameterize_primitive(const Segmentation& seg, const Topology& topology, int prim,
                              const ChartOptions& options) {
+  return parameterize_cut_primitive(seg, topology, prim, options, {});
+}
+
+namespace {
+
+Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
+                                 const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts) {
   if (prim < 0 || prim >= static_cast<int>(seg.primitives.size()))
     throw InvalidInputError("parameterize_primitive: no primitive " + std::to_string(prim));
   Chart chart;
@@ -617,6 +868,33 @@ Chart parameterize_primitive(const Segmentation& seg, const Topology& topology, 
     msg << "primitive " << prim << " is not a disk with holes (genus " << genus << ", " << k
         << " boundary loops): it cannot be parameterized";
     throw TopologyError(msg.str());
+  }
+  const double circumference = k == 2 ? 0.5 * (loop_length(chart.mesh, loops[0]) + loop_length(chart.mesh, loops[1])) : 0.0;
+  if (!exact_cuts.empty()) {
+    // Cut open along the inserted cuts (exact mode): every cut vertex falls apart into one
+    // chart vertex per side, the first taken as the original, the others as its copies.
+    Chart cut;
+    cut.primitive = chart.primitive;
+    cut.type = chart.type;
+    cut.component = chart.component;
+    extract_faces(seg, topology, seg.primitives[prim].faces, path_edges(exact_cuts), cut);
+    std::unordered_map<int, std::vector<int>> copies;
+    for (const auto& path : exact_cuts)
+      for (int v : path) copies.emplace(v, std::vector<int>{});
+    for (int v = 0; v < cut.mesh.num_vertices(); ++v) {
+      auto it = copies.find(cut.vertex_source[v]);
+      if (it != copies.end()) it->second.push_back(v);
+    }
+    for (const auto& path : exact_cuts)
+      for (int v : path) {
+        std::vector<int>& mine = copies.at(v);
+        for (size_t i = 1; i < mine.size(); ++i) cut.cut_copies.emplace_back(mine[0], mine[i]);
+        mine.resize(std::min<size_t>(mine.size(), 1));  // a vertex on two cuts pairs once
+      }
+    cut.cuts = exact_cuts;
+    cut.notes.push_back(std::to_string(exact_cuts.size()) + " cut(s) inserted into the mesh (exact mode)");
+    chart = std::move(cut);
+    t = build_topology(chart.mesh);
   }
   std::vector<int> boundary;
   if (k == 1) {
@@ -652,7 +930,6 @@ Chart parameterize_primitive(const Segmentation& seg, const Topology& topology, 
     chart.uv = solve(m, build_topology(m), pin_on_circle(m, outer), options, chart.mesh.num_faces())
                    .topRows(ext.real_vertices);
   } else if (k == 2) {
-    const double circumference = 0.5 * (loop_length(chart.mesh, loops[0]) + loop_length(chart.mesh, loops[1]));
     cut_to_disk(chart, options);
     t = build_topology(chart.mesh);
     boundary = mesh_boundary_loops(t).front();
@@ -689,6 +966,8 @@ Chart parameterize_primitive(const Segmentation& seg, const Topology& topology, 
   chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
   return chart;
 }
+
+}  // namespace
 
 const char* chart_kind(const Chart& chart) { return chart.primitive < 0 ? "component" : to_string(chart.type); }
 
@@ -798,11 +1077,31 @@ std::vector<Chart> chart_all(size_t count, Make make, std::vector<std::string>* 
   return charts;
 }
 
-std::vector<Chart> chart_primitives(const Segmentation& seg, const Topology& topology, const std::vector<int>& prims,
-                                    const ChartOptions& options) {
+// Charts of prims. In exact mode the cuts of cylinders and bodies are first inserted into
+// seg.mesh, one primitive after the other (each insertion changes the mesh), and the charts are
+// then made in parallel on the refined mesh.
+std::vector<Chart> chart_primitives(Segmentation& seg, const std::vector<int>& prims, const ChartOptions& options,
+                                    std::vector<std::string>& notes) {
+  std::unordered_map<int, std::vector<std::vector<int>>> exact;
+  if (seg.boundary == BoundaryMode::Exact)
+    for (int prim : prims) {
+      const Primitive& p = seg.primitives[prim];
+      const bool cut = p.type == PrimitiveType::Body ||
+                       (p.type == PrimitiveType::Cylinder && options.cylinder != CylinderDomain::Annulus);
+      if (!cut || p.genus != 0) continue;
+      try {
+        exact[prim] = insert_exact_cuts(seg, prim, options, notes);
+      } catch (const std::exception& e) {
+        notes.push_back("exact cut of primitive " + std::to_string(prim) + " failed (" + e.what() +
+                        "); cut along edges instead");
+      }
+    }
+  const Topology topology = build_topology(seg.mesh);
+  const std::vector<std::vector<int>> none;
   return chart_all(prims.size(), [&](size_t i) {
     try {
-      return parameterize_primitive(seg, topology, prims[i], options);
+      auto it = exact.find(prims[i]);
+      return parameterize_cut_primitive(seg, topology, prims[i], options, it == exact.end() ? none : it->second);
     } catch (const std::exception& e) {
       throw TopologyError("chart of primitive " + std::to_string(prims[i]) + ": " + e.what());
     }
@@ -870,7 +1169,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   std::vector<int> prims;
   for (const auto& p : seg.primitives)
     if (!whole[p.component]) prims.push_back(p.id);
-  for (Chart& c : chart_primitives(seg, topology, prims, options.chart)) atlas.charts.push_back(std::move(c));
+  for (Chart& c : chart_primitives(seg, prims, options.chart, atlas.notes)) atlas.charts.push_back(std::move(c));
 
   if (options.stretch_threshold > 0 && options.layout != ChartLayout::Components) {
     std::unordered_set<int> refused;
@@ -902,7 +1201,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
            << c.distortion.l2_normalized << " > " << options.stretch_threshold << ") along f = " << value
            << " into " << pieces.size() << " primitives";
       atlas.notes.push_back(note.str());
-      std::vector<Chart> fresh = chart_primitives(seg, topology, pieces, options.chart);
+      std::vector<Chart> fresh = chart_primitives(seg, pieces, options.chart, atlas.notes);
       atlas.charts[worst] = std::move(fresh[0]);
       for (size_t i = 1; i < fresh.size(); ++i) atlas.charts.push_back(std::move(fresh[i]));
       // Ids of other primitives do not move in split_primitive, but their types may not
@@ -930,13 +1229,15 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         atlas.corner_uv.row(3 * c.face_source[lf] + k) =
             atlas.placements[i].apply(c.uv.row(c.mesh.triangles(lf, k)).transpose()).transpose();
   }
+  // Exact cuts and adaptive splits may have refined the mesh since the start.
+  const Topology final_topology = build_topology(seg.mesh);
   for (int h = 0; h < 3 * seg.mesh.num_faces(); ++h) {
-    const int o = topology.twin[h];
+    const int o = final_topology.twin[h];
     if (o < h) continue;  // boundary (o < 0) or seen from the other side
     // Corner h is the tail of h in its face; he_next(o) is the same vertex in the other face.
     if (atlas.corner_uv.row(h) != atlas.corner_uv.row(he_next(o)) ||
         atlas.corner_uv.row(he_next(h)) != atlas.corner_uv.row(o)) {
-      const int u = topology.tail[h], v = he_head(topology, h);
+      const int u = final_topology.tail[h], v = he_head(final_topology, h);
       atlas.seam_edges.emplace_back(std::min(u, v), std::max(u, v));
     }
   }

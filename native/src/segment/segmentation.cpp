@@ -226,6 +226,7 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
   ValidMesh valid = validate_mesh(input);
   check_field_spec(options.field, input);
   seg.reoriented_faces = valid.report.reoriented_faces;
+  seg.boundary = options.boundary;
   seg.timings.validate_ms = ms_since(t0);
 
   t0 = Clock::now();

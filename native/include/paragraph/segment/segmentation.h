@@ -80,6 +80,7 @@ struct StageTimings {
 };
 
 struct Segmentation {
+  BoundaryMode boundary = BoundaryMode::AlongEdges;  // the mode it was made in
   TriMesh mesh;                  // validated input, consistently oriented (split in Exact mode)
   std::vector<int> source_face;  // per face of mesh: its face in the input
   std::vector<int> source_vertex;  // per vertex of mesh: input vertex, or -1 if inserted
