@@ -313,3 +313,17 @@ TEST(ParamStress, SuzanneComponentsInBothModes) {
       run(suzanne, field(FieldKind::Height, levels, mode), all,
           "suzanne " + std::to_string(levels) + (mode == BoundaryMode::Exact ? " exact" : " edges"));
 }
+
+// Cases that broke the guarantees before the boundary barrier and the exact cuts: a square
+// cylinder one face tall (genus_surface(2, 24) under geodesic distance at 48 levels), exact
+// contours next to vertices on a thin torus, a three-sided tube. With relaxation (the default
+// of every front-end), per primitive and in auto layout, they are clean.
+TEST(ParamStress, FormerKnownLimitsAreCleanWhenRelaxed) {
+  const std::vector<AtlasOptions> all = {
+      options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, true),
+      options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, true, false,
+              ChartLayout::Auto, 1.1)};
+  run(genus_surface(2, 24), field(FieldKind::Geodesic, 48), all, "genus_surface(2, 24) geodesic 48");
+  run(torus(1, 0.1, 64, 3), field(FieldKind::Height, 16, BoundaryMode::Exact), all, "torus(1, 0.1, 64, 3) exact");
+  run(open_cylinder(64, 3), SegmentOptions{}, all, "open_cylinder(64, 3)");
+}
