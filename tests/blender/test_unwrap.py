@@ -227,3 +227,44 @@ def test_panel_and_uv_menu_draw(scene, addon):
     addon.ui._uv_menu_entry(Menu(), bpy.context)
     assert ("operator", "uv.paragraph_unwrap") in menu_log
     assert bpy.types.VIEW3D_MT_uv_map in addon.ui.UV_MENUS
+
+
+def uv_islands(mesh, name="ParaGraph"):
+    """Connected components of loops joined by their polygon, or by one vertex and an
+    identical uv."""
+    uv = loop_uvs(mesh, name)
+    vertex = np.empty(len(mesh.loops), dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", vertex)
+    parent = list(range(len(mesh.loops)))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    def join(a, b):
+        parent[find(a)] = find(b)
+
+    for p in mesh.polygons:
+        for k in range(1, p.loop_total):
+            join(p.loop_start, p.loop_start + k)
+    first = {}
+    for i in range(len(mesh.loops)):
+        key = (int(vertex[i]), float(uv[i, 0]), float(uv[i, 1]))
+        if key in first:
+            join(i, first[key])
+        else:
+            first[key] = i
+    return len({find(i) for i in range(len(mesh.loops))})
+
+
+def test_chart_layouts(scene):
+    # Auto keeps the torus in one island; per primitive gives one island per primitive.
+    obj = upright_torus()
+    assert bpy.ops.uv.paragraph_unwrap() == {"FINISHED"}
+    assert uv_islands(obj.data) == 1
+    assert bpy.ops.uv.paragraph_unwrap(charts="PRIMITIVES", clear_seams=True) == {"FINISHED"}
+    pos, tris, _ = triangles_and_corners(obj)
+    primitives = len(paragraph.segment(pos, tris, axis=(0.0, 0.0, 1.0)).primitives)
+    assert uv_islands(obj.data) == primitives > 1
