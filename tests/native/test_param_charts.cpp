@@ -363,3 +363,25 @@ TEST(Charts, ExactModeInsertsTheCutsIntoTheMesh) {
     EXPECT_GT(new_vertices_on_cuts, 0) << what;
   }
 }
+
+TEST(Charts, TrianglesLostToPackingAreReported) {
+  // A thin tube under the paper's annulus (inner loop free) collapses below double precision
+  // once packed (docs: known limits); the chart says so, and so does the atlas.
+  TriMesh tube = open_cylinder(200, 16);
+  tube.positions.col(0) *= 0.02;
+  tube.positions.col(1) *= 0.02;
+  tube.positions.col(2) *= 2.5;
+  Segmentation seg = segment_mesh(tube, height_z(16));
+  AtlasOptions o;
+  o.chart.cylinder = CylinderDomain::Annulus;
+  const Atlas atlas = build_atlas(seg, o);
+  ASSERT_GT(atlas.total.degenerate + atlas.total.flipped, 0) << "the reproducer no longer collapses";
+  int reported = 0;
+  for (const Chart& c : atlas.charts)
+    for (const std::string& n : c.notes)
+      if (n.find("once packed") != std::string::npos) reported += std::stoi(n.substr(n.find(": ") + 2));
+  EXPECT_EQ(reported, atlas.total.degenerate + atlas.total.flipped);
+  bool in_atlas_notes = false;
+  for (const std::string& n : atlas.notes) in_atlas_notes |= n.find("once packed") != std::string::npos;
+  EXPECT_TRUE(in_atlas_notes);
+}

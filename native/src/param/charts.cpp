@@ -1243,6 +1243,23 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   }
   std::sort(atlas.seam_edges.begin(), atlas.seam_edges.end());
   atlas.total = measure_distortion(seg.mesh, atlas.corner_uv, true);
+  // A chart injective in its own domain can still lose triangles to rounding once scaled and
+  // moved into the atlas (a domain far thinner than the atlas's resolution): say which.
+  for (size_t i = 0; i < atlas.charts.size(); ++i) {
+    Chart& c = atlas.charts[i];
+    int collapsed = 0;
+    for (int f : c.face_source) {
+      const Eigen::Vector2d a = atlas.corner_uv.row(3 * f).transpose(), b = atlas.corner_uv.row(3 * f + 1).transpose(),
+                            d = atlas.corner_uv.row(3 * f + 2).transpose();
+      collapsed += orient2d(a, b, d) <= 0;
+    }
+    if (collapsed == 0) continue;
+    std::ostringstream note;
+    note << "chart " << i << ": " << collapsed << " of its triangles are flipped or of zero area once packed into the atlas"
+         << " (injective in its own domain, too thin for the atlas's precision)";
+    c.notes.push_back(note.str());
+    atlas.notes.push_back(note.str());
+  }
   atlas.pack_ms = ms_since(t0);
   return atlas;
 }
