@@ -385,3 +385,27 @@ TEST(Charts, TrianglesLostToPackingAreReported) {
   for (const std::string& n : atlas.notes) in_atlas_notes |= n.find("once packed") != std::string::npos;
   EXPECT_TRUE(in_atlas_notes);
 }
+
+TEST(Charts, ComponentChartsOpenTheirConesAtTheTips) {
+  // One chart per component cuts every cone from its tip to the rest of the cut graph (or, on a
+  // closed genus-0 surface, joins the tips in a tree): the knight (closed, genus 0) no longer
+  // squeezes through a slit, the kitten (genus 1) opens its ears.
+  struct Case {
+    const char* name;
+    double max_l2;
+  };
+  for (const Case& k : {Case{"decimated-knight.off", 2.0}, Case{"kitten.nf20k.off", 1.1}, Case{"bob_tri.obj", 1.1}}) {
+    Segmentation seg = segment_mesh(load(k.name), SegmentOptions{});
+    AtlasOptions o;
+    o.chart.relax = true;
+    o.layout = ChartLayout::Components;
+    const Atlas atlas = build_atlas(seg, o);
+    expect_atlas_valid(seg, atlas, k.name);
+    ASSERT_EQ(atlas.charts.size(), 1u);
+    const std::string& note = atlas.charts[0].notes.front();
+    EXPECT_NE(note.find("path(s) to cone tips"), std::string::npos) << note;
+    EXPECT_EQ(note.find(" 0 path(s) to cone tips"), std::string::npos) << note;
+    EXPECT_EQ(note.find("slit"), std::string::npos) << note;
+    EXPECT_LT(atlas.total.l2_normalized, k.max_l2) << k.name;
+  }
+}

@@ -817,6 +817,95 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
   return uv.topRows(ext.real_vertices);
 }
 
+// Cut edges from the tip of every cone of a component (its extremum of f) to the nearest
+// vertex already cut or on the mesh boundary, along shortest edge paths; on a component with
+// neither, a tree joining the tips. A single chart then opens its protrusions like the fingers
+// of a glove instead of squeezing them through its boundary. Polygon diagonals are avoided.
+// Returns the number of tips joined.
+int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int component,
+                 std::unordered_set<long long>& cut_edges) {
+  const int nv = seg.mesh.num_vertices();
+  std::vector<char> in_faces(seg.mesh.num_faces(), 0);
+  for (int f : faces) in_faces[f] = 1;
+  std::vector<int> tips;
+  for (const Primitive& prim : seg.primitives) {
+    if (prim.component != component || prim.type != PrimitiveType::Cone || prim.loops.empty()) continue;
+    const BoundaryLoop& loop = seg.loops[prim.loops.front()];
+    // A cone bounded by the mesh boundary is already open there (a flat disk needs no cut).
+    if (loop.primitive_b < 0) continue;
+    double loop_f = 0;
+    for (int v : loop.vertices) loop_f += seg.field[v];
+    loop_f /= static_cast<double>(loop.vertices.size());
+    const std::unordered_set<int> on_loop(loop.vertices.begin(), loop.vertices.end());
+    int tip = -1;
+    double farthest = -1;
+    for (int f : prim.faces)
+      for (int c = 0; c < 3; ++c) {
+        const int v = seg.mesh.triangles(f, c);
+        const double d = std::abs(seg.field[v] - loop_f);
+        if (!on_loop.count(v) && d > farthest) {
+          farthest = d;
+          tip = v;
+        }
+      }
+    if (tip >= 0) tips.push_back(tip);
+  }
+  if (tips.empty()) return 0;
+  std::vector<char> reached(nv, 0);  // on a cut, the boundary or a tip path
+  bool any = false;
+  for (int f : faces)
+    for (int c = 0; c < 3; ++c) {
+      const int h = 3 * f + c, u = topology.tail[h], w = he_head(topology, h);
+      const int o = topology.twin[h];
+      if (o < 0 || !in_faces[he_face(o)] || cut_edges.count(edge_key(u, w))) reached[u] = reached[w] = any = 1;
+    }
+  size_t first = 0;
+  if (!any) reached[tips[first++]] = 1;  // closed genus-0: grow the tree from one tip
+  auto diagonal = [&](int h) {
+    const int o = topology.twin[h];
+    return seg.mesh.polygon_ids.size() && o >= 0 && seg.mesh.polygon_ids[he_face(h)] == seg.mesh.polygon_ids[he_face(o)];
+  };
+  int joined = 0;
+  for (size_t i = first; i < tips.size(); ++i) {
+    if (reached[tips[i]]) continue;
+    // Dijkstra from the tip to the nearest reached vertex, over the component's edges.
+    std::unordered_map<int, double> dist{{tips[i], 0.0}};
+    std::unordered_map<int, int> from;
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+    heap.push({0.0, tips[i]});
+    int end = -1;
+    while (!heap.empty()) {
+      const auto [d, u] = heap.top();
+      heap.pop();
+      if (d > dist[u]) continue;
+      if (reached[u]) {
+        end = u;
+        break;
+      }
+      for (int h : outgoing(topology, u)) {
+        if (!in_faces[he_face(h)] || diagonal(h)) continue;
+        const int w = he_head(topology, h);
+        const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
+        auto it = dist.find(w);
+        if (it == dist.end() || nd < it->second) {
+          dist[w] = nd;
+          from[w] = u;
+          heap.push({nd, w});
+        }
+      }
+    }
+    if (end < 0) continue;
+    for (int v = end; v != tips[i]; v = from.at(v)) {
+      cut_edges.insert(edge_key(v, from.at(v)));
+      reached[v] = 1;
+    }
+    reached[tips[i]] = 1;
+    ++joined;
+  }
+  return joined;
+}
+
 // A primitive's chart; in exact mode the cuts inserted into the mesh come in exact_cuts.
 Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
                                  const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts);
@@ -1010,9 +1099,11 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
     const auto& v = loop->vertices;
     for (size_t i = 0; i < v.size(); ++i) cut_edges.insert(edge_key(v[i], v[(i + 1) % v.size()]));
   }
-  // A closed genus-0 component needs a boundary: a slit along half of its longest contour (a
-  // whole contour would cut it in two; a short one would map the sphere through a pinhole).
-  const bool slit = cut_loops.empty() && mesh_loops == 0 && !tree_loops.empty();
+  const int tip_cuts = add_tip_cuts(seg, topology, faces, component, cut_edges);
+  // A closed genus-0 component without tips to join needs a boundary: a slit along half of
+  // its longest contour (a whole contour would cut it in two; a short one would map the sphere
+  // through a pinhole).
+  const bool slit = cut_loops.empty() && mesh_loops == 0 && tip_cuts == 0 && !tree_loops.empty();
   if (slit) {
     const auto longest = std::max_element(tree_loops.begin(), tree_loops.end(), [](const auto* a, const auto* b) {
       return a->vertices.size() < b->vertices.size();
@@ -1041,8 +1132,9 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
   chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
   std::ostringstream note;
-  note << "one chart for component " << component << ": cut " << cut_loops.size() << " contour(s)"
-       << (slit ? ", a slit along half a contour" : "") << " and " << chart.cuts.size() << " path(s)";
+  note << "one chart for component " << component << ": cut " << cut_loops.size() << " contour(s), "
+       << tip_cuts << " path(s) to cone tips" << (slit ? ", a slit along half a contour" : "") << " and "
+       << chart.cuts.size() << " path(s) between loops";
   chart.notes.push_back(note.str());
   return chart;
 }
