@@ -3,6 +3,8 @@
 // packed atlas without overlap on real meshes.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 #include <string>
@@ -407,5 +409,50 @@ TEST(Charts, ComponentChartsOpenTheirConesAtTheTips) {
     EXPECT_EQ(note.find(" 0 path(s) to cone tips"), std::string::npos) << note;
     EXPECT_EQ(note.find("slit"), std::string::npos) << note;
     EXPECT_LT(atlas.total.l2_normalized, k.max_l2) << k.name;
+  }
+}
+
+TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {
+  // Three nearly flat turns of a ring sampled alike on every turn: under height its vertex
+  // values come in near-equal clusters, one member per turn. A contour level between two
+  // members of a cluster used to split edges 1e-16 from their ends, and once packed such a
+  // triangle flipped.
+  const int around = 900, across = 12;
+  TriMesh ring;
+  ring.positions.resize((around + 1) * (across + 1), 3);
+  for (int i = 0; i <= around; ++i)
+    for (int j = 0; j <= across; ++j) {
+      const double t = 6 * M_PI * i / around, r = 0.2 + 0.8 * j / across;
+      ring.positions.row(i * (across + 1) + j) << r * std::cos(t), r * std::sin(t), 0.005 * t;
+    }
+  ring.triangles.resize(2 * around * across, 3);
+  for (int i = 0, f = 0; i < around; ++i)
+    for (int j = 0; j < across; ++j) {
+      const int a = i * (across + 1) + j, b = a + across + 1;
+      ring.triangles.row(f++) << a, b, b + 1;
+      ring.triangles.row(f++) << a, b + 1, a + 1;
+    }
+  double mean_edge = 0;
+  for (int f = 0; f < ring.num_faces(); ++f)
+    mean_edge += (ring.positions.row(ring.triangles(f, 0)) - ring.positions.row(ring.triangles(f, 1))).norm();
+  mean_edge /= ring.num_faces();
+  for (int levels : {8, 32}) {
+    SegmentOptions so;
+    so.boundary = BoundaryMode::Exact;
+    so.levels = levels;
+    Segmentation seg = segment_mesh(ring, so);
+    double shortest = std::numeric_limits<double>::infinity();
+    for (int f = 0; f < seg.mesh.num_faces(); ++f)
+      for (int c = 0; c < 3; ++c)
+        shortest = std::min(shortest, (seg.mesh.positions.row(seg.mesh.triangles(f, c)) -
+                                       seg.mesh.positions.row(seg.mesh.triangles(f, (c + 1) % 3))).norm());
+    EXPECT_GT(shortest, 1e-3 * mean_edge) << levels << " levels";
+    AtlasOptions o;
+    o.chart.relax = true;
+    o.layout = ChartLayout::Auto;
+    o.stretch_threshold = 1.1;
+    const Atlas atlas = build_atlas(seg, o);
+    expect_atlas_valid(seg, atlas, "helix ring exact " + std::to_string(levels));
+    EXPECT_LT(atlas.total.l2_normalized, 1.1) << levels << " levels";
   }
 }

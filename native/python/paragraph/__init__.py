@@ -392,7 +392,8 @@ def unwrap(
             one chart per connected component (paper, Figure 15): handles are cut along their
             contours, the rest like a body; such charts have type 'component'. 'auto': per
             component, its one chart if that chart's normalized L2 stretch is within
-            stretch_threshold, else one chart per primitive (notes say which and why).
+            stretch_threshold, else one chart per primitive (notes say which and why);
+            with stretch_threshold 0 it is 'primitives'.
         stretch_threshold: the normalized L2 stretch aimed at: primitive charts above it are
             split along an iso-contour of f and re-parameterized (paper, Section 3.3), and
             charts='auto' keeps components within it whole; 0 = neither. Default

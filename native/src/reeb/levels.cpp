@@ -14,14 +14,28 @@ std::vector<double> contour_levels(const Eigen::VectorXd& f, int count) {
   std::sort(sorted.begin(), sorted.end());
   const double lo = sorted.front(), hi = sorted.back();
   if (!(hi > lo)) return levels;
+  const double spacing = (hi - lo) / (count + 1);
   for (int i = 1; i <= count; ++i) {
-    double level = lo + (hi - lo) * i / (count + 1);
+    const double target = lo + spacing * i;
     // A level through (or very near) a vertex value gives a degenerate contour and, in exact
-    // mode, slivers: snap it to the middle of the gap between vertex values that holds it.
-    auto it = std::upper_bound(sorted.begin(), sorted.end(), level);
-    if (it == sorted.begin() || it == sorted.end()) continue;
-    level = 0.5 * (*(it - 1) + *it);
-    if (!(level > *(it - 1) && level < *it)) continue;  // equal neighbours: no room
+    // mode, slivers: an edge from that vertex is split a hair from it. Take the middle of the
+    // widest gap between vertex values within a quarter spacing of the target, so that the
+    // level keeps as far from every vertex value as the sampling allows (meshes whose values
+    // come in near-equal clusters, such as repeated turns of a helix, would otherwise get a
+    // level between two members of one cluster).
+    auto first = std::lower_bound(sorted.begin(), sorted.end(), target - 0.25 * spacing);
+    auto last = std::upper_bound(sorted.begin(), sorted.end(), target + 0.25 * spacing);
+    if (first != sorted.begin()) --first;  // the gaps that reach into the window from outside
+    if (last == sorted.end()) --last;
+    double level = target, widest = -1;
+    for (auto it = first; it != last; ++it) {
+      const double gap = *(it + 1) - *it;
+      if (gap > widest) {
+        widest = gap;
+        level = 0.5 * (*it + *(it + 1));
+      }
+    }
+    if (!(widest > 0)) continue;  // all values equal here: no room
     if (levels.empty() || level > levels.back()) levels.push_back(level);
   }
   return levels;
