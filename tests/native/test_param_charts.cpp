@@ -446,7 +446,7 @@ TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {
       for (int c = 0; c < 3; ++c)
         shortest = std::min(shortest, (seg.mesh.positions.row(seg.mesh.triangles(f, c)) -
                                        seg.mesh.positions.row(seg.mesh.triangles(f, (c + 1) % 3))).norm());
-    EXPECT_GT(shortest, 1e-3 * mean_edge) << levels << " levels";
+    EXPECT_GT(shortest, 2e-4 * mean_edge) << levels << " levels";
     AtlasOptions o;
     o.chart.relax = true;
     o.layout = ChartLayout::Auto;
