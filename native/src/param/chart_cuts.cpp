@@ -1,0 +1,585 @@
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <queue>
+#include <sstream>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "chart_detail.h"
+#include "paragraph/errors.h"
+
+namespace paragraph::param::detail {
+
+// A set of faces as a mesh of its own, glued across every edge between two of its faces except
+// the cut edges. A vertex where the set touches itself (two fans of its faces meeting at one
+// point) becomes one chart vertex per fan, so the chart is a manifold surface with simple
+// boundary loops.
+void extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
+                   const std::unordered_set<long long>& cut_edges, Chart& chart) {
+  std::unordered_map<int, int> local_face;
+  for (size_t i = 0; i < faces.size(); ++i) local_face[faces[i]] = static_cast<int>(i);
+  // Union-find over corners (3 * local face + c): corners of one vertex in faces glued along
+  // an edge belong to the same fan.
+  const int nc = 3 * static_cast<int>(faces.size());
+  std::vector<int> parent(nc);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  auto corner_of = [&](int face, int vertex) {
+    const int lf = local_face.at(face);
+    for (int c = 0; c < 3; ++c)
+      if (seg.mesh.triangles(face, c) == vertex) return 3 * lf + c;
+    return -1;
+  };
+  for (int f : faces)
+    for (int c = 0; c < 3; ++c) {
+      const int h = 3 * f + c, o = t.twin[h];
+      if (o < 0 || !local_face.count(he_face(o))) continue;
+      const int u = t.tail[h], v = he_head(t, h);
+      if (cut_edges.count(edge_key(u, v))) continue;
+      const int a1 = find(corner_of(f, u)), a2 = find(corner_of(he_face(o), u));
+      if (a1 != a2) parent[a1] = a2;
+      const int b1 = find(corner_of(f, v)), b2 = find(corner_of(he_face(o), v));
+      if (b1 != b2) parent[b1] = b2;
+    }
+  std::unordered_map<int, int> vertex_of_class;
+  chart.mesh.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  chart.face_source = faces;
+  for (size_t i = 0; i < faces.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const int cls = find(3 * static_cast<int>(i) + c);
+      auto it = vertex_of_class.find(cls);
+      if (it == vertex_of_class.end()) {
+        it = vertex_of_class.emplace(cls, static_cast<int>(chart.vertex_source.size())).first;
+        chart.vertex_source.push_back(seg.mesh.triangles(faces[i], c));
+      }
+      chart.mesh.triangles(i, c) = it->second;
+    }
+  chart.mesh.positions.resize(static_cast<Eigen::Index>(chart.vertex_source.size()), 3);
+  for (size_t v = 0; v < chart.vertex_source.size(); ++v)
+    chart.mesh.positions.row(v) = seg.mesh.positions.row(chart.vertex_source[v]);
+  if (seg.mesh.polygon_ids.size()) {
+    chart.mesh.polygon_ids.resize(static_cast<Eigen::Index>(faces.size()));
+    for (size_t i = 0; i < faces.size(); ++i) chart.mesh.polygon_ids[i] = seg.mesh.polygon_ids[faces[i]];
+  }
+}
+
+std::vector<int> outgoing(const Topology& t, int v) {
+  std::vector<int> out;
+  int h = t.vertex_halfedge[v];
+  const int start = h;
+  do {
+    out.push_back(h);
+    h = he_rotate_cw(t, h);
+  } while (h >= 0 && h != start);
+  return out;
+}
+
+double point_segment_distance(const Eigen::Vector2d& x, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double s = len2 > 0 ? std::clamp((x - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (a + s * ab - x).norm();
+}
+
+// An edge path from loop A to loop B that follows the pre-image of the straight segment
+// [uv(p), uv(q)] (p on A, q on B): Dijkstra over edges with cost = uv length, inflated away
+// from the segment, started from every vertex of A (charged for its distance to p) and
+// ended at any vertex of B (charged for its distance to q), since p itself may have no
+// interior neighbour. Inner vertices avoid every boundary vertex; edges inside a polygon (the
+// diagonal of a quad) are avoided so that no polygon is cut, unless no other path exists.
+std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, const std::vector<int>& loop_a,
+                          const std::vector<int>& loop_b, int p, int q, const std::vector<char>& on_boundary,
+                          std::vector<std::string>& notes) {
+  const Eigen::Vector2d a = uv.row(p).transpose(), b = uv.row(q).transpose();
+  const double scale = std::max((b - a).norm(), 1e-12);
+  constexpr double kOffPenalty = 20;
+  std::vector<char> in_b(m.num_vertices(), 0);
+  for (int v : loop_b) in_b[v] = 1;
+  auto is_diagonal = [&](int h) {
+    return m.polygon_ids.size() && t.twin[h] >= 0 && m.polygon_ids[he_face(h)] == m.polygon_ids[he_face(t.twin[h])];
+  };
+  for (int allow_diagonals = 0; allow_diagonals < 2; ++allow_diagonals) {
+    std::vector<double> dist(m.num_vertices(), std::numeric_limits<double>::infinity());
+    std::vector<int> prev(m.num_vertices(), -1);
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+    for (int s : loop_a) {
+      dist[s] = kOffPenalty * (uv.row(s).transpose() - a).norm();
+      heap.push({dist[s], s});
+    }
+    int best_end = -1;
+    double best_total = std::numeric_limits<double>::infinity();
+    while (!heap.empty()) {
+      const auto [d, u] = heap.top();
+      heap.pop();
+      if (d > dist[u]) continue;
+      if (d >= best_total) break;
+      if (in_b[u]) {
+        const double total = d + kOffPenalty * (uv.row(u).transpose() - b).norm();
+        if (total < best_total && prev[u] >= 0) {
+          best_total = total;
+          best_end = u;
+        }
+        continue;
+      }
+      if (prev[u] >= 0 && on_boundary[u]) continue;  // inner path vertices stay off boundaries
+      for (int h : outgoing(t, u)) {
+        const int v = he_head(t, h);
+        if (on_boundary[v] && !in_b[v]) continue;
+        if (!allow_diagonals && is_diagonal(h)) continue;
+        // Two consecutive path edges on one triangle would leave that triangle flat on a
+        // straight side of the domain.
+        if (prev[u] >= 0) {
+          const int w = prev[u];
+          const int x1 = m.triangles(he_face(h), 0) + m.triangles(he_face(h), 1) + m.triangles(he_face(h), 2) - u - v;
+          const int x2 = t.twin[h] >= 0 ? m.triangles(he_face(t.twin[h]), 0) + m.triangles(he_face(t.twin[h]), 1) +
+                                              m.triangles(he_face(t.twin[h]), 2) - u - v
+                                        : -1;
+          if (x1 == w || x2 == w) continue;
+        }
+        const Eigen::Vector2d x = uv.row(u).transpose(), y = uv.row(v).transpose();
+        const double off = point_segment_distance(0.5 * (x + y), a, b) / scale;
+        const double w = (y - x).norm() * (1 + kOffPenalty * off) + 1e-12 * scale;
+        if (d + w < dist[v]) {
+          dist[v] = d + w;
+          prev[v] = u;
+          heap.push({dist[v], v});
+        }
+      }
+    }
+    if (best_end < 0) continue;
+    std::vector<int> path{best_end};
+    while (prev[path.back()] >= 0) path.push_back(prev[path.back()]);
+    std::reverse(path.begin(), path.end());
+    if (allow_diagonals) notes.push_back("a cut had to cross a polygon diagonal");
+    return path;
+  }
+  std::ostringstream msg;
+  msg << "chart: no edge path joins two boundary loops (" << loop_a.size() << " and " << loop_b.size()
+      << " vertices) through the inside of the primitive";
+  throw TopologyError(msg.str());
+}
+
+// Cuts the chart mesh open along a vertex path whose ends lie on boundary loops: every path
+// vertex gets a second copy, which the faces on one side of the path take over.
+void cut_open(Chart& chart, const Topology& t, const std::vector<int>& path) {
+  const int n = static_cast<int>(path.size());
+  std::vector<std::pair<int, int>> retarget;  // (corner 3f + c, new vertex)
+  const int nv0 = chart.mesh.num_vertices();
+  for (int i = 0; i < n; ++i) {
+    const int v = path[i];
+    std::unordered_set<int> cut_heads;
+    if (i > 0) cut_heads.insert(path[i - 1]);
+    if (i + 1 < n) cut_heads.insert(path[i + 1]);
+    // Clockwise star; consecutive faces share the edge of star[k], so crossing a cut edge
+    // switches side. Around an interior vertex the two cut edges close the cycle again.
+    const std::vector<int> star = outgoing(t, v);
+    const int copy = nv0 + i;
+    chart.vertex_source.push_back(chart.vertex_source[v]);
+    chart.cut_copies.emplace_back(v, copy);
+    int side = 0;
+    for (int h : star) {
+      if (side == 1) retarget.emplace_back(h, copy);  // h = 3f + c is v's corner in face f
+      if (cut_heads.count(he_head(t, h))) side ^= 1;
+    }
+  }
+  chart.mesh.positions.conservativeResize(nv0 + n, 3);
+  for (int i = 0; i < n; ++i) chart.mesh.positions.row(nv0 + i) = chart.mesh.positions.row(path[i]);
+  for (const auto& [corner, vertex] : retarget) chart.mesh.triangles(corner / 3, corner % 3) = vertex;
+}
+
+// Boundary loops of a chart mesh: (loop vertices), longest (3D) first.
+std::vector<std::vector<int>> loops_by_length(const TriMesh& m, const Topology& t) {
+  std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  std::stable_sort(loops.begin(), loops.end(), [&](const auto& a, const auto& b) {
+    return loop_length(m, a) > loop_length(m, b);
+  });
+  return loops;
+}
+
+// The closest pair (p on loop a, q on loop b) of vertex images.
+std::pair<int, int> closest_pair(const UVs& uv, const std::vector<int>& a, const std::vector<int>& b) {
+  std::pair<int, int> best{a.front(), b.front()};
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int p : a)
+    for (int q : b) {
+      const double d = (uv.row(p) - uv.row(q)).squaredNorm();
+      if (d < best_d) {
+        best_d = d;
+        best = {p, q};
+      }
+    }
+  return best;
+}
+
+// The map a cut is found on: the plain barycentric map with the outer loop on the unit circle
+// and the other loops free.
+UVs cut_map(const TriMesh& m, const Topology& t, const std::vector<int>& outer, const ChartOptions& options) {
+  ChartOptions plain;
+  plain.weights = options.weights;
+  return solve(m, t, pin_on_circle(m, outer), plain);
+}
+
+// The shortest segment from the outer loop (loops[0]) to an inner one: its ends (p, q) and the
+// index of the inner loop.
+std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const std::vector<std::vector<int>>& loops) {
+  std::pair<int, int> best{-1, -1};
+  size_t nearest = 1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (size_t l = 1; l < loops.size(); ++l) {
+    const auto pq = closest_pair(uv, loops[0], loops[l]);
+    const double d = (uv.row(pq.first) - uv.row(pq.second)).norm();
+    if (d < best_d) {
+      best_d = d;
+      best = pq;
+      nearest = l;
+    }
+  }
+  return {best, nearest};
+}
+
+// Cuts a cylinder or body open until one boundary loop remains (Sections 3.1.1 and 3.1.2):
+// map with the longest loop on the unit circle and the others free, cut along the pre-image
+// of the shortest segment from the outer loop to the nearest inner one, repeat.
+void cut_to_disk(Chart& chart, const ChartOptions& options) {
+  for (;;) {
+    const Topology t = build_topology(chart.mesh);
+    const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
+    if (loops.size() <= 1) return;
+    const UVs uv = cut_map(chart.mesh, t, loops[0], options);
+    const auto [best, nearest] = shortest_cut_segment(uv, loops);
+    std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
+    for (const auto& loop : loops)
+      for (int v : loop) on_boundary[v] = 1;
+    const std::vector<int> path = cut_path(chart.mesh, t, uv, loops[0], loops[nearest], best.first, best.second,
+                                           on_boundary, chart.notes);
+    std::vector<int> cut;
+    for (int v : path) cut.push_back(chart.vertex_source[v]);
+    chart.cuts.push_back(std::move(cut));
+    cut_open(chart, t, path);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Exact cuts (Section 3.1.1, Figure 5): in exact boundary mode the cut is not an edge path near
+// the segment's pre-image but the pre-image itself, inserted into Segmentation::mesh.
+
+// The cut edges of vertex paths, as edge keys.
+std::unordered_set<long long> path_edges(const std::vector<std::vector<int>>& paths) {
+  std::unordered_set<long long> keys;
+  for (const auto& path : paths)
+    for (size_t i = 1; i < path.size(); ++i) keys.insert(edge_key(path[i - 1], path[i]));
+  return keys;
+}
+
+// Inserts the pre-image of the straight segment from uv(p) to uv(q) (chart vertices of `chart`,
+// an extraction of primitive `prim`, mapped by uv) into seg.mesh: a vertex wherever the segment
+// crosses an edge, the crossed triangles split so that the pre-image is a chain of edges.
+// Returns that chain from p to q as vertices of seg.mesh, or an empty path, leaving seg as it
+// was, when the segment leaves the chart or its pre-image is not one chain.
+std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart, const UVs& uv, int p, int q) {
+  const Eigen::Vector2d a = uv.row(p).transpose(), d = uv.row(q).transpose() - a;
+  const double length = d.norm();
+  if (!(length > 0)) return {};
+  const int nv = chart.mesh.num_vertices(), nf = chart.mesh.num_faces();
+  // Signed distance to the segment's line (0 within rounding: the line runs through the
+  // vertex) and position along it.
+  // A vertex within a twentieth of its shortest uv edge from the line counts as on it, so that
+  // no inserted vertex lands right next to an old one (a sliver triangle); the chain then runs
+  // through that vertex, off the exact pre-image by at most that much.
+  const Topology ct = build_topology(chart.mesh);
+  std::vector<double> side(nv), along(nv), shortest(nv, std::numeric_limits<double>::infinity());
+  for (int h = 0; h < 3 * nf; ++h) {
+    const int u = ct.tail[h], w = he_head(ct, h);
+    const double l = (uv.row(u) - uv.row(w)).norm();
+    shortest[u] = std::min(shortest[u], l);
+    shortest[w] = std::min(shortest[w], l);
+  }
+  for (int v = 0; v < nv; ++v) {
+    const Eigen::Vector2d x = uv.row(v).transpose() - a;
+    side[v] = (d.x() * x.y() - d.y() * x.x()) / length;
+    along[v] = d.dot(x) / (length * length);
+    if (std::abs(side[v]) <= 0.05 * shortest[v]) side[v] = 0;
+  }
+  side[p] = side[q] = 0;
+  auto on_segment = [](double s) { return s > -1e-12 && s < 1 + 1e-12; };
+  // Plan: the crossing of every chart edge the segment crosses.
+  struct Crossing {
+    int id;     // the new vertex of seg.mesh
+    double t;   // from the edge's lower chart vertex
+  };
+  std::unordered_map<long long, Crossing> crossing;
+  const int first_new = seg.mesh.num_vertices();
+  for (int h = 0; h < 3 * nf; ++h) {
+    const int u = ct.tail[h], w = he_head(ct, h);
+    if (u > w && ct.twin[h] >= 0) continue;  // each interior edge once
+    if (!(side[u] * side[w] < 0)) continue;
+    const double t = side[u] / (side[u] - side[w]);
+    if (!on_segment((1 - t) * along[u] + t * along[w])) continue;
+    if (ct.twin[h] < 0) return {};  // the segment leaves the chart
+    const int lo = std::min(u, w), hi = std::max(u, w);
+    const int id = first_new + static_cast<int>(crossing.size());
+    crossing.emplace(edge_key(lo, hi), Crossing{id, lo == u ? t : 1 - t});
+  }
+  auto cut_at = [&](int u, int w) -> const Crossing* {
+    auto it = crossing.find(edge_key(u, w));
+    return it == crossing.end() ? nullptr : &it->second;
+  };
+  // Plan the split faces (chart face -> triangles over chart vertices and new seg vertices,
+  // the new ones tagged by an offset) and the chain's edges.
+  constexpr int kNew = 1 << 30;  // tags a new vertex id in the plan
+  struct Split {
+    int face;
+    std::vector<std::array<int, 3>> triangles;
+  };
+  std::vector<Split> splits;
+  std::vector<std::pair<int, int>> chain;  // in seg vertex ids (new ones final)
+  auto seg_vertex = [&](int x) { return x >= kNew ? x - kNew : chart.vertex_source[x]; };
+  for (int f = 0; f < nf; ++f) {
+    int cut_edges = 0, zero = -1;
+    for (int c = 0; c < 3; ++c) {
+      const int u = chart.mesh.triangles(f, c), w = chart.mesh.triangles(f, (c + 1) % 3);
+      cut_edges += cut_at(u, w) != nullptr;
+      if (side[u] == 0 && on_segment(along[u])) zero = c;
+    }
+    if (cut_edges == 0) {
+      // The chain may run along an edge whose two ends lie on the line.
+      for (int c = 0; c < 3; ++c) {
+        const int u = chart.mesh.triangles(f, c), w = chart.mesh.triangles(f, (c + 1) % 3);
+        if (side[u] == 0 && side[w] == 0 && on_segment(along[u]) && on_segment(along[w]))
+          chain.emplace_back(chart.vertex_source[u], chart.vertex_source[w]);
+      }
+      continue;
+    }
+    Split split{f, {}};
+    if (cut_edges == 2) {
+      // Corner k alone on its side: the triangle (k, on kk1, on kk2) and the quadrilateral
+      // beyond it along its shorter diagonal, as insert_isocontours does.
+      int k = 0;
+      for (int c = 0; c < 3; ++c) {
+        const int x = chart.mesh.triangles(f, c);
+        const int y = chart.mesh.triangles(f, (c + 1) % 3), z = chart.mesh.triangles(f, (c + 2) % 3);
+        if (cut_at(x, y) && cut_at(z, x)) k = c;
+      }
+      const int x = chart.mesh.triangles(f, k), y = chart.mesh.triangles(f, (k + 1) % 3),
+                z = chart.mesh.triangles(f, (k + 2) % 3);
+      const int pxy = kNew + cut_at(x, y)->id, pzx = kNew + cut_at(z, x)->id;
+      split.triangles.push_back({x, pxy, pzx});
+      auto position = [&](int id) -> Eigen::Vector3d {
+        if (id < kNew) return point(chart.mesh, id);
+        for (const auto& [key, cr] : crossing)
+          if (cr.id == id - kNew) {
+            const int lo = static_cast<int>(key >> 32), hi = static_cast<int>(key & 0xffffffff);
+            return (1 - cr.t) * point(chart.mesh, lo) + cr.t * point(chart.mesh, hi);
+          }
+        return Eigen::Vector3d::Zero();
+      };
+      if ((position(pxy) - point(chart.mesh, z)).squaredNorm() <= (point(chart.mesh, y) - position(pzx)).squaredNorm()) {
+        split.triangles.push_back({pxy, y, z});
+        split.triangles.push_back({pxy, z, pzx});
+      } else {
+        split.triangles.push_back({pxy, y, pzx});
+        split.triangles.push_back({y, z, pzx});
+      }
+      chain.emplace_back(pxy - kNew, pzx - kNew);
+    } else if (cut_edges == 1 && zero >= 0) {
+      // The line runs through corner `zero` and crosses the opposite edge.
+      const int x = chart.mesh.triangles(f, zero), y = chart.mesh.triangles(f, (zero + 1) % 3),
+                z = chart.mesh.triangles(f, (zero + 2) % 3);
+      const Crossing* cr = cut_at(y, z);
+      if (!cr) return {};
+      const int pyz = kNew + cr->id;
+      split.triangles.push_back({x, y, pyz});
+      split.triangles.push_back({x, pyz, z});
+      chain.emplace_back(chart.vertex_source[x], pyz - kNew);
+    } else {
+      return {};  // the line enters a triangle and does not leave it: not one chain
+    }
+    splits.push_back(std::move(split));
+  }
+  // The chain must lead from p to q.
+  const int ps = chart.vertex_source[p], qs = chart.vertex_source[q];
+  std::unordered_map<int, std::vector<int>> next;
+  for (const auto& [u, w] : chain) {
+    next[u].push_back(w);
+    next[w].push_back(u);
+  }
+  std::unordered_map<int, int> came_from{{ps, ps}};
+  std::queue<int> frontier;
+  frontier.push(ps);
+  while (!frontier.empty() && !came_from.count(qs)) {
+    const int u = frontier.front();
+    frontier.pop();
+    for (int w : next[u])
+      if (came_from.emplace(w, u).second) frontier.push(w);
+  }
+  if (!came_from.count(qs) || crossing.empty()) return {};
+  std::vector<int> path{qs};
+  while (path.back() != ps) path.push_back(came_from.at(path.back()));
+  std::reverse(path.begin(), path.end());
+  // Inside, the chain may not touch the chart's boundary: the cut would split the chart.
+  std::unordered_set<int> boundary_sources;
+  for (int h = 0; h < 3 * nf; ++h)
+    if (ct.twin[h] < 0) boundary_sources.insert(chart.vertex_source[ct.tail[h]]);
+  for (size_t i = 1; i + 1 < path.size(); ++i)
+    if (path[i] < first_new && boundary_sources.count(path[i])) return {};
+
+  // Apply: new vertices (position and f interpolated along their edge), then the faces.
+  const int added = static_cast<int>(crossing.size());
+  seg.mesh.positions.conservativeResize(first_new + added, 3);
+  seg.field.conservativeResize(first_new + added);
+  seg.source_vertex.resize(first_new + added, -1);
+  for (const auto& [key, cr] : crossing) {
+    const int lo = chart.vertex_source[static_cast<int>(key >> 32)];
+    const int hi = chart.vertex_source[static_cast<int>(key & 0xffffffff)];
+    seg.mesh.positions.row(cr.id) = (1 - cr.t) * seg.mesh.positions.row(lo) + cr.t * seg.mesh.positions.row(hi);
+    seg.field[cr.id] = (1 - cr.t) * seg.field[lo] + cr.t * seg.field[hi];
+  }
+  int total = seg.mesh.num_faces();
+  for (const Split& split : splits) total += static_cast<int>(split.triangles.size()) - 1;
+  int next_face = seg.mesh.num_faces();
+  seg.mesh.triangles.conservativeResize(total, 3);
+  for (const Split& split : splits) {
+    const int f = chart.face_source[split.face];
+    for (size_t i = 0; i < split.triangles.size(); ++i) {
+      const int target = i == 0 ? f : next_face++;
+      for (int c = 0; c < 3; ++c) seg.mesh.triangles(target, c) = seg_vertex(split.triangles[i][c]);
+      if (i == 0) continue;
+      seg.source_face.push_back(seg.source_face[f]);
+      seg.primitive_of_face.push_back(prim);
+      seg.primitives[prim].faces.push_back(target);
+    }
+  }
+  for (auto& comp : seg.components)
+    if (comp.component == seg.primitives[prim].component) comp.faces = 0;
+  for (const auto& pr : seg.primitives)
+    for (auto& comp : seg.components)
+      if (comp.component == pr.component && comp.component == seg.primitives[prim].component)
+        comp.faces += static_cast<int>(pr.faces.size());
+  return path;
+}
+
+// The cuts of a cylinder or body in exact mode, inserted into seg.mesh one at a time, each
+// found as cut_to_disk finds it (the longest loop on the circle, the others free, the shortest
+// segment from it to the nearest inner loop) on the primitive cut open along the earlier ones.
+// Stops early, with a note, if a segment cannot be inserted; cut_to_disk then finishes along
+// edges.
+std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, const ChartOptions& options,
+                                                std::vector<std::string>& notes) {
+  std::vector<std::vector<int>> cuts;
+  for (;;) {
+    const Topology topology = build_topology(seg.mesh);
+    Chart chart;
+    extract_faces(seg, topology, seg.primitives[prim].faces, path_edges(cuts), chart);
+    const Topology t = build_topology(chart.mesh);
+    const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
+    if (loops.size() <= 1) break;
+    const UVs uv = cut_map(chart.mesh, t, loops[0], options);
+    const std::pair<int, int> best = shortest_cut_segment(uv, loops).first;
+    std::vector<int> path = insert_segment(seg, prim, chart, uv, best.first, best.second);
+    if (path.empty()) {
+      notes.push_back("exact cut: the shortest segment between two loops of primitive " + std::to_string(prim) +
+                      " leaves the map or does not lift to one chain; cut along edges instead");
+      break;
+    }
+    cuts.push_back(std::move(path));
+  }
+  return cuts;
+}
+
+// Cut edges from the tip of every cone of a component (its extremum of f) to the nearest
+// vertex already cut or on the mesh boundary, along shortest edge paths; on a component with
+// neither, a tree joining the tips. A single chart then opens its protrusions like the fingers
+// of a glove instead of squeezing them through its boundary. Polygon diagonals are avoided.
+// Returns the number of tips joined.
+int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int component,
+                 std::unordered_set<long long>& cut_edges) {
+  const int nv = seg.mesh.num_vertices();
+  std::vector<char> in_faces(seg.mesh.num_faces(), 0);
+  for (int f : faces) in_faces[f] = 1;
+  std::vector<int> tips;
+  for (const Primitive& prim : seg.primitives) {
+    if (prim.component != component || prim.type != PrimitiveType::Cone || prim.loops.empty()) continue;
+    const BoundaryLoop& loop = seg.loops[prim.loops.front()];
+    // A cone bounded by the mesh boundary is already open there (a flat disk needs no cut).
+    if (loop.primitive_b < 0) continue;
+    double loop_f = 0;
+    for (int v : loop.vertices) loop_f += seg.field[v];
+    loop_f /= static_cast<double>(loop.vertices.size());
+    const std::unordered_set<int> on_loop(loop.vertices.begin(), loop.vertices.end());
+    int tip = -1;
+    double farthest = -1;
+    for (int f : prim.faces)
+      for (int c = 0; c < 3; ++c) {
+        const int v = seg.mesh.triangles(f, c);
+        const double d = std::abs(seg.field[v] - loop_f);
+        if (!on_loop.count(v) && d > farthest) {
+          farthest = d;
+          tip = v;
+        }
+      }
+    if (tip >= 0) tips.push_back(tip);
+  }
+  if (tips.empty()) return 0;
+  std::vector<char> reached(nv, 0);  // on a cut, the boundary or a tip path
+  bool any = false;
+  for (int f : faces)
+    for (int c = 0; c < 3; ++c) {
+      const int h = 3 * f + c, u = topology.tail[h], w = he_head(topology, h);
+      const int o = topology.twin[h];
+      if (o < 0 || !in_faces[he_face(o)] || cut_edges.count(edge_key(u, w))) reached[u] = reached[w] = any = 1;
+    }
+  size_t first = 0;
+  if (!any) reached[tips[first++]] = 1;  // closed genus-0: grow the tree from one tip
+  auto diagonal = [&](int h) {
+    const int o = topology.twin[h];
+    return seg.mesh.polygon_ids.size() && o >= 0 && seg.mesh.polygon_ids[he_face(h)] == seg.mesh.polygon_ids[he_face(o)];
+  };
+  int joined = 0;
+  for (size_t i = first; i < tips.size(); ++i) {
+    if (reached[tips[i]]) continue;
+    // Dijkstra from the tip to the nearest reached vertex, over the component's edges.
+    std::unordered_map<int, double> dist{{tips[i], 0.0}};
+    std::unordered_map<int, int> from;
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+    heap.push({0.0, tips[i]});
+    int end = -1;
+    while (!heap.empty()) {
+      const auto [d, u] = heap.top();
+      heap.pop();
+      if (d > dist[u]) continue;
+      if (reached[u]) {
+        end = u;
+        break;
+      }
+      for (int h : outgoing(topology, u)) {
+        if (!in_faces[he_face(h)] || diagonal(h)) continue;
+        const int w = he_head(topology, h);
+        const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
+        auto it = dist.find(w);
+        if (it == dist.end() || nd < it->second) {
+          dist[w] = nd;
+          from[w] = u;
+          heap.push({nd, w});
+        }
+      }
+    }
+    if (end < 0) continue;
+    for (int v = end; v != tips[i]; v = from.at(v)) {
+      cut_edges.insert(edge_key(v, from.at(v)));
+      reached[v] = 1;
+    }
+    reached[tips[i]] = 1;
+    ++joined;
+  }
+  return joined;
+}
+
+}  // namespace paragraph::param::detail

@@ -1,0 +1,78 @@
+#pragma once
+// The pieces build_atlas assembles charts from (internal to the param stage): chart_cuts.cpp
+// extracts primitives as meshes of their own and cuts them open (Sections 3.1.1-3.1.2, the
+// exact cuts of Figure 5, the tip cuts of one-chart components); chart_maps.cpp maps them onto
+// their domains (disk, square strip, annulus) and relaxes them.
+#include <unordered_set>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "paragraph/mesh/mesh.h"
+#include "paragraph/mesh/topology.h"
+#include "paragraph/param/charts.h"
+#include "paragraph/segment/segmentation.h"
+
+namespace paragraph::param::detail {
+
+inline long long edge_key(int u, int v) {
+  return (static_cast<long long>(std::min(u, v)) << 32) | static_cast<long long>(std::max(u, v));
+}
+
+inline Eigen::Vector3d point(const TriMesh& m, int v) { return m.positions.row(v).transpose(); }
+
+// --- chart_cuts.cpp ---------------------------------------------------------------------------
+
+// `faces` of seg.mesh as chart.mesh, glued across every edge between two of them except the
+// cut edges (edge_key); fills chart.mesh, vertex_source and face_source.
+void extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
+                   const std::unordered_set<long long>& cut_edges, Chart& chart);
+// Half-edges out of v (v's star, clockwise).
+std::vector<int> outgoing(const Topology& t, int v);
+// Boundary loops of a chart mesh, longest (3D) first.
+std::vector<std::vector<int>> loops_by_length(const TriMesh& m, const Topology& t);
+// Cuts a cylinder or body open along edge paths until one boundary loop remains.
+void cut_to_disk(Chart& chart, const ChartOptions& options);
+// The edges of vertex paths, as edge keys.
+std::unordered_set<long long> path_edges(const std::vector<std::vector<int>>& paths);
+// Exact mode: the cuts of primitive prim inserted into seg.mesh, as vertex paths of it.
+std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, const ChartOptions& options,
+                                                std::vector<std::string>& notes);
+// Adds the edges of paths from the tips of the component's cones to cut_edges; returns how many
+// tips were joined.
+int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int component,
+                 std::unordered_set<long long>& cut_edges);
+
+// --- chart_maps.cpp ---------------------------------------------------------------------------
+
+double loop_length(const TriMesh& m, const std::vector<int>& loop);
+
+// Pinned vertices of a barycentric map: fixed[v] is v's row in uv, or -1.
+struct Pinned {
+  std::vector<int> fixed;
+  UVs uv;
+  void pin(int v, const Eigen::Vector2d& p) {
+    fixed[v] = static_cast<int>(uv.rows());
+    uv.conservativeResize(uv.rows() + 1, 2);
+    uv.row(uv.rows() - 1) = p.transpose();
+  }
+};
+// loop pinned on the unit circle by chord length.
+Pinned pin_on_circle(const TriMesh& m, const std::vector<int>& loop);
+// The barycentric map with the chart's weights (stretch reduction on the first real_faces).
+UVs solve(const TriMesh& m, const Topology& t, const Pinned& pinned, const ChartOptions& options,
+          int real_faces = -1);
+// Disk chart of the boundary loop (circle or square), relaxed if asked; center: a vertex to
+// move to the centre, or -1. May append "+relaxed" to chart.domain.
+UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
+             const ChartOptions& options, int center);
+// Cylinder chart on [0, width] x [0, 1] of the cut-open boundary loop, its four corners at
+// corner_at (bottom first), relaxed if asked.
+UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, const std::vector<size_t>& corner_at,
+                 double width, const ChartOptions& options);
+// The paper's Omega' of an uncut cylinder: loops[0] on the unit circle, loops[1] free.
+UVs map_annulus(const Chart& chart, const Topology& t, const std::vector<std::vector<int>>& loops,
+                const ChartOptions& options);
+
+}  // namespace paragraph::param::detail

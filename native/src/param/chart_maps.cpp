@@ -1,0 +1,322 @@
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <numeric>
+#include <unordered_map>
+
+#include "chart_detail.h"
+#include "paragraph/errors.h"
+#include "paragraph/param/barycentric.h"
+#include "paragraph/param/relax.h"
+
+namespace paragraph::param::detail {
+
+double loop_length(const TriMesh& m, const std::vector<int>& loop) {
+  double len = 0;
+  for (size_t i = 0; i < loop.size(); ++i) len += (point(m, loop[i]) - point(m, loop[(i + 1) % loop.size()])).norm();
+  return len;
+}
+
+// Cumulative chord-length parameter in [0, 1) of each vertex of a closed loop, from loop[0].
+std::vector<double> chord_parameters(const TriMesh& m, const std::vector<int>& loop) {
+  std::vector<double> s(loop.size(), 0.0);
+  double acc = 0;
+  for (size_t i = 1; i < loop.size(); ++i) {
+    acc += (point(m, loop[i]) - point(m, loop[i - 1])).norm();
+    s[i] = acc;
+  }
+  const double total = acc + (point(m, loop.front()) - point(m, loop.back())).norm();
+  for (double& x : s) x = total > 0 ? x / total : 0;
+  return s;
+}
+
+Pinned pin_on_circle(const TriMesh& m, const std::vector<int>& loop) {
+  Pinned p{std::vector<int>(m.num_vertices(), -1), UVs(0, 2)};
+  const std::vector<double> s = chord_parameters(m, loop);
+  for (size_t i = 0; i < loop.size(); ++i) {
+    const double a = 2 * M_PI * s[i];
+    p.pin(loop[i], Eigen::Vector2d(std::cos(a), std::sin(a)));
+  }
+  return p;
+}
+
+// The barycentric map with the chart's weights; with stretch reduction, the reweighted map
+// when it lowers the L2 stretch of the first real_faces triangles (the others are virtual).
+UVs solve(const TriMesh& m, const Topology& t, const Pinned& pinned, const ChartOptions& options,
+          int real_faces) {
+  const WeightMatrix w = barycentric_weights(m, t, options.weights);
+  UVs uv = solve_barycentric(w, pinned.fixed, pinned.uv);
+  if (!options.reduce_stretch) return uv;
+  UVs reduced = reduce_stretch(m, w, pinned.fixed, pinned.uv, options.reduction).uv;
+  // Strongly uneven weights make the system ill-conditioned: keep the reweighted map only if
+  // no triangle came out flipped or flat in floating point, and only if it helps.
+  const DistortionReport all = measure_distortion(m, reduced, false);
+  if (all.flipped > 0 || all.degenerate > 0) return uv;
+  std::vector<int> faces(real_faces < 0 ? m.num_faces() : real_faces);
+  std::iota(faces.begin(), faces.end(), 0);
+  if (measure_distortion(m, reduced, false, faces).l2 < measure_distortion(m, uv, false, faces).l2) uv = std::move(reduced);
+  return uv;
+}
+
+// Moves the image of vertex c to the centre of the unit disk by the disk automorphism
+// z -> (z - a) / (1 - conj(a) z), which keeps the boundary on the circle; kept only if the
+// map stays injective.
+void center_on(UVs& uv, const Triangles& tris, const std::vector<int>& loop, int c) {
+  const std::complex<double> a(uv(c, 0), uv(c, 1));
+  if (std::abs(a) >= 0.95 || std::abs(a) < 1e-9) return;
+  UVs moved = uv;
+  for (Eigen::Index v = 0; v < uv.rows(); ++v) {
+    const std::complex<double> z(uv(v, 0), uv(v, 1));
+    const std::complex<double> w = (z - a) / (1.0 - std::conj(a) * z);
+    moved(v, 0) = w.real();
+    moved(v, 1) = w.imag();
+  }
+  if (check_injective(tris, moved, loop).injective()) uv = std::move(moved);
+}
+
+// The multilayered virtual boundary (the paper's reference [26]): rings of virtual vertices
+// and triangles outside a boundary chain. The outermost ring is pinned on the convex domain
+// and the real boundary moves freely inside it, so a triangle with all three corners on the
+// boundary (an ear of a zigzag contour) keeps its shape instead of being flattened onto a
+// circle arc or a straight side. The extended map is still a Tutte embedding with a convex
+// boundary, so the real triangles stay injective.
+constexpr int kVirtualLayers = 2;
+
+struct Extension {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<std::array<int, 3>> triangles;
+  int real_vertices = 0;
+
+  explicit Extension(const TriMesh& m) : real_vertices(m.num_vertices()) {
+    for (int v = 0; v < m.num_vertices(); ++v) points.push_back(point(m, v));
+    for (int f = 0; f < m.num_faces(); ++f) triangles.push_back({m.triangles(f, 0), m.triangles(f, 1), m.triangles(f, 2)});
+  }
+
+  TriMesh mesh() const {
+    TriMesh out;
+    out.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
+    for (size_t v = 0; v < points.size(); ++v) out.positions.row(v) = points[v].transpose();
+    out.triangles.resize(static_cast<Eigen::Index>(triangles.size()), 3);
+    for (size_t f = 0; f < triangles.size(); ++f)
+      for (int c = 0; c < 3; ++c) out.triangles(f, c) = triangles[f][c];
+    return out;
+  }
+
+  // Adds `layers` rings outside chain (consecutive boundary vertices in loop order, closed or
+  // open), each `growth` times wider than the one before, and returns the chains of every
+  // layer, the real chain first.
+  std::vector<std::vector<int>> add_layers(const TriMesh& m, const Topology& t, const std::vector<int>& loop,
+                                           const std::vector<int>& chain, bool closed,
+                                           int layers = kVirtualLayers, double growth = 1.0) {
+    std::unordered_map<int, size_t> position;
+    for (size_t i = 0; i < loop.size(); ++i) position[loop[i]] = i;
+    std::vector<Eigen::Vector3d> offset;
+    for (int u : chain) {
+      const size_t i = position.at(u);
+      const Eigen::Vector3d prev = point(m, loop[(i + loop.size() - 1) % loop.size()]);
+      const Eigen::Vector3d next = point(m, loop[(i + 1) % loop.size()]);
+      const Eigen::Vector3d x = point(m, u);
+      Eigen::Vector3d normal = Eigen::Vector3d::Zero(), inner = Eigen::Vector3d::Zero();
+      int count = 0;
+      for (int h : outgoing(t, u)) {
+        const int f = he_face(h);
+        normal += (point(m, m.triangles(f, 1)) - point(m, m.triangles(f, 0)))
+                      .cross(point(m, m.triangles(f, 2)) - point(m, m.triangles(f, 0)));
+        inner += point(m, he_head(t, h));
+        ++count;
+      }
+      Eigen::Vector3d out = (next - prev).cross(normal);
+      if (out.norm() < 1e-300) out = x - inner / std::max(count, 1);
+      if (out.dot(x - inner / std::max(count, 1)) < 0 && count > 2) out = -out;
+      const double length = 0.5 * ((x - prev).norm() + (x - next).norm());
+      offset.push_back(out.normalized() * length);
+    }
+    std::vector<std::vector<int>> rings{chain};
+    double width = 1.0;
+    for (int layer = 0; layer < layers; ++layer, width *= growth) {
+      const std::vector<int>& cur = rings.back();
+      std::vector<int> next_chain;
+      for (size_t i = 0; i < cur.size(); ++i) {
+        points.push_back(points[cur[i]] + width * offset[i]);
+        next_chain.push_back(static_cast<int>(points.size()) - 1);
+      }
+      const size_t edges = closed ? cur.size() : cur.size() - 1;
+      for (size_t i = 0; i < edges; ++i) {
+        const size_t j = (i + 1) % cur.size();
+        triangles.push_back({cur[j], cur[i], next_chain[i]});
+        triangles.push_back({cur[j], next_chain[i], next_chain[j]});
+      }
+      rings.push_back(std::move(next_chain));
+    }
+    return rings;
+  }
+};
+
+// Chord-length parameters in [0, 1] along an open chain.
+std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, const std::vector<int>& chain) {
+  std::vector<double> s(chain.size(), 0.0);
+  for (size_t i = 1; i < chain.size(); ++i) s[i] = s[i - 1] + (pts[chain[i]] - pts[chain[i - 1]]).norm();
+  for (double& x : s) x = s.back() > 0 ? x / s.back() : 0;
+  return s;
+}
+
+// Disk chart: the virtual ring pinned on the unit circle, or on the unit square with corners at
+// its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
+UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
+             const ChartOptions& options, int center) {
+  // With relaxation the rings widen outwards, so that the chart sits well inside the circle
+  // and has room to take its own shape.
+  Extension ext(chart.mesh);
+  const std::vector<int> outer = options.relax ? ext.add_layers(chart.mesh, t, loop, loop, true, 4, 2.5).back()
+                                               : ext.add_layers(chart.mesh, t, loop, loop, true).back();
+  const TriMesh m = ext.mesh();
+  const Topology mt = build_topology(m);
+  Pinned pinned;
+  if (domain == DiskDomain::Circle) {
+    pinned = pin_on_circle(m, outer);
+  } else {
+    pinned = Pinned{std::vector<int>(m.num_vertices(), -1), UVs(0, 2)};
+    std::vector<int> closed_outer = outer;
+    closed_outer.push_back(outer.front());
+    const std::vector<double> s = chain_parameters(ext.points, closed_outer);
+    const Eigen::Vector2d corners[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    for (size_t i = 0; i < outer.size(); ++i) {
+      const double u = 4 * s[i];
+      const int side = std::min(3, static_cast<int>(u));
+      // Each side bows out by a hair, so the domain is strictly convex: on exactly straight
+      // sides, long runs of pinned vertices leave the solve ill-conditioned near them.
+      const double t = u - side;
+      const Eigen::Vector2d along = corners[(side + 1) % 4] - corners[side];
+      const Eigen::Vector2d outward(along.y(), -along.x());
+      pinned.pin(outer[i], corners[side] + t * along + 0.01 * std::sin(M_PI * t) * outward);
+    }
+  }
+  UVs uv = solve(m, mt, pinned, options, chart.mesh.num_faces());
+  if (center >= 0 && domain == DiskDomain::Circle) center_on(uv, m.triangles, outer, center);
+  if (options.relax) {
+    // The chart alone, its boundary free behind the barrier (relax.h). Should that still end
+    // in an overlap (the exact check caught what the barrier did not), the chart is relaxed
+    // again inside its virtual rings, the outermost ring fixed (relax.h, Scaffold).
+    const UVs real = uv.topRows(ext.real_vertices);
+    RelaxResult free = relax_chart(chart.mesh, real, loop, {}, options.relax_options);
+    if (!free.stopped_by_overlap && !free.kept_initial) {
+      chart.domain += "+relaxed";
+      return free.uv;
+    }
+    Scaffold scaffold;
+    scaffold.fixed.assign(m.num_vertices(), 0);
+    for (int v : outer) scaffold.fixed[v] = 1;
+    scaffold.face_weight.assign(m.num_faces(), 1e-3);
+    std::fill(scaffold.face_weight.begin(), scaffold.face_weight.begin() + chart.mesh.num_faces(), 1.0);
+    RelaxResult relaxed = relax_chart(m, uv, outer, {}, options.relax_options, scaffold);
+    if (!relaxed.kept_initial) {
+      uv = std::move(relaxed.uv);
+      chart.domain += "+relaxed";
+    }
+  }
+  return uv.topRows(ext.real_vertices);
+}
+
+// Cylinder chart on [0, width] x [0, 1]: beta_1 along the bottom, beta_2 along the top (each
+// behind its virtual rings), the two copies of the cut on the vertical sides at equal heights.
+UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, const std::vector<size_t>& corner_at,
+                 double width, const ChartOptions& options) {
+  auto segment = [&](size_t from, size_t to) {
+    std::vector<int> out;
+    for (size_t i = corner_at[from];; i = (i + 1) % loop.size()) {
+      out.push_back(loop[i]);
+      if (i == corner_at[to]) break;
+    }
+    return out;
+  };
+  const std::vector<int> bottom = segment(0, 1), right = segment(1, 2), top = segment(2, 3), left = segment(3, 0);
+  Extension ext(chart.mesh);
+  const auto bottom_layers = ext.add_layers(chart.mesh, t, loop, bottom, false);
+  const auto top_layers = ext.add_layers(chart.mesh, t, loop, top, false);
+  const TriMesh m = ext.mesh();
+  const Topology mt = build_topology(m);
+  Pinned pinned{std::vector<int>(m.num_vertices(), -1), UVs(0, 2)};
+  const std::vector<double> sb = chain_parameters(ext.points, bottom_layers.back());
+  const std::vector<double> st = chain_parameters(ext.points, top_layers.back());
+  for (size_t i = 0; i < sb.size(); ++i) pinned.pin(bottom_layers.back()[i], {width * sb[i], 0.0});
+  for (size_t i = 0; i < st.size(); ++i) pinned.pin(top_layers.back()[i], {width * (1 - st[i]), 1.0});
+  // Heights on the cut: chord length along the real cut between margins that the virtual
+  // columns take, the same for both copies (keyed by the vertex they copy).
+  const std::vector<double> lambda = chain_parameters(ext.points, right);
+  double cut_length = 0, ring = 0;
+  for (size_t i = 1; i < right.size(); ++i) cut_length += (ext.points[right[i]] - ext.points[right[i - 1]]).norm();
+  for (const auto* layers : {&bottom_layers, &top_layers})
+    for (size_t l = 1; l < layers->size(); ++l)
+      ring += (ext.points[(*layers)[l].front()] - ext.points[(*layers)[l - 1].front()]).norm() +
+              (ext.points[(*layers)[l].back()] - ext.points[(*layers)[l - 1].back()]).norm();
+  ring /= 4 * kVirtualLayers;  // mean virtual step
+  const double step = ring / (cut_length + 2 * kVirtualLayers * ring);
+  std::unordered_map<int, double> height;  // by source vertex
+  for (size_t i = 0; i < right.size(); ++i)
+    height[chart.vertex_source[right[i]]] = kVirtualLayers * step + (1 - 2 * kVirtualLayers * step) * lambda[i];
+  for (int v : right) pinned.pin(v, {width, height.at(chart.vertex_source[v])});
+  for (int v : left) pinned.pin(v, {0.0, height.at(chart.vertex_source[v])});
+  // The virtual columns under and over the corners.
+  for (int l = 1; l < kVirtualLayers; ++l) {
+    const double below = (kVirtualLayers - l) * step, above = 1 - below;
+    pinned.pin(bottom_layers[l].front(), {0.0, below});
+    pinned.pin(bottom_layers[l].back(), {width, below});
+    pinned.pin(top_layers[l].front(), {width, above});
+    pinned.pin(top_layers[l].back(), {0.0, above});
+  }
+  UVs uv = solve(m, mt, pinned, options, chart.mesh.num_faces());
+  if (options.relax) {
+    // The chart alone (as for disks), the cut copies tied by one translation that is itself
+    // optimized: the strip picks its own circumference and shear.
+    std::vector<PeriodicPair> free_ties;
+    for (const auto& [original, copy] : chart.cut_copies) {
+      // Either copy may be on the right; one translation ties them right minus left.
+      const bool copy_right = uv(copy, 0) > uv(original, 0);
+      const int left = copy_right ? original : copy, right = copy_right ? copy : original;
+      free_ties.push_back({left, right, (uv.row(right) - uv.row(left)).transpose()});
+    }
+    const UVs real = uv.topRows(ext.real_vertices);
+    RelaxResult free = relax_chart(chart.mesh, real, loop, free_ties, options.relax_options, {}, true);
+    if (!free.stopped_by_overlap && !free.kept_initial) {
+      chart.domain += "+relaxed";
+      return free.uv;
+    }
+    // Else inside the virtual rings: their outermost chains stay on the bottom and top lines,
+    // the two sides (cut copies and virtual columns) stay tied by the translation between
+    // them, so the strip keeps closing seamlessly and cannot overlap itself.
+    Scaffold scaffold;
+    scaffold.fixed.assign(m.num_vertices(), 0);
+    for (int v : bottom_layers.back()) scaffold.fixed[v] = 1;
+    for (int v : top_layers.back()) scaffold.fixed[v] = 1;
+    scaffold.face_weight.assign(m.num_faces(), 1e-3);
+    std::fill(scaffold.face_weight.begin(), scaffold.face_weight.begin() + chart.mesh.num_faces(), 1.0);
+    std::vector<PeriodicPair> periodic;
+    auto tie = [&](int a, int b) { periodic.push_back({a, b, (uv.row(b) - uv.row(a)).transpose()}); };
+    for (const auto& [original, copy] : chart.cut_copies) tie(original, copy);
+    for (int l = 1; l < kVirtualLayers; ++l) {
+      tie(bottom_layers[l].front(), bottom_layers[l].back());
+      tie(top_layers[l].back(), top_layers[l].front());
+    }
+    const std::vector<int> outline = mesh_boundary_loops(mt).front();
+    RelaxResult relaxed = relax_chart(m, uv, outline, periodic, options.relax_options, scaffold);
+    if (!relaxed.kept_initial) {
+      uv = std::move(relaxed.uv);
+      chart.domain += "+relaxed";
+    }
+  }
+  return uv.topRows(ext.real_vertices);
+}
+
+UVs map_annulus(const Chart& chart, const Topology& t, const std::vector<std::vector<int>>& loops,
+                const ChartOptions& options) {
+  // The outer loop's virtual ring on the unit circle, the inner loop and its virtual rings
+  // free inside.
+  Extension ext(chart.mesh);
+  const std::vector<int> outer = ext.add_layers(chart.mesh, t, loops[0], loops[0], true).back();
+  ext.add_layers(chart.mesh, t, loops[1], loops[1], true);
+  const TriMesh m = ext.mesh();
+  return solve(m, build_topology(m), pin_on_circle(m, outer), options, chart.mesh.num_faces())
+      .topRows(ext.real_vertices);
+}
+
+}  // namespace paragraph::param::detail
