@@ -66,6 +66,8 @@ if(PARAGRAPH_BUILD_TESTS)
   file(GLOB PARAGRAPH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/native/*.cpp)
   add_executable(paragraph_tests ${PARAGRAPH_TEST_SOURCES})
   target_link_libraries(paragraph_tests PRIVATE paragraph_core GTest::gtest_main)
+  # Tests of stage internals (param/boundary_barrier.h) include them from native/src.
+  target_include_directories(paragraph_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/native/src)
   target_compile_definitions(paragraph_tests PRIVATE
     PARAGRAPH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")
   include(GoogleTest)

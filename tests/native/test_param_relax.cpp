@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
@@ -12,6 +13,7 @@
 #include "paragraph/param/metrics.h"
 #include "paragraph/param/relax.h"
 #include "paragraph/segment/segmentation.h"
+#include "param/boundary_barrier.h"
 
 using namespace paragraph;
 using namespace paragraph::param;
@@ -106,4 +108,53 @@ TEST(Relax, LongTubeRelaxesToAnIsometry) {
   // perimeter of the 24-gon, which the fixed square's unit width is far from.
   const double perimeter = 24 * 2 * std::sin(M_PI / 24);
   EXPECT_NEAR(shift.norm(), perimeter, 0.01 * perimeter);
+}
+
+TEST(Relax, ContactTestFindsEveryCrossing) {
+  // Random moving quadrilaterals: the first time a vertex crosses a non-incident edge, found by
+  // sampling the motion finely, is never before the contact test's answer. A turning edge
+  // can sweep its line past a vertex outside the segment first and across it later; the
+  // test must not stop at the first root.
+  auto cross = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); };
+  auto sampled_contact = [&](const UVs& uv, const UVs& du) {
+    const int steps = 2000;
+    std::vector<double> before(16, 0.0);
+    for (int k = 0; k <= steps; ++k) {
+      const double t = static_cast<double>(k) / steps;
+      const UVs x = uv + t * du;
+      for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) {
+          if (i == j || (j + 1) % 4 == i) continue;
+          const Eigen::Vector2d p = x.row(i).transpose(), a = x.row(j).transpose(), b = x.row((j + 1) % 4).transpose();
+          const double o = cross(b - a, p - a);
+          if (k > 0 && (before[4 * i + j] > 0) != (o > 0)) {
+            const double s = (p - a).dot(b - a) / (b - a).squaredNorm();
+            if (s >= 0 && s <= 1) return t;
+          }
+          before[4 * i + j] = o;
+        }
+    }
+    return 2.0;
+  };
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const paragraph::param::detail::BoundaryBarrier barrier({0, 1, 2, 3}, std::vector<double>(4, 1e-3), 1.0);
+  int checked = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    UVs uv(4, 2), du(4, 2);
+    for (int i = 0; i < 4; ++i) {
+      uv(i, 0) = u(rng);
+      uv(i, 1) = u(rng);
+      du(i, 0) = u(rng);
+      du(i, 1) = u(rng);
+    }
+    double area = 0;
+    for (int i = 0; i < 4; ++i) area += cross(uv.row(i).transpose(), uv.row((i + 1) % 4).transpose());
+    if (area < 0.5) continue;  // a simple, positively turning start
+    const double sampled = sampled_contact(uv, du);
+    if (sampled > 1) continue;
+    ++checked;
+    EXPECT_LE(barrier.first_contact(uv, du, 1.0), sampled + 1e-3) << "trial " << trial;
+  }
+  EXPECT_GT(checked, 100);
 }

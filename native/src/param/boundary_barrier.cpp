@@ -16,25 +16,26 @@ V2 row(const UVs& uv, int v) { return V2(uv(v, 0), uv(v, 1)); }
 
 double cross(const V2& a, const V2& b) { return a.x() * b.y() - a.y() * b.x(); }
 
-// Smallest root of c0 + c1 t + c2 t^2 in (0, limit], or infinity.
-double first_root(double c0, double c1, double c2, double limit) {
-  double best = std::numeric_limits<double>::infinity();
+// The roots of c0 + c1 t + c2 t^2 in (0, limit], ascending (at most two; count returned).
+int roots_in(double c0, double c1, double c2, double limit, double out[2]) {
+  int n = 0;
   auto consider = [&](double t) {
-    if (t > 0 && t <= limit) best = std::min(best, t);
+    if (t > 0 && t <= limit) out[n++] = t;
   };
   const double scale = std::max({std::abs(c0), std::abs(c1), std::abs(c2)});
-  if (!(scale > 0)) return best;
+  if (!(scale > 0)) return 0;
   if (std::abs(c2) <= 1e-14 * scale) {
     if (c1 != 0) consider(-c0 / c1);
-    return best;
+    return n;
   }
   const double disc = c1 * c1 - 4 * c2 * c0;
-  if (disc < 0) return best;
+  if (disc < 0) return 0;
   // The numerically stable pair of roots.
   const double q = -0.5 * (c1 + std::copysign(std::sqrt(disc), c1));
   consider(q / c2);
   if (q != 0) consider(c0 / q);
-  return best;
+  if (n == 2 && out[1] < out[0]) std::swap(out[0], out[1]);
+  return n;
 }
 
 }  // namespace
@@ -115,13 +116,21 @@ double BoundaryBarrier::first_contact(const UVs& uv, const UVs& du, double limit
     const V2 dp = row(du, pv), da = row(du, av), db = row(du, bv);
     const V2 e0 = b - a, e1 = db - da, f0 = p - a, f1 = dp - da;
     const double c0 = cross(e0, f0), c1 = cross(e0, f1) + cross(e1, f0), c2 = cross(e1, f1);
-    double t = first_root(c0, c1, c2, best);
-    if (!std::isfinite(t)) return;
-    const V2 at = a + t * da, bt = b + t * db, pt = p + t * dp;
-    const V2 e = bt - at;
-    const double len2 = e.squaredNorm();
-    const double s = len2 > 0 ? (pt - at).dot(e) / len2 : 0.0;
-    if (s >= -1e-9 && s <= 1 + 1e-9) best = std::min(best, t);
+    // The vertex may cross the edge's line outside the segment first and then inside it (a
+    // turning edge): every root counts, the earliest inside the segment is the contact.
+    double roots[2];
+    const int count = roots_in(c0, c1, c2, best, roots);
+    for (int k = 0; k < count; ++k) {
+      const double t = roots[k];
+      const V2 at = a + t * da, bt = b + t * db, pt = p + t * dp;
+      const V2 e = bt - at;
+      const double len2 = e.squaredNorm();
+      const double s = len2 > 0 ? (pt - at).dot(e) / len2 : 0.0;
+      if (s >= -1e-9 && s <= 1 + 1e-9) {
+        best = std::min(best, t);
+        break;
+      }
+    }
   };
   for_each_overlapping_pair(boxes, [&](int i, int j) {
     pair(i, j);

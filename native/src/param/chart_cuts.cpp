@@ -419,7 +419,7 @@ std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart,
     for (int w : next[u])
       if (came_from.emplace(w, u).second) frontier.push(w);
   }
-  if (!came_from.count(qs) || crossing.empty()) return {};
+  if (!came_from.count(qs) || ps == qs) return {};
   std::vector<int> path{qs};
   while (path.back() != ps) path.push_back(came_from.at(path.back()));
   std::reverse(path.begin(), path.end());
@@ -456,12 +456,6 @@ std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart,
       seg.primitives[prim].faces.push_back(target);
     }
   }
-  for (auto& comp : seg.components)
-    if (comp.component == seg.primitives[prim].component) comp.faces = 0;
-  for (const auto& pr : seg.primitives)
-    for (auto& comp : seg.components)
-      if (comp.component == pr.component && comp.component == seg.primitives[prim].component)
-        comp.faces += static_cast<int>(pr.faces.size());
   return path;
 }
 
@@ -473,6 +467,7 @@ std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart,
 std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, const ChartOptions& options,
                                                 std::vector<std::string>& notes) {
   std::vector<std::vector<int>> cuts;
+  size_t previous_loops = std::numeric_limits<size_t>::max();
   for (;;) {
     const Topology topology = build_topology(seg.mesh);
     Chart chart;
@@ -480,6 +475,14 @@ std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, con
     const Topology t = build_topology(chart.mesh);
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
     if (loops.size() <= 1) break;
+    if (loops.size() >= previous_loops) {
+      // The last cut did not join two loops: undo nothing, but go on along edges.
+      cuts.pop_back();
+      notes.push_back("exact cut: a cut of primitive " + std::to_string(prim) +
+                      " did not join two loops; cut along edges instead");
+      break;
+    }
+    previous_loops = loops.size();
     const UVs uv = cut_map(chart.mesh, t, loops[0], options);
     const std::pair<int, int> best = shortest_cut_segment(uv, loops).first;
     std::vector<int> path = insert_segment(seg, prim, chart, uv, best.first, best.second);

@@ -408,8 +408,8 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       std::vector<Chart> fresh = chart_primitives(seg, pieces, options.chart, atlas.notes);
       atlas.charts[worst] = std::move(fresh[0]);
       for (size_t i = 1; i < fresh.size(); ++i) atlas.charts.push_back(std::move(fresh[i]));
-      // Ids of other primitives do not move in split_primitive, but their types may not
-      // change either; refresh the type of every chart from the segmentation.
+      // Ids of other primitives do not move in split_primitive, but their types may change
+      // (a neighbour's loops are redrawn): refresh the type of every chart from the segmentation.
       for (auto& chart : atlas.charts)
         if (chart.primitive >= 0) chart.type = seg.primitives[chart.primitive].type;
     }
@@ -460,7 +460,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     if (collapsed == 0) continue;
     std::ostringstream note;
     note << "chart " << i << ": " << collapsed << " of its triangles are flipped or of zero area once packed into the atlas"
-         << " (injective in its own domain, too thin for the atlas's precision)";
+         << (c.injectivity.injective() ? " (injective in its own domain, too thin for the atlas's precision)" : "");
     c.notes.push_back(note.str());
     atlas.notes.push_back(note.str());
   }

@@ -113,13 +113,16 @@ struct Problem {
       const double c0 = a.determinant(), c2 = b.determinant();
       const double c1 = a(0, 0) * b(1, 1) + b(0, 0) * a(1, 1) - a(0, 1) * b(1, 0) - b(0, 1) * a(1, 0);
       double root = kInf;
-      if (std::abs(c2) < 1e-300) {
+      const double scale = std::max({std::abs(c0), std::abs(c1), std::abs(c2)});
+      if (!(scale > 0)) continue;
+      if (std::abs(c2) <= 1e-14 * scale) {
         if (c1 < 0) root = -c0 / c1;
       } else {
         const double disc = c1 * c1 - 4 * c2 * c0;
         if (disc >= 0) {
-          const double sq = std::sqrt(disc);
-          for (double r : {(-c1 - sq) / (2 * c2), (-c1 + sq) / (2 * c2)})
+          // The numerically stable pair of roots (no cancellation in either).
+          const double q = -0.5 * (c1 + std::copysign(std::sqrt(disc), c1));
+          for (double r : {q / c2, q != 0 ? c0 / q : kInf})
             if (r > 0) root = std::min(root, r);
         }
       }
@@ -235,6 +238,22 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
                         const Scaffold& scaffold, bool free_offset) {
   const int nv = mesh.num_vertices();
   if (uv0.rows() != nv) throw InvalidInputError("relax_chart: expected one uv per vertex");
+  if (options.max_iterations < 0 || options.check_every < 1 || options.refresh_every < 1 || !(options.tolerance >= 0))
+    throw InvalidInputError("relax_chart: max_iterations must be >= 0, check_every and refresh_every >= 1, tolerance >= 0");
+  {
+    // A copy follows its original, so an original may be neither a copy itself nor fixed.
+    std::vector<char> copy(nv, 0);
+    for (const auto& p : periodic) {
+      if (p.copy < 0 || p.copy >= nv || p.original < 0 || p.original >= nv || p.copy == p.original)
+        throw InvalidInputError("relax_chart: periodic pair (" + std::to_string(p.original) + ", " +
+                                std::to_string(p.copy) + ") out of range");
+      if (copy[p.copy]++) throw InvalidInputError("relax_chart: vertex " + std::to_string(p.copy) + " is a copy twice");
+    }
+    for (const auto& p : periodic)
+      if (copy[p.original] || (scaffold.fixed.size() && scaffold.fixed[p.original]))
+        throw InvalidInputError("relax_chart: periodic original " + std::to_string(p.original) +
+                                " is itself a copy or fixed");
+  }
   for (int v : boundary)
     if (v < 0 || v >= nv) throw InvalidInputError("relax_chart: boundary vertex " + std::to_string(v) + " out of range");
   Problem problem;
@@ -311,11 +330,12 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
 
   double e_real = 0;
   double e = problem.evaluate(x, &e_real, nullptr);
-  result.energy_before = e / area_3d;
+  result.energy_before = e_real / area_3d;
   if (!std::isfinite(e)) return result;
 
   Eigen::VectorXd checkpoint = x, gradient;
   bool improved = false;
+  int since_check = 0;  // accepted steps since the last exact check
   Proxy proxy(problem);
   int stale = 0;           // steps since the proxy was refactorized
   bool fresh = false;      // this step uses a proxy refactorized at x
@@ -367,7 +387,8 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
     x = std::move(x_new);
     e = e_new;
     e_real = e_real_new;
-    if ((it + 1) % options.check_every == 0) {
+    if (++since_check >= options.check_every) {
+      since_check = 0;
       if (!check_injective(mesh.triangles, problem.expand(x), boundary).injective()) {
         // The boundary ran into itself since the last checkpoint (inexact arithmetic beat the
         // barrier, or a scaffold without one): keep the farthest overlap-free point on the way
@@ -379,8 +400,10 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
           if (check_injective(mesh.triangles, problem.expand(trial), boundary).injective()) lo = mid;
           else hi = mid;
         }
-        if (lo > 0) {
-          checkpoint = checkpoint + lo * (x - checkpoint);
+        // The energy is not convex along the way: the point is kept only if it is lower.
+        const Eigen::VectorXd farthest = checkpoint + lo * (x - checkpoint);
+        if (lo > 0 && problem.evaluate(farthest, nullptr, nullptr) < problem.evaluate(checkpoint, nullptr, nullptr)) {
+          checkpoint = farthest;
           improved = true;
         }
         x = checkpoint;
@@ -406,7 +429,9 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   result.iterations = it;
   if (!improved) return result;
   result.uv = problem.expand(checkpoint);
-  result.energy_after = problem.evaluate(checkpoint, nullptr, nullptr) / area_3d;
+  double real_after = 0;
+  problem.evaluate(checkpoint, &real_after, nullptr);
+  result.energy_after = real_after / area_3d;
   result.kept_initial = false;
   return result;
 }

@@ -13,15 +13,19 @@
 
 namespace paragraph::param {
 
+// Convergence: a step on a freshly factorized proxy lowers the energy by less than
+// `tolerance` (relative), or the chart's own triangles' energy changed by less than that
+// since the previous fresh step (inside a scaffold the virtual triangles may keep creeping).
 struct RelaxOptions {
-  int max_iterations = 300;
-  double tolerance = 1e-4;    // converged when a step on a fresh proxy lowers the energy by less (relative)
-  int check_every = 10;       // exact injectivity check every this many iterations
-  int refresh_every = 10;     // at most this many steps between refactorizations of the proxy
+  int max_iterations = 300;   // >= 0
+  double tolerance = 1e-4;    // >= 0
+  int check_every = 10;       // exact injectivity check every this many accepted steps (>= 1)
+  int refresh_every = 10;     // at most this many steps between refactorizations of the proxy (>= 1)
 };
 
 // Vertices tied by a translation: uv[copy] = uv[original] + offset throughout (a cylinder's
-// cut copies, so that the strip still closes seamlessly).
+// cut copies, so that the strip still closes seamlessly). A vertex is a copy at most once, and
+// an original is neither a copy nor fixed (relax_chart throws InvalidInputError otherwise).
 struct PeriodicPair {
   int original = -1, copy = -1;
   Eigen::Vector2d offset = Eigen::Vector2d::Zero();
@@ -30,16 +34,18 @@ struct PeriodicPair {
 struct RelaxResult {
   UVs uv;
   int iterations = 0;
-  double energy_before = 0, energy_after = 0;  // per unit area; 4 means isometric
+  // Symmetric Dirichlet energy of the chart's own triangles per unit 3D area (4 means
+  // isometric), before and after; the barrier and a scaffold's virtual triangles not counted.
+  double energy_before = 0, energy_after = 0;
   bool kept_initial = false;        // no overlap-free improvement: the initial map is kept
   bool stopped_by_overlap = false;  // stopped early because the boundary ran into itself
 };
 
 // Optional scaffold: vertices that stay where they are (fixed[v] != 0) and a weight per
-// triangle (default 1). With a scaffold the boundary barrier is off. Relaxing a chart inside its virtual rings, with the outer ring fixed on
+// triangle (default 1). Relaxing a chart inside its virtual rings, with the outer ring fixed on
 // a convex curve and the virtual triangles weighted lightly, lets the real boundary move while
 // the map stays a flip-free map of a disk onto a convex domain, hence globally injective: the
-// boundary can never run into itself.
+// boundary can never run into itself. With a scaffold the boundary barrier is off.
 struct Scaffold {
   std::vector<char> fixed;
   std::vector<double> face_weight;

@@ -7,8 +7,10 @@
 
 namespace paragraph::reeb {
 
-// Levels f_1 < ... < f_n uniform over (min f, max f), each moved off every vertex value so
-// that no contour is degenerate.
+// Levels f_1 < ... < f_n near the uniform ones over (min f, max f), each moved to the middle of
+// the widest gap between vertex values that reaches within a quarter spacing of it, so that no
+// contour is degenerate. Fewer than n come back where two targets share one gap or the values
+// leave no room.
 std::vector<double> contour_levels(const Eigen::VectorXd& f, int count);
 
 enum class RegionKind {

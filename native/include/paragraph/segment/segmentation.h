@@ -33,7 +33,7 @@ enum class BoundaryMode {
 
 struct SegmentOptions {
   FieldSpec field;
-  int levels = 16;  // contour levels per component, uniform over the component's range of f
+  int levels = 16;  // contour levels per component, about uniform over its range of f (contour_levels)
   BoundaryMode boundary = BoundaryMode::AlongEdges;
   int max_refinement_depth = 5;  // sub-level halvings tried inside a band that holds a handle
 };
