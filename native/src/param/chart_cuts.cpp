@@ -311,8 +311,9 @@ std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart,
   auto on_segment = [](double s) { return s > -1e-12 && s < 1 + 1e-12; };
   // Plan: the crossing of every chart edge the segment crosses.
   struct Crossing {
-    int id;     // the new vertex of seg.mesh
-    double t;   // from the edge's lower chart vertex
+    int id;                    // the new vertex of seg.mesh
+    double t;                  // from the edge's lower chart vertex
+    Eigen::Vector3d position;  // of the new vertex
   };
   std::unordered_map<long long, Crossing> crossing;
   const int first_new = seg.mesh.num_vertices();
@@ -325,7 +326,8 @@ std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart,
     if (ct.twin[h] < 0) return {};  // the segment leaves the chart
     const int lo = std::min(u, w), hi = std::max(u, w);
     const int id = first_new + static_cast<int>(crossing.size());
-    crossing.emplace(edge_key(lo, hi), Crossing{id, lo == u ? t : 1 - t});
+    const double t_lo = lo == u ? t : 1 - t;
+    crossing.emplace(edge_key(lo, hi), Crossing{id, t_lo, (1 - t_lo) * point(chart.mesh, lo) + t_lo * point(chart.mesh, hi)});
   }
   auto cut_at = [&](int u, int w) -> const Crossing* {
     auto it = crossing.find(edge_key(u, w));
@@ -369,18 +371,10 @@ std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart,
       }
       const int x = chart.mesh.triangles(f, k), y = chart.mesh.triangles(f, (k + 1) % 3),
                 z = chart.mesh.triangles(f, (k + 2) % 3);
-      const int pxy = kNew + cut_at(x, y)->id, pzx = kNew + cut_at(z, x)->id;
+      const Crossing &cxy = *cut_at(x, y), &czx = *cut_at(z, x);
+      const int pxy = kNew + cxy.id, pzx = kNew + czx.id;
       split.triangles.push_back({x, pxy, pzx});
-      auto position = [&](int id) -> Eigen::Vector3d {
-        if (id < kNew) return point(chart.mesh, id);
-        for (const auto& [key, cr] : crossing)
-          if (cr.id == id - kNew) {
-            const int lo = static_cast<int>(key >> 32), hi = static_cast<int>(key & 0xffffffff);
-            return (1 - cr.t) * point(chart.mesh, lo) + cr.t * point(chart.mesh, hi);
-          }
-        return Eigen::Vector3d::Zero();
-      };
-      if ((position(pxy) - point(chart.mesh, z)).squaredNorm() <= (point(chart.mesh, y) - position(pzx)).squaredNorm()) {
+      if ((cxy.position - point(chart.mesh, z)).squaredNorm() <= (point(chart.mesh, y) - czx.position).squaredNorm()) {
         split.triangles.push_back({pxy, y, z});
         split.triangles.push_back({pxy, z, pzx});
       } else {
@@ -438,7 +432,7 @@ std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart,
   for (const auto& [key, cr] : crossing) {
     const int lo = chart.vertex_source[static_cast<int>(key >> 32)];
     const int hi = chart.vertex_source[static_cast<int>(key & 0xffffffff)];
-    seg.mesh.positions.row(cr.id) = (1 - cr.t) * seg.mesh.positions.row(lo) + cr.t * seg.mesh.positions.row(hi);
+    seg.mesh.positions.row(cr.id) = cr.position.transpose();
     seg.field[cr.id] = (1 - cr.t) * seg.field[lo] + cr.t * seg.field[hi];
   }
   int total = seg.mesh.num_faces();

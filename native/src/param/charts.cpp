@@ -81,27 +81,23 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   if (!exact_cuts.empty()) {
     // Cut open along the inserted cuts (exact mode): every cut vertex falls apart into one
     // chart vertex per side, the first taken as the original, the others as its copies.
-    Chart cut;
-    cut.primitive = chart.primitive;
-    cut.type = chart.type;
-    cut.component = chart.component;
-    extract_faces(seg, topology, seg.primitives[prim].faces, path_edges(exact_cuts), cut);
+    chart.vertex_source.clear();
+    extract_faces(seg, topology, seg.primitives[prim].faces, path_edges(exact_cuts), chart);
     std::unordered_map<int, std::vector<int>> copies;
     for (const auto& path : exact_cuts)
       for (int v : path) copies.emplace(v, std::vector<int>{});
-    for (int v = 0; v < cut.mesh.num_vertices(); ++v) {
-      auto it = copies.find(cut.vertex_source[v]);
+    for (int v = 0; v < chart.mesh.num_vertices(); ++v) {
+      auto it = copies.find(chart.vertex_source[v]);
       if (it != copies.end()) it->second.push_back(v);
     }
     for (const auto& path : exact_cuts)
       for (int v : path) {
         std::vector<int>& mine = copies.at(v);
-        for (size_t i = 1; i < mine.size(); ++i) cut.cut_copies.emplace_back(mine[0], mine[i]);
+        for (size_t i = 1; i < mine.size(); ++i) chart.cut_copies.emplace_back(mine[0], mine[i]);
         mine.resize(std::min<size_t>(mine.size(), 1));  // a vertex on two cuts pairs once
       }
-    cut.cuts = exact_cuts;
-    cut.notes.push_back(std::to_string(exact_cuts.size()) + " cut(s) inserted into the mesh (exact mode)");
-    chart = std::move(cut);
+    chart.cuts = exact_cuts;
+    chart.notes.push_back(std::to_string(exact_cuts.size()) + " cut(s) inserted into the mesh (exact mode)");
     t = build_topology(chart.mesh);
   }
   std::vector<int> boundary;
@@ -449,7 +445,8 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   atlas.total = measure_distortion(seg.mesh, atlas.corner_uv, true);
   // A chart injective in its own domain can still lose triangles to rounding once scaled and
   // moved into the atlas (a domain far thinner than the atlas's resolution): say which.
-  for (size_t i = 0; i < atlas.charts.size(); ++i) {
+  const bool any_collapsed = atlas.total.flipped + atlas.total.degenerate > 0;
+  for (size_t i = 0; any_collapsed && i < atlas.charts.size(); ++i) {
     Chart& c = atlas.charts[i];
     int collapsed = 0;
     for (int f : c.face_source) {

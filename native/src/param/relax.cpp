@@ -321,8 +321,9 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
     std::vector<double> reach(boundary.size());
     double mean_length = 0;
     for (size_t i = 0; i < boundary.size(); ++i) {
-      reach[i] = 0.1 * (mesh.positions.row(boundary[(i + 1) % boundary.size()]) - mesh.positions.row(boundary[i])).norm();
-      mean_length += (mesh.positions.row(boundary[(i + 1) % boundary.size()]) - mesh.positions.row(boundary[i])).norm() / boundary.size();
+      const double length = (mesh.positions.row(boundary[(i + 1) % boundary.size()]) - mesh.positions.row(boundary[i])).norm();
+      reach[i] = 0.1 * length;
+      mean_length += length / static_cast<double>(boundary.size());
     }
     barrier = std::make_unique<detail::BoundaryBarrier>(boundary, std::move(reach), mean_length * mean_length);
     problem.barrier = barrier.get();
