@@ -80,9 +80,14 @@ TEST(Relax, BarrierKeepsAnOverlappingFlatteningInjective) {
   EXPECT_LT(after, 0.8 * before);
 }
 
-TEST(Relax, LongTubeRelaxesToAnIsometry) {
+// At 40 x 24 the proxy is factorized; at 400 x 60 (24,060 vertices) it is solved by
+// multigrid-preconditioned conjugate gradients, stopped early: both must reach the isometry.
+class LongTube : public ::testing::TestWithParam<std::pair<int, int>> {};
+
+TEST_P(LongTube, RelaxesToAnIsometry) {
   // Radius 1, length 10: the square's unit aspect is far from the tube's 2 pi : 10.
-  TriMesh tube = open_cylinder(40, 24);
+  const auto [rings, segments] = GetParam();
+  TriMesh tube = open_cylinder(rings, segments);
   tube.positions.col(2) *= 5.0;
   SegmentOptions o;
   o.field.axis = Eigen::Vector3d(0, 0, 1);
@@ -106,9 +111,11 @@ TEST(Relax, LongTubeRelaxesToAnIsometry) {
   }
   // A relaxed chart is in isometric units: the translation is the tube's circumference, the
   // perimeter of the 24-gon, which the fixed square's unit width is far from.
-  const double perimeter = 24 * 2 * std::sin(M_PI / 24);
+  const double perimeter = segments * 2 * std::sin(M_PI / segments);
   EXPECT_NEAR(shift.norm(), perimeter, 0.01 * perimeter);
 }
+
+INSTANTIATE_TEST_SUITE_P(Relax, LongTube, ::testing::Values(std::pair{40, 24}, std::pair{400, 60}));
 
 TEST(Relax, ContactTestFindsEveryCrossing) {
   // Random moving quadrilaterals: the first time a vertex crosses a non-incident edge, found by

@@ -11,6 +11,7 @@
 #include <string>
 #include <utility>
 
+#include "multigrid.h"
 #include "paragraph/errors.h"
 
 namespace paragraph::param {
@@ -242,6 +243,13 @@ class BarycentricSystem {
     a.setFromTriplets(triplets.begin(), triplets.end());
     a.makeCompressed();
 
+    Eigen::Matrix<double, Eigen::Dynamic, 2> x;
+    if (num_free_ >= kIterativeUnknowns && solve_iteratively(a, rhs, x)) {
+      check_residual(a, rhs, x, "multigrid BiCGSTAB");
+      for (int i = 0; i < n; ++i)
+        if (free_index_[i] >= 0) uv.row(i) = x.row(free_index_[i]);
+      return uv;
+    }
     if (!analyzed_) {
       lu_.analyzePattern(a);
       analyzed_ = true;
@@ -250,7 +258,7 @@ class BarycentricSystem {
     if (lu_.info() != Eigen::Success)
       throw SolverError("solve_barycentric: sparse LU factorization failed (" + lu_.lastErrorMessage() + ") on " +
                         std::to_string(num_free_) + " free vertices");
-    Eigen::Matrix<double, Eigen::Dynamic, 2> x = lu_.solve(rhs);
+    x = lu_.solve(rhs);
     // One step of iterative refinement with the same factors: rows with very unequal weights
     // (needle triangles) otherwise lose several digits.
     if (x.allFinite()) x += lu_.solve(rhs - a * x);
@@ -258,17 +266,43 @@ class BarycentricSystem {
       throw SolverError("solve_barycentric: the solution is not finite (" + std::to_string(num_free_) +
                         " free vertices): the system is singular or badly conditioned");
     // A nearly singular pivot can give a finite but meaningless answer: check the residual.
-    const double scale = std::max(1.0, rhs.cwiseAbs().maxCoeff());
-    const double residual = (a * x - rhs).cwiseAbs().maxCoeff();
-    if (!(residual <= 1e-6 * scale))
-      throw SolverError("solve_barycentric: residual " + std::to_string(residual) +
-                        " after the sparse LU solve: the system is numerically singular");
+    check_residual(a, rhs, x, "sparse LU");
     for (int i = 0; i < n; ++i)
       if (free_index_[i] >= 0) uv.row(i) = x.row(free_index_[i]);
     return uv;
   }
 
  private:
+  // From this many free vertices on, a multigrid-preconditioned Krylov solve is cheaper than
+  // the sparse LU, whose fill-in grows faster than the chart.
+  static constexpr int kIterativeUnknowns = 20000;
+
+  // BiCGSTAB to near machine precision (the map of a fine chart has triangles many orders of
+  // magnitude smaller than the domain); false if it did not get there, and the LU solves.
+  static bool solve_iteratively(const Eigen::SparseMatrix<double>& a, const Eigen::Matrix<double, Eigen::Dynamic, 2>& rhs,
+                                Eigen::Matrix<double, Eigen::Dynamic, 2>& x) {
+    try {
+      const detail::RowMatrix rows = a;
+      const detail::Multigrid multigrid(rows);
+      detail::Block solution;
+      const detail::KrylovResult result = detail::solve_bicgstab(rows, multigrid, rhs, solution, 1e-13, 300);
+      if (!result.converged || !solution.allFinite()) return false;
+      x = solution;
+      return true;
+    } catch (const SolverError&) {
+      return false;  // a matrix the multigrid cannot coarsen
+    }
+  }
+
+  void check_residual(const Eigen::SparseMatrix<double>& a, const Eigen::Matrix<double, Eigen::Dynamic, 2>& rhs,
+                      const Eigen::Matrix<double, Eigen::Dynamic, 2>& x, const char* method) const {
+    const double scale = std::max(1.0, rhs.cwiseAbs().maxCoeff());
+    const double residual = (a * x - rhs).cwiseAbs().maxCoeff();
+    if (!(residual <= 1e-6 * scale))
+      throw SolverError("solve_barycentric: residual " + std::to_string(residual) + " after the " + method +
+                        " solve on " + std::to_string(num_free_) + " free vertices: the system is numerically singular");
+  }
+
   void check_weights(const WeightMatrix& weights) const {
     const int n = static_cast<int>(weights.rows.size());
     for (int i = 0; i < n; ++i) {

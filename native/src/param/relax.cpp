@@ -11,6 +11,7 @@
 #include <Eigen/SparseCholesky>
 
 #include "boundary_barrier.h"
+#include "multigrid.h"
 #include "paragraph/errors.h"
 
 namespace paragraph::param {
@@ -171,10 +172,10 @@ class Proxy {
         slot_.push_back(i >= 0 && j >= 0 ? static_cast<int>(&a_.coeffRef(i, j) - a_.valuePtr()) : -1);
       });
     for (int k = 0; k < n_; ++k) diagonal_.push_back(static_cast<int>(&a_.coeffRef(k, k) - a_.valuePtr()));
-    solver_.analyzePattern(a_);
+    if (n_ < kIterativeUnknowns) use_factorization();
   }
 
-  // Refills and refactorizes P at x; false if the factorization failed.
+  // Refills P at x and refactorizes it (or builds its multigrid); false if that failed.
   bool refresh(const Eigen::VectorXd& x) {
     const UVs uv = problem_.expand(x);
     std::fill(a_.valuePtr(), a_.valuePtr() + a_.nonZeros(), 0.0);
@@ -209,6 +210,17 @@ class Proxy {
     for (int k : diagonal_) trace += a_.valuePtr()[k];
     const double tiny = 1e-9 * (trace > 0 ? trace / n_ : 1.0);
     for (int k : diagonal_) a_.valuePtr()[k] += tiny;
+    if (!factorized_) {
+      // a_ is symmetric, so its column-major arrays are also its row-major ones.
+      if (a_rows_.nonZeros() == 0) a_rows_ = a_;
+      std::copy(a_.valuePtr(), a_.valuePtr() + a_.nonZeros(), a_rows_.valuePtr());
+      try {
+        multigrid_ = std::make_unique<detail::Multigrid>(a_rows_);
+        return true;
+      } catch (const SolverError&) {
+        use_factorization();  // a matrix the multigrid cannot coarsen
+      }
+    }
     solver_.factorize(a_);
     return solver_.info() == Eigen::Success;
   }
@@ -217,18 +229,40 @@ class Proxy {
   Eigen::VectorXd direction(const Eigen::VectorXd& gradient) const {
     Eigen::MatrixXd rhs(n_, 2);
     for (int k = 0; k < n_; ++k) rhs.row(k) = -0.5 * gradient.segment<2>(2 * k).transpose();
-    const Eigen::MatrixXd solved = solver_.solve(rhs);
+    Eigen::MatrixXd solved;
+    if (factorized_) {
+      solved = solver_.solve(rhs);
+    } else {
+      // An inexact solve from zero still descends (see solve_cg); the line search does the rest.
+      solved.setZero(n_, 2);
+      detail::solve_cg(a_rows_, *multigrid_, rhs, solved, kDirectionTolerance, kDirectionIterations);
+    }
     Eigen::VectorXd out(gradient.size());
     for (int k = 0; k < n_; ++k) out.segment<2>(2 * k) = solved.row(k).transpose();
     return out;
   }
 
  private:
+  // From this many variables on, the proxy is solved by multigrid-preconditioned conjugate
+  // gradients: a factorization of a 300k-vertex chart costs seconds, a multigrid setup a tenth.
+  static constexpr int kIterativeUnknowns = 20000;
+  static constexpr double kDirectionTolerance = 1e-2;
+  static constexpr int kDirectionIterations = 30;
+
+  void use_factorization() {
+    multigrid_.reset();
+    solver_.analyzePattern(a_);
+    factorized_ = true;
+  }
+
   const Problem& problem_;
   int n_;
   Eigen::SparseMatrix<double> a_;
+  detail::RowMatrix a_rows_;  // a copy of a_ for the multigrid and the conjugate gradients
   std::vector<int> slot_, diagonal_;
+  bool factorized_ = false;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver_;
+  std::unique_ptr<detail::Multigrid> multigrid_;
 };
 
 }  // namespace
