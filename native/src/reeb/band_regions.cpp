@@ -144,6 +144,7 @@ Partition partition_faces(const Topology& t, const std::vector<int>& label,
     const int edges = (3 * nf_r + boundary_halfedges) / 2;
     region.euler = split_vertices - edges + nf_r;
     region.genus = (2 - region.euler - static_cast<int>(region.loops.size())) / 2;
+    region.pinched = boundary_halfedges - boundary_vertices;
   }
   return p;
 }

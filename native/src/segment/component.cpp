@@ -20,6 +20,34 @@ int contour_loop_count(const RegionTrace& region) {
   return n;
 }
 
+// The fans of region r at the first vertex where its loops touch (that vertex: `pinch`): each
+// fan is the faces from a boundary half-edge leaving it, round it through the region, to the
+// next region boundary. Empty if the region is not pinched.
+std::vector<std::vector<int>> pinched_fans(const Topology& t, const Partition& part, int r, int& pinch) {
+  const RegionTrace& region = part.regions[r];
+  std::unordered_map<int, std::vector<int>> leaving;  // vertex -> boundary half-edges leaving it
+  pinch = -1;
+  for (const auto& loop : region.loops)
+    for (int h : loop.halfedges) {
+      auto& hs = leaving[t.tail[h]];
+      hs.push_back(h);
+      if (hs.size() == 2 && pinch < 0) pinch = t.tail[h];
+    }
+  std::vector<std::vector<int>> fans;
+  if (pinch < 0) return fans;
+  for (int h0 : leaving[pinch]) {
+    std::vector<int> fan;
+    for (int h = h0;;) {
+      fan.push_back(he_face(h));
+      const int o = t.twin[he_next(he_next(h))];  // the next face round the vertex
+      if (o < 0 || part.region_of_face[he_face(o)] != r || o == h0) break;
+      h = o;
+    }
+    fans.push_back(std::move(fan));
+  }
+  return fans;
+}
+
 // A non-separating cycle of the region, as an ordered vertex cycle, empty if none: tree-cotree
 // with every boundary loop capped by a virtual face. The primal tree is a shortest-path tree
 // in which edges touching the region's boundary are expensive, so the cycle keeps off the
@@ -266,13 +294,48 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
   // Bands that hold a handle (or a closed component no contour crosses) are refined with
   // sub-levels; a handle thinner than that is cut by layers around one of its cycles.
   const int max_cuts = 2 * (max_depth + 8);
+  std::vector<char> moved(label.size(), 0);  // faces moved across a pinch vertex
   for (int round = 0; round < 4 * (max_depth + max_cuts); ++round) {
     bool changed = false;
+    std::unordered_set<int> repaired;  // pinch vertices repaired in this round
     for (int r = 0; r < static_cast<int>(part.regions.size()); ++r) {
       const RegionTrace& region = part.regions[r];
       const bool closed = region.loops.empty();
-      if (region.genus <= 0 && !closed) continue;
       const int d = depth[region.faces.front()];
+      if (region.genus <= 0 && !closed) {
+        // A band whose loops touch at a vertex (an edge-path contour through a saddle's
+        // neighbourhood on a coarse mesh) is no disk with holes once glued back. Its smallest
+        // fan there moves to the region across it, which leaves that vertex one fan on
+        // either side. Faces already moved once (the pinch moved on rather than away) get
+        // sub-levels instead.
+        if (region.pinched == 0) continue;
+        int pinch = -1;
+        const auto fans = pinched_fans(t, part, r, pinch);
+        // One move per vertex and round: the region across is pinched there too, and moving
+        // its fan back as well would only swap the two.
+        if (fans.empty() || !repaired.insert(pinch).second) continue;
+        const auto& fan = *std::min_element(fans.begin(), fans.end(), [](const auto& a, const auto& b) { return a.size() < b.size(); });
+        int across = -1;
+        for (int c = 0; c < 3 && across < 0; ++c) {
+          const int o = t.twin[3 * fan.front() + c];
+          if (o >= 0 && part.region_of_face[he_face(o)] != r) across = he_face(o);
+        }
+        const bool again = std::any_of(fan.begin(), fan.end(), [&](int f) { return moved[f] != 0; });
+        if (across >= 0 && !again) {
+          for (int f : fan) {
+            label[f] = label[across];
+            group[f] = group[across];
+            moved[f] = 1;
+          }
+          std::ostringstream note;
+          note << "moved " << fan.size() << " face(s) across a vertex where the loops of a band region of "
+               << region.faces.size() << " faces touch";
+          out.notes.push_back(note.str());
+          changed = true;
+          continue;
+        }
+        if (d >= max_depth) continue;  // no sub-levels left: only a handle is ever cut
+      }
       if (d >= max_depth + max_cuts) continue;
       const int g = next_group++;
       std::ostringstream note;

@@ -26,6 +26,10 @@ struct RegionTrace {
   std::vector<LoopTrace> loops;
   int genus = 0;
   int euler = 0;
+  // Boundary fans beyond one per boundary vertex: where the region's loops touch themselves or
+  // each other at a vertex. Genus and loops are those of the surface split at such vertices,
+  // so a pinched region glued back into the mesh is not the disk with holes it looks like.
+  int pinched = 0;
 };
 
 struct Partition {
