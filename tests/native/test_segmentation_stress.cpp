@@ -212,20 +212,26 @@ TEST(SegmentationStress, SubdividedTori) {
 // Coarse tori seen along random directions: an edge-path contour near a saddle often runs
 // through one vertex twice, so that a band's loops touch there and the band is no disk with
 // holes once glued back. Before such pinches were repaired, 63 of these 1,260 cases failed the
-// chi check (two "cones" making a torus, no Reeb cycle).
+// chi check (two "cones" making a torus, no Reeb cycle). Every other direction sees the torus
+// as quads (each a polygon of two triangles), which a repair must keep whole.
 TEST(SegmentationStress, CoarseToriAlongRandomDirections) {
   std::mt19937 rng(1);
   std::normal_distribution<double> normal;
   for (int nu = 3; nu < 10; ++nu)
     for (int nv = 3; nv < 9; ++nv) {
-      const TriMesh mesh = torus(1, 0.5, nu, nv);
+      const TriMesh triangles = torus(1, 0.5, nu, nv);
+      TriMesh quads = triangles;
+      quads.polygon_ids.resize(quads.num_faces());
+      for (int f = 0; f < quads.num_faces(); ++f) quads.polygon_ids[f] = f / 2;
       for (int k = 0; k < 6; ++k) {
+        const TriMesh& mesh = k % 2 ? quads : triangles;
         SegmentOptions o = options(FieldKind::Height, 2);
         o.field.axis = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
         for (int levels : {2, 3, 4, 8, 16}) {
           o.levels = levels;
           std::ostringstream name;
-          name << "torus(1, 0.5, " << nu << ", " << nv << ") along " << o.field.axis->transpose();
+          name << "torus(1, 0.5, " << nu << ", " << nv << ")" << (k % 2 ? " as quads" : "") << " along "
+               << o.field.axis->transpose();
           for (BoundaryMode mode : {BoundaryMode::AlongEdges, BoundaryMode::Exact}) {
             o.boundary = mode;
             segment_and_check(mesh, o, name.str());

@@ -20,10 +20,17 @@ int contour_loop_count(const RegionTrace& region) {
   return n;
 }
 
-// The fans of region r at the first vertex where its loops touch (that vertex: `pinch`): each
-// fan is the faces from a boundary half-edge leaving it, round it through the region, to the
-// next region boundary. Empty if the region is not pinched.
-std::vector<std::vector<int>> pinched_fans(const Topology& t, const Partition& part, int r, int& pinch) {
+// One fan of a region at a vertex where its loops touch: the faces from a boundary half-edge
+// leaving that vertex, round it through the region, to the next region boundary; and a face of
+// another region across one of its two bounding edges (-1 if both are on the mesh boundary).
+struct Fan {
+  std::vector<int> faces;
+  int across = -1;
+};
+
+// The fans of region r at the first vertex where its loops touch (that vertex: `pinch`).
+// Empty if the region is not pinched.
+std::vector<Fan> pinched_fans(const Topology& t, const Partition& part, int r, int& pinch) {
   const RegionTrace& region = part.regions[r];
   std::unordered_map<int, std::vector<int>> leaving;  // vertex -> boundary half-edges leaving it
   pinch = -1;
@@ -33,14 +40,19 @@ std::vector<std::vector<int>> pinched_fans(const Topology& t, const Partition& p
       hs.push_back(h);
       if (hs.size() == 2 && pinch < 0) pinch = t.tail[h];
     }
-  std::vector<std::vector<int>> fans;
+  std::vector<Fan> fans;
   if (pinch < 0) return fans;
   for (int h0 : leaving[pinch]) {
-    std::vector<int> fan;
+    Fan fan;
+    if (t.twin[h0] >= 0) fan.across = he_face(t.twin[h0]);
     for (int h = h0;;) {
-      fan.push_back(he_face(h));
+      fan.faces.push_back(he_face(h));
       const int o = t.twin[he_next(he_next(h))];  // the next face round the vertex
-      if (o < 0 || part.region_of_face[he_face(o)] != r || o == h0) break;
+      if (o < 0 || part.region_of_face[he_face(o)] != r) {
+        if (fan.across < 0 && o >= 0) fan.across = he_face(o);
+        break;
+      }
+      if (o == h0) break;
       h = o;
     }
     fans.push_back(std::move(fan));
@@ -314,12 +326,19 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
         // One move per vertex and round: the region across is pinched there too, and moving
         // its fan back as well would only swap the two.
         if (fans.empty() || !repaired.insert(pinch).second) continue;
-        const auto& fan = *std::min_element(fans.begin(), fans.end(), [](const auto& a, const auto& b) { return a.size() < b.size(); });
-        int across = -1;
-        for (int c = 0; c < 3 && across < 0; ++c) {
-          const int o = t.twin[3 * fan.front() + c];
-          if (o >= 0 && part.region_of_face[he_face(o)] != r) across = he_face(o);
+        const Fan& smallest = *std::min_element(fans.begin(), fans.end(), [](const Fan& a, const Fan& b) {
+          return a.faces.size() < b.faces.size();
+        });
+        // Whole polygons only, as for a handle's strip.
+        std::vector<int> fan = smallest.faces;
+        if (!polygon_of_face.empty()) {
+          std::unordered_set<int> polygons;
+          for (int f : fan) polygons.insert(polygon_of_face[f]);
+          fan.clear();
+          for (int f : region.faces)
+            if (polygons.count(polygon_of_face[f])) fan.push_back(f);
         }
+        const int across = smallest.across;
         const bool again = std::any_of(fan.begin(), fan.end(), [&](int f) { return moved[f] != 0; });
         if (across >= 0 && !again) {
           for (int f : fan) {
