@@ -412,6 +412,43 @@ TEST(Charts, ComponentChartsOpenTheirConesAtTheTips) {
   }
 }
 
+// A cigar (a sphere stretched 10 times along z) is two long cones. Squeezed into a disk, each
+// crowds its tip; above the stretch threshold it is cut from its tip (the pole) to its
+// boundary and unrolls like a paper cone, with no split and no extra chart.
+TEST(Charts, LongConesAreCutFromTheirTips) {
+  TriMesh cigar = uv_sphere(24, 16);
+  cigar.positions.col(2) *= 10.0;
+  SegmentOptions so;
+  so.field.axis = Eigen::Vector3d(0, 0, 1);
+  for (double threshold : {0.0, 1.1}) {
+    Segmentation seg = segment_mesh(cigar, so);
+    ASSERT_EQ(seg.primitives.size(), 2u);
+    AtlasOptions o;
+    o.chart.relax = true;
+    o.layout = ChartLayout::Primitives;
+    o.stretch_threshold = threshold;
+    const Atlas atlas = build_atlas(seg, o);
+    expect_atlas_valid(seg, atlas, "cigar");
+    ASSERT_EQ(atlas.charts.size(), 2u) << "no split was needed";
+    for (const Chart& chart : atlas.charts) {
+      if (threshold == 0) {
+        EXPECT_TRUE(chart.cuts.empty());
+        EXPECT_GT(chart.distortion.l2_normalized, 1.5) << "the test needs cones the disk map crowds";
+        continue;
+      }
+      ASSERT_EQ(chart.cuts.size(), 1u);
+      const std::vector<int>& cut = chart.cuts.front();
+      // From the boundary loop to the pole, which is the vertex of extreme height.
+      const BoundaryLoop& loop = seg.loops[seg.primitives[chart.primitive].loops.front()];
+      EXPECT_NE(std::find(loop.vertices.begin(), loop.vertices.end(), cut.front()), loop.vertices.end());
+      EXPECT_NEAR(std::abs(seg.mesh.positions(cut.back(), 2)), 10.0, 1e-9);
+      EXPECT_LT(chart.distortion.l2_normalized, 1.02);
+      ASSERT_FALSE(chart.notes.empty());
+      EXPECT_NE(chart.notes.back().find("cut from its tip"), std::string::npos) << chart.notes.back();
+    }
+  }
+}
+
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {
   // Three nearly flat turns of a ring sampled alike on every turn: under height its vertex
   // values come in near-equal clusters, one member per turn. A contour level between two

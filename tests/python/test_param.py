@@ -276,13 +276,16 @@ def test_auto_layout_keeps_low_stretch_components_whole():
     assert cow.total["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
 
 
-def test_stretch_threshold_splits_and_stays_valid():
+def test_stretch_threshold_lowers_the_worst_chart_and_stays_valid():
     pos, tris, ids = paragraph.read_mesh(DATA / "eight.off")
     base = paragraph.unwrap(pos, tris, ids, charts="primitives", stretch_threshold=0)
     worst = max(c["l2_normalized"] for c in base.charts)
     split = paragraph.unwrap(pos, tris, ids, charts="primitives", stretch_threshold=0.5 * (1 + worst))
     assert_valid_atlas(split, pos, tris, ids)
-    assert len(split.charts) > len(base.charts)
+    # The worst chart went below it: split into more charts, or (a cone) cut from its tip.
+    tip_cuts = [n for c in split.charts for n in c["notes"] if "cut from its tip" in n]
+    assert len(split.charts) > len(base.charts) or tip_cuts
+    assert max(c["l2_normalized"] for c in split.charts) < worst
     assert len(split.charts) == len(split.segmentation.primitives)
 
 

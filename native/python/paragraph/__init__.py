@@ -394,9 +394,10 @@ def unwrap(
             component, its one chart if that chart's normalized L2 stretch is within
             stretch_threshold, else one chart per primitive (notes say which and why);
             with stretch_threshold 0 it is 'primitives'.
-        stretch_threshold: the normalized L2 stretch aimed at: primitive charts above it are
-            split along an iso-contour of f and re-parameterized (paper, Section 3.3), and
-            charts='auto' keeps components within it whole; 0 = neither. Default
+        stretch_threshold: the normalized L2 stretch aimed at: cone charts above it are cut
+            open from their tip, primitive charts still above it are split along an
+            iso-contour of f and re-parameterized (paper, Section 3.3), and charts='auto'
+            keeps components within it whole; 0 = none of these. Default
             DEFAULT_STRETCH_THRESHOLD (1.1) when relax is on, 0 with the fixed domains.
         margin: gap between packed charts and to the border, in [0, 0.25).
 

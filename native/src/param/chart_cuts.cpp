@@ -495,36 +495,33 @@ std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, con
 // neither, a tree joining the tips. A single chart then opens its protrusions like the fingers
 // of a glove instead of squeezing them through its boundary. Polygon diagonals are avoided.
 // Returns the number of tips joined.
-int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int component,
-                 std::unordered_set<long long>& cut_edges) {
-  const int nv = seg.mesh.num_vertices();
-  std::vector<char> in_faces(seg.mesh.num_faces(), 0);
-  for (int f : faces) in_faces[f] = 1;
-  std::vector<int> tips;
-  for (const Primitive& prim : seg.primitives) {
-    if (prim.component != component || prim.type != PrimitiveType::Cone || prim.loops.empty()) continue;
-    const BoundaryLoop& loop = seg.loops[prim.loops.front()];
-    // A cone bounded by the mesh boundary is already open there (a flat disk needs no cut).
-    if (loop.primitive_b < 0) continue;
-    double loop_f = 0;
-    for (int v : loop.vertices) loop_f += seg.field[v];
-    loop_f /= static_cast<double>(loop.vertices.size());
-    const std::unordered_set<int> on_loop(loop.vertices.begin(), loop.vertices.end());
-    int tip = -1;
-    double farthest = -1;
-    for (int f : prim.faces)
-      for (int c = 0; c < 3; ++c) {
-        const int v = seg.mesh.triangles(f, c);
-        const double d = std::abs(seg.field[v] - loop_f);
-        if (!on_loop.count(v) && d > farthest) {
-          farthest = d;
-          tip = v;
-        }
+int cone_tip(const Segmentation& seg, const Primitive& prim) {
+  if (prim.loops.empty()) return -1;
+  const BoundaryLoop& loop = seg.loops[prim.loops.front()];
+  double loop_f = 0;
+  for (int v : loop.vertices) loop_f += seg.field[v];
+  loop_f /= static_cast<double>(loop.vertices.size());
+  const std::unordered_set<int> on_loop(loop.vertices.begin(), loop.vertices.end());
+  int tip = -1;
+  double farthest = -1;
+  for (int f : prim.faces)
+    for (int c = 0; c < 3; ++c) {
+      const int v = seg.mesh.triangles(f, c);
+      const double d = std::abs(seg.field[v] - loop_f);
+      if (!on_loop.count(v) && d > farthest) {
+        farthest = d;
+        tip = v;
       }
-    if (tip >= 0) tips.push_back(tip);
-  }
-  if (tips.empty()) return 0;
-  std::vector<char> reached(nv, 0);  // on a cut, the boundary or a tip path
+    }
+  return tip;
+}
+
+namespace {
+
+// Marks the vertices of edges of `in_faces` that are on their boundary or on a cut; false if
+// there are none.
+bool mark_boundary(const Topology& topology, const std::vector<int>& faces, const std::vector<char>& in_faces,
+                   const std::unordered_set<long long>& cut_edges, std::vector<char>& reached) {
   bool any = false;
   for (int f : faces)
     for (int c = 0; c < 3; ++c) {
@@ -532,51 +529,90 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
       const int o = topology.twin[h];
       if (o < 0 || !in_faces[he_face(o)] || cut_edges.count(edge_key(u, w))) reached[u] = reached[w] = any = 1;
     }
-  size_t first = 0;
-  if (!any) reached[tips[first++]] = 1;  // closed genus-0: grow the tree from one tip
+  return any;
+}
+
+// Shortest edge path (3D length) from tip to a reached vertex, over edges of in_faces that are
+// not polygon diagonals; its edges go into cut_edges and its vertices become reached. Returns
+// the path from the reached end to the tip, empty if no reached vertex can be reached.
+std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology, const std::vector<char>& in_faces,
+                              int tip, std::vector<char>& reached, std::unordered_set<long long>& cut_edges) {
   auto diagonal = [&](int h) {
     const int o = topology.twin[h];
     return seg.mesh.polygon_ids.size() && o >= 0 && seg.mesh.polygon_ids[he_face(h)] == seg.mesh.polygon_ids[he_face(o)];
   };
-  int joined = 0;
-  for (size_t i = first; i < tips.size(); ++i) {
-    if (reached[tips[i]]) continue;
-    // Dijkstra from the tip to the nearest reached vertex, over the component's edges.
-    std::unordered_map<int, double> dist{{tips[i], 0.0}};
-    std::unordered_map<int, int> from;
-    using Item = std::pair<double, int>;
-    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
-    heap.push({0.0, tips[i]});
-    int end = -1;
-    while (!heap.empty()) {
-      const auto [d, u] = heap.top();
-      heap.pop();
-      if (d > dist[u]) continue;
-      if (reached[u]) {
-        end = u;
-        break;
-      }
-      for (int h : outgoing(topology, u)) {
-        if (!in_faces[he_face(h)] || diagonal(h)) continue;
-        const int w = he_head(topology, h);
-        const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
-        auto it = dist.find(w);
-        if (it == dist.end() || nd < it->second) {
-          dist[w] = nd;
-          from[w] = u;
-          heap.push({nd, w});
-        }
+  std::unordered_map<int, double> dist{{tip, 0.0}};
+  std::unordered_map<int, int> from;
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+  heap.push({0.0, tip});
+  int end = -1;
+  while (!heap.empty()) {
+    const auto [d, u] = heap.top();
+    heap.pop();
+    if (d > dist[u]) continue;
+    if (reached[u]) {
+      end = u;
+      break;
+    }
+    for (int h : outgoing(topology, u)) {
+      if (!in_faces[he_face(h)] || diagonal(h)) continue;
+      const int w = he_head(topology, h);
+      const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
+      auto it = dist.find(w);
+      if (it == dist.end() || nd < it->second) {
+        dist[w] = nd;
+        from[w] = u;
+        heap.push({nd, w});
       }
     }
-    if (end < 0) continue;
-    for (int v = end; v != tips[i]; v = from.at(v)) {
-      cut_edges.insert(edge_key(v, from.at(v)));
-      reached[v] = 1;
-    }
-    reached[tips[i]] = 1;
-    ++joined;
   }
+  std::vector<int> path;
+  if (end < 0) return path;
+  for (int v = end; v != tip; v = from.at(v)) {
+    path.push_back(v);
+    cut_edges.insert(edge_key(v, from.at(v)));
+    reached[v] = 1;
+  }
+  path.push_back(tip);
+  reached[tip] = 1;
+  return path;
+}
+
+}  // namespace
+
+int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int component,
+                 std::unordered_set<long long>& cut_edges) {
+  std::vector<char> in_faces(seg.mesh.num_faces(), 0);
+  for (int f : faces) in_faces[f] = 1;
+  std::vector<int> tips;
+  for (const Primitive& prim : seg.primitives) {
+    if (prim.component != component || prim.type != PrimitiveType::Cone || prim.loops.empty()) continue;
+    // A cone bounded by the mesh boundary is already open there (a flat disk needs no cut).
+    if (seg.loops[prim.loops.front()].primitive_b < 0) continue;
+    const int tip = cone_tip(seg, prim);
+    if (tip >= 0) tips.push_back(tip);
+  }
+  if (tips.empty()) return 0;
+  std::vector<char> reached(seg.mesh.num_vertices(), 0);  // on a cut, the boundary or a tip path
+  size_t first = 0;
+  if (!mark_boundary(topology, faces, in_faces, cut_edges, reached)) reached[tips[first++]] = 1;  // closed genus-0: grow the tree from one tip
+  int joined = 0;
+  for (size_t i = first; i < tips.size(); ++i)
+    if (!reached[tips[i]] && !cut_from_tip(seg, topology, in_faces, tips[i], reached, cut_edges).empty()) ++joined;
   return joined;
+}
+
+std::vector<int> cone_tip_cut(const Segmentation& seg, const Topology& topology, int prim,
+                              std::unordered_set<long long>& cut_edges) {
+  const Primitive& cone = seg.primitives[prim];
+  const int tip = cone_tip(seg, cone);
+  if (tip < 0) return {};
+  std::vector<char> in_faces(seg.mesh.num_faces(), 0);
+  for (int f : cone.faces) in_faces[f] = 1;
+  std::vector<char> reached(seg.mesh.num_vertices(), 0);
+  mark_boundary(topology, cone.faces, in_faces, cut_edges, reached);
+  return cut_from_tip(seg, topology, in_faces, tip, reached, cut_edges);
 }
 
 }  // namespace paragraph::param::detail

@@ -39,10 +39,17 @@ std::unordered_set<long long> path_edges(const std::vector<std::vector<int>>& pa
 // Exact mode: the cuts of primitive prim inserted into seg.mesh, as vertex paths of it.
 std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, const ChartOptions& options,
                                                 std::vector<std::string>& notes);
+// The vertex of prim farthest in f from the mean of its first loop: a cone's tip (the
+// extremum of f); -1 if it has no loop or no vertex off it.
+int cone_tip(const Segmentation& seg, const Primitive& prim);
 // Adds the edges of paths from the tips of the component's cones to cut_edges; returns how many
 // tips were joined.
 int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int component,
                  std::unordered_set<long long>& cut_edges);
+// The shortest edge path from cone prim's tip to its boundary, added to cut_edges: the vertex
+// path (seg.mesh vertices, boundary end first), empty if there is none.
+std::vector<int> cone_tip_cut(const Segmentation& seg, const Topology& topology, int prim,
+                              std::unordered_set<long long>& cut_edges);
 
 // --- chart_maps.cpp ---------------------------------------------------------------------------
 

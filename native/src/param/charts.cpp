@@ -29,6 +29,11 @@ double ms_since(Clock::time_point start) {
 Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
                                  const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts);
 
+// Replaces the chart of cone prim by one cut open from its tip, if that is injective and lowers
+// its stretch (ChartOptions::cut_cone_above); else notes why not.
+void cut_cone_from_tip(const Segmentation& seg, const Topology& topology, int prim, const ChartOptions& options,
+                       Chart& chart);
+
 }  // namespace
 
 const char* to_string(DiskDomain domain) { return domain == DiskDomain::Circle ? "circle" : "square"; }
@@ -161,7 +166,42 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   }
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
   chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
+  if (k == 1 && options.cut_cone_above > 0 && chart.distortion.l2_normalized > options.cut_cone_above)
+    cut_cone_from_tip(seg, topology, prim, options, chart);
   return chart;
+}
+
+void cut_cone_from_tip(const Segmentation& seg, const Topology& topology, int prim, const ChartOptions& options,
+                       Chart& chart) {
+  std::unordered_set<long long> edges;
+  const std::vector<int> path = cone_tip_cut(seg, topology, prim, edges);
+  if (path.size() < 2) return;
+  Chart cut;
+  cut.primitive = chart.primitive;
+  cut.type = chart.type;
+  cut.component = chart.component;
+  extract_faces(seg, topology, seg.primitives[prim].faces, edges, cut);
+  const Topology t = build_topology(cut.mesh);
+  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  if (loops.size() != 1) return;
+  cut.domain = to_string(options.disk);
+  cut.uv = map_disk(cut, t, loops.front(), options.disk, options, -1);
+  cut.distortion = measure_distortion(cut.mesh, cut.uv, false);
+  cut.injectivity = check_injective(cut.mesh.triangles, cut.uv, loops.front());
+  std::ostringstream note;
+  if (!cut.injectivity.injective() || !(cut.distortion.l2_normalized < chart.distortion.l2_normalized)) {
+    note << "a cut from the tip would not lower its normalized L2 stretch " << chart.distortion.l2_normalized
+         << " (it gives " << cut.distortion.l2_normalized << (cut.injectivity.injective() ? "" : ", not injective")
+         << ")";
+    chart.notes.push_back(note.str());
+    return;
+  }
+  note << "cut from its tip to its boundary (" << path.size() - 1 << " edges): normalized L2 stretch "
+       << chart.distortion.l2_normalized << " -> " << cut.distortion.l2_normalized;
+  cut.notes = std::move(chart.notes);
+  cut.notes.push_back(note.str());
+  cut.cuts.push_back(path);
+  chart = std::move(cut);
 }
 
 }  // namespace
@@ -369,7 +409,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   std::vector<int> prims;
   for (const auto& p : seg.primitives)
     if (!whole[p.component]) prims.push_back(p.id);
-  for (Chart& c : chart_primitives(seg, prims, options.chart, atlas.notes)) atlas.charts.push_back(std::move(c));
+  ChartOptions prim_options = options.chart;
+  if (options.stretch_threshold > 0) prim_options.cut_cone_above = options.stretch_threshold;
+  for (Chart& c : chart_primitives(seg, prims, prim_options, atlas.notes)) atlas.charts.push_back(std::move(c));
 
   if (options.stretch_threshold > 0 && options.layout != ChartLayout::Components) {
     std::unordered_set<int> refused;
@@ -401,7 +443,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
            << c.distortion.l2_normalized << " > " << options.stretch_threshold << ") along f = " << value
            << " into " << pieces.size() << " primitives";
       atlas.notes.push_back(note.str());
-      std::vector<Chart> fresh = chart_primitives(seg, pieces, options.chart, atlas.notes);
+      std::vector<Chart> fresh = chart_primitives(seg, pieces, prim_options, atlas.notes);
       atlas.charts[worst] = std::move(fresh[0]);
       for (size_t i = 1; i < fresh.size(); ++i) atlas.charts.push_back(std::move(fresh[i]));
       // Ids of other primitives do not move in split_primitive, but their types may change
