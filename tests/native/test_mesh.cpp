@@ -253,6 +253,31 @@ TEST(ReadMesh, OffPlyStlTetrahedron) {
   }
 }
 
+// Standard lines OpenMesh's readers skip (a PLY obj_info header line, an OBJ material library
+// that is not there) load silently: the reader's notes are not the user's business.
+TEST(ReadMesh, SkippedHeaderLinesPrintNothing) {
+  const std::string verts = "0 0 0\n1 0 0\n0 1 0\n0 0 1\n";
+  const std::string faces = "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+  const std::string ply = temp_file("info.ply",
+                                    "ply\nformat ascii 1.0\nobj_info vtkPolyData points and polygons: vtk4.0\n"
+                                    "element vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+                                    "element face 4\nproperty list uchar int vertex_indices\nend_header\n" +
+                                        verts + faces);
+  const std::string obj = temp_file("material.obj", "mtllib no_such_library.mtl\nusemtl skin\n"
+                                                    "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+                                                    "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
+  for (const std::string& path : {ply, obj}) {
+    ::testing::internal::CaptureStderr();
+    ::testing::internal::CaptureStdout();
+    const TriMesh m = read_mesh(path);
+    const std::string out = ::testing::internal::GetCapturedStdout();
+    const std::string err = ::testing::internal::GetCapturedStderr();
+    EXPECT_EQ(m.num_faces(), 4) << path;
+    EXPECT_EQ(err, "") << path;
+    EXPECT_EQ(out, "") << path;
+  }
+}
+
 TEST(ReadMesh, MissingUnsupportedAndMalformedFilesThrowIOErrorNamingThePath) {
   const std::string missing = (fs::temp_directory_path() / "paragraph_no_such_mesh.obj").string();
   try {

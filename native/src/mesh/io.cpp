@@ -6,6 +6,7 @@
 #include <OpenMesh/Core/IO/reader/OFFReader.hh>
 #include <OpenMesh/Core/IO/reader/PLYReader.hh>
 #include <OpenMesh/Core/IO/reader/STLReader.hh>
+#include <OpenMesh/Core/System/omstream.hh>
 
 #include <atomic>
 #include <chrono>
@@ -181,6 +182,28 @@ std::string format_double(double v) {
   return buf;
 }
 
+// OpenMesh's readers print what they skip on its own streams: standard PLY header lines such
+// as obj_info, missing OBJ material files. For a mesh that loads that is noise on the user's
+// terminal; a file that does not load is reported from the reader's return value instead.
+class QuietReaders {
+ public:
+  QuietReaders() : err_(omerr().is_enabled()), log_(omlog().is_enabled()), out_(omout().is_enabled()) {
+    omerr().disable();
+    omlog().disable();
+    omout().disable();
+  }
+  ~QuietReaders() {
+    if (err_) omerr().enable();
+    if (log_) omlog().enable();
+    if (out_) omout().enable();
+  }
+  QuietReaders(const QuietReaders&) = delete;
+  QuietReaders& operator=(const QuietReaders&) = delete;
+
+ private:
+  bool err_, log_, out_;
+};
+
 }  // namespace
 
 TriMesh read_mesh(const std::string& path) {
@@ -198,6 +221,7 @@ TriMesh read_mesh(const std::string& path) {
     throw IOError("cannot read mesh '" + path + "': unsupported format (use OBJ, OFF, PLY or STL)");
   SoupImporter soup;
   om::IO::Options options;
+  const QuietReaders quiet;
   if (!om::IO::IOManager().read(path, soup, options))
     throw IOError("cannot read mesh '" + path + "': the file is malformed or unreadable");
 
