@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <Eigen/SparseCholesky>
@@ -88,14 +89,16 @@ TEST(Multigrid, ConjugateGradientsMatchACholeskySolve) {
   EXPECT_LT(relative_error(x, reference), 1e-9);
 }
 
+// At the size and tolerance solve_barycentric uses it (from 20,000 free vertices, 1e-13).
 TEST(Multigrid, BiCgStabMatchesAnLuSolveOnFloaterWeights) {
-  const System s = disk_system(60, 90, false);
+  const System s = disk_system(150, 160, false);
+  ASSERT_GT(s.a.rows(), 20000);
   const Eigen::SparseMatrix<double> column_major = s.a;
   ASSERT_GT((column_major - Eigen::SparseMatrix<double>(column_major.transpose())).norm(), 1e-3)
       << "the test needs a non-symmetric system";
   const Multigrid m(s.a);
   Block x;
-  const KrylovResult r = solve_bicgstab(s.a, m, s.b, x, 1e-12, 300);
+  const KrylovResult r = solve_bicgstab(s.a, m, s.b, x, 1e-13, 300);
   ASSERT_TRUE(r.converged) << r.relative_residual;
   Eigen::SparseLU<Eigen::SparseMatrix<double>> lu(column_major);
   const Block reference = lu.solve(s.b);
@@ -133,6 +136,18 @@ TEST(Multigrid, AnEarlyStopIsStillADescentDirection) {
       EXPECT_LT(quadratic, 0) << "cap " << cap << " column " << c;
     }
   }
+}
+
+// A non-finite right-hand side never converges (a NaN residual must not pass as small).
+TEST(Multigrid, NonFiniteRightHandSidesDoNotConverge) {
+  const System s = disk_system(20, 30, true);
+  const Multigrid m(s.a);
+  Block b = s.b;
+  b(3, 1) = std::numeric_limits<double>::quiet_NaN();
+  Block x;
+  EXPECT_FALSE(solve_cg(s.a, m, b, x, 1e-8, 50).converged);
+  Block y;
+  EXPECT_FALSE(solve_bicgstab(s.a, m, b, y, 1e-8, 50).converged);
 }
 
 TEST(Multigrid, RefusesANonPositiveDiagonal) {

@@ -215,7 +215,7 @@ TEST(SegmentationStress, SubdividedTori) {
 // chi check (two "cones" making a torus, no Reeb cycle). Every other direction sees the torus
 // as quads (each a polygon of two triangles), which a repair must keep whole.
 TEST(SegmentationStress, CoarseToriAlongRandomDirections) {
-  std::mt19937 rng(1);
+  std::mt19937 rng(1), noise_rng(2);
   std::normal_distribution<double> normal;
   for (int nu = 3; nu < 10; ++nu)
     for (int nv = 3; nv < 9; ++nv) {
@@ -223,21 +223,62 @@ TEST(SegmentationStress, CoarseToriAlongRandomDirections) {
       TriMesh quads = triangles;
       quads.polygon_ids.resize(quads.num_faces());
       for (int f = 0; f < quads.num_faces(); ++f) quads.polygon_ids[f] = f / 2;
-      for (int k = 0; k < 6; ++k) {
-        const TriMesh& mesh = k % 2 ? quads : triangles;
+      // The noisy tori draw from their own generator, so the other cases stay the same.
+      TriMesh noisy = triangles;
+      for (int v = 0; v < noisy.num_vertices(); ++v)
+        for (int c = 0; c < 3; ++c) noisy.positions(v, c) += 0.05 * normal(noise_rng);
+      for (int k = 0; k < 9; ++k) {
+        const TriMesh& mesh = k >= 6 ? noisy : k % 2 ? quads : triangles;
+        std::mt19937& directions = k >= 6 ? noise_rng : rng;
         SegmentOptions o = options(FieldKind::Height, 2);
-        o.field.axis = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+        o.field.axis = Eigen::Vector3d(normal(directions), normal(directions), normal(directions)).normalized();
         for (int levels : {2, 3, 4, 8, 16}) {
           o.levels = levels;
           std::ostringstream name;
-          name << "torus(1, 0.5, " << nu << ", " << nv << ")" << (k % 2 ? " as quads" : "") << " along "
-               << o.field.axis->transpose();
+          name << "torus(1, 0.5, " << nu << ", " << nv << ")" << (k >= 6 ? " with noise" : k % 2 ? " as quads" : "")
+               << " along " << o.field.axis->transpose();
           for (BoundaryMode mode : {BoundaryMode::AlongEdges, BoundaryMode::Exact}) {
             o.boundary = mode;
             segment_and_check(mesh, o, name.str());
           }
         }
       }
+    }
+}
+
+// A 6 x 3 torus with vertex noise on which two pinched bands, repaired in the same round, once
+// moved a fan into a region that had just changed: the move did nothing, used up the faces'
+// one move, and the chi check failed at 3 and 4 levels.
+TEST(SegmentationStress, PinchRepairsOfOneRoundDoNotCollide) {
+  TriMesh mesh = torus(1, 0.5, 6, 3);
+  const double noisy[18][3] = {
+      {0.022841776821583143, 1.4263207369651703, -0.0060965564536868463},
+      {0.39438266374665271, 0.71097097079219307, 0.0066175527859193952},
+      {-0.41336377372962152, 0.7627730159534365, -0.01382859443754739},
+      {-0.038190419804827076, 0.77794566703639079, 1.3527755174638818},
+      {0.46865462545507752, 0.414016026212912, 0.58891765758068126},
+      {-0.48144009895199102, 0.30117983475636634, 0.72351328399021964},
+      {0.0037475222710095278, -0.77513765127996614, 1.3230042039433463},
+      {0.46110197855885338, -0.35998653426109589, 0.66855745808369449},
+      {-0.36580865716317085, -0.34282861052464231, 0.64053056266999997},
+      {-0.018707701290327887, -1.4647726110134938, 0.010751933502113953},
+      {0.43843060468884754, -0.71942072308611982, -0.065688480389693202},
+      {-0.54650369002406918, -0.79578612040086816, -0.059200851985457638},
+      {0.043930358225858633, -0.71381280626345334, -1.2516659228992881},
+      {0.45015035285312355, -0.43889915031612026, -0.61275352185690934},
+      {-0.51395915953168747, -0.40905545664339404, -0.59572234712153316},
+      {-0.013785126216392527, 0.68667227745965054, -1.2712004480522885},
+      {0.40283414915580101, 0.39236160803057263, -0.73307870449425006},
+      {-0.42007010406648315, 0.36421357831554624, -0.66759114287973331}};
+  ASSERT_EQ(mesh.num_vertices(), 18);
+  for (int v = 0; v < 18; ++v) mesh.positions.row(v) << noisy[v][0], noisy[v][1], noisy[v][2];
+  SegmentOptions o = options(FieldKind::Height, 3);
+  o.field.axis = Eigen::Vector3d(-0.93837357527905418, 0.13258329396772439, -0.31918130173723064);
+  for (int levels : {2, 3, 4, 8})
+    for (BoundaryMode mode : {BoundaryMode::AlongEdges, BoundaryMode::Exact}) {
+      o.levels = levels;
+      o.boundary = mode;
+      segment_and_check(mesh, o, "noisy torus(1, 0.5, 6, 3)");
     }
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "paragraph/errors.h"
@@ -200,8 +201,11 @@ KrylovResult solve_cg(const RowMatrix& a, const Multigrid& m, const Block& b, Bl
   Block r = b - a * x;
   auto worst = [&]() {
     double w = 0;
-    for (Eigen::Index c = 0; c < b.cols(); ++c)
-      w = std::max(w, b_norm[c] > 0 ? r.col(c).norm() / b_norm[c] : r.col(c).norm());
+    for (Eigen::Index c = 0; c < b.cols(); ++c) {
+      const double rc = b_norm[c] > 0 ? r.col(c).norm() / b_norm[c] : r.col(c).norm();
+      if (!std::isfinite(rc)) return std::numeric_limits<double>::infinity();  // max() would drop a NaN
+      w = std::max(w, rc);
+    }
     return w;
   };
   result.relative_residual = worst();

@@ -24,38 +24,43 @@ int contour_loop_count(const RegionTrace& region) {
 // leaving that vertex, round it through the region, to the next region boundary; and a face of
 // another region across one of its two bounding edges (-1 if both are on the mesh boundary).
 struct Fan {
+  int vertex = -1;
   std::vector<int> faces;
   int across = -1;
 };
 
-// The fans of region r at the first vertex where its loops touch (that vertex: `pinch`).
-// Empty if the region is not pinched.
-std::vector<Fan> pinched_fans(const Topology& t, const Partition& part, int r, int& pinch) {
+// Every fan of region r at every vertex where its loops touch, vertex by vertex in loop order
+// and smallest fan first at each. Empty if the region is not pinched.
+std::vector<Fan> pinched_fans(const Topology& t, const Partition& part, int r) {
   const RegionTrace& region = part.regions[r];
   std::unordered_map<int, std::vector<int>> leaving;  // vertex -> boundary half-edges leaving it
-  pinch = -1;
+  std::vector<int> pinches;
   for (const auto& loop : region.loops)
     for (int h : loop.halfedges) {
       auto& hs = leaving[t.tail[h]];
       hs.push_back(h);
-      if (hs.size() == 2 && pinch < 0) pinch = t.tail[h];
+      if (hs.size() == 2) pinches.push_back(t.tail[h]);
     }
   std::vector<Fan> fans;
-  if (pinch < 0) return fans;
-  for (int h0 : leaving[pinch]) {
-    Fan fan;
-    if (t.twin[h0] >= 0) fan.across = he_face(t.twin[h0]);
-    for (int h = h0;;) {
-      fan.faces.push_back(he_face(h));
-      const int o = t.twin[he_next(he_next(h))];  // the next face round the vertex
-      if (o < 0 || part.region_of_face[he_face(o)] != r) {
-        if (fan.across < 0 && o >= 0) fan.across = he_face(o);
-        break;
+  for (int v : pinches) {
+    const size_t first = fans.size();
+    for (int h0 : leaving[v]) {
+      Fan fan;
+      fan.vertex = v;
+      if (t.twin[h0] >= 0) fan.across = he_face(t.twin[h0]);
+      for (int h = h0;;) {
+        fan.faces.push_back(he_face(h));
+        const int o = t.twin[he_next(he_next(h))];  // the next face round the vertex
+        if (o < 0 || part.region_of_face[he_face(o)] != r) {
+          if (fan.across < 0 && o >= 0) fan.across = he_face(o);
+          break;
+        }
+        h = o;
       }
-      if (o == h0) break;
-      h = o;
+      fans.push_back(std::move(fan));
     }
-    fans.push_back(std::move(fan));
+    std::stable_sort(fans.begin() + first, fans.end(),
+                     [](const Fan& x, const Fan& y) { return x.faces.size() < y.faces.size(); });
   }
   return fans;
 }
@@ -310,49 +315,53 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
   for (int round = 0; round < 4 * (max_depth + max_cuts); ++round) {
     bool changed = false;
     std::unordered_set<int> repaired;  // pinch vertices repaired in this round
+    // Regions whose faces this round relabeled: the partition no longer describes them.
+    std::vector<char> touched(part.regions.size(), 0);
     for (int r = 0; r < static_cast<int>(part.regions.size()); ++r) {
+      if (touched[r]) continue;
       const RegionTrace& region = part.regions[r];
       const bool closed = region.loops.empty();
       const int d = depth[region.faces.front()];
       if (region.genus <= 0 && !closed) {
         // A band whose loops touch at a vertex (an edge-path contour through a saddle's
-        // neighbourhood on a coarse mesh) is no disk with holes once glued back. Its smallest
-        // fan there moves to the region across it, which leaves that vertex one fan on
-        // either side. Faces already moved once (the pinch moved on rather than away) get
-        // sub-levels instead.
+        // neighbourhood on a coarse mesh) is no disk with holes once glued back. A fan of it
+        // there (the smallest that can go) moves to the region across it, which leaves that
+        // vertex one fan on either side. A face moves once between refinements; when no fan
+        // can move, the band gets sub-levels.
         if (region.pinched == 0) continue;
-        int pinch = -1;
-        const auto fans = pinched_fans(t, part, r, pinch);
-        // One move per vertex and round: the region across is pinched there too, and moving
-        // its fan back as well would only swap the two.
-        if (fans.empty() || !repaired.insert(pinch).second) continue;
-        const Fan& smallest = *std::min_element(fans.begin(), fans.end(), [](const Fan& a, const Fan& b) {
-          return a.faces.size() < b.faces.size();
-        });
-        // Whole polygons only, as for a handle's strip.
-        std::vector<int> fan = smallest.faces;
-        if (!polygon_of_face.empty()) {
-          std::unordered_set<int> polygons;
-          for (int f : fan) polygons.insert(polygon_of_face[f]);
-          fan.clear();
-          for (int f : region.faces)
-            if (polygons.count(polygon_of_face[f])) fan.push_back(f);
-        }
-        const int across = smallest.across;
-        const bool again = std::any_of(fan.begin(), fan.end(), [&](int f) { return moved[f] != 0; });
-        if (across >= 0 && !again) {
+        bool done = false;
+        for (const Fan& candidate : pinched_fans(t, part, r)) {
+          // One move per vertex and round (the region across is pinched there too, and moving
+          // its fan back would only swap the two), into a region this round left alone.
+          if (candidate.across < 0 || repaired.count(candidate.vertex)) continue;
+          const int target = part.region_of_face[candidate.across];
+          if (touched[target]) continue;
+          // Whole polygons only, as for a handle's strip.
+          std::vector<int> fan = candidate.faces;
+          if (!polygon_of_face.empty()) {
+            std::unordered_set<int> polygons;
+            for (int f : fan) polygons.insert(polygon_of_face[f]);
+            fan.clear();
+            for (int f : region.faces)
+              if (polygons.count(polygon_of_face[f])) fan.push_back(f);
+          }
+          if (std::any_of(fan.begin(), fan.end(), [&](int f) { return moved[f] != 0; })) continue;
           for (int f : fan) {
-            label[f] = label[across];
-            group[f] = group[across];
+            label[f] = label[candidate.across];
+            group[f] = group[candidate.across];
+            depth[f] = depth[candidate.across];
             moved[f] = 1;
           }
+          repaired.insert(candidate.vertex);
+          touched[r] = touched[target] = 1;
           std::ostringstream note;
           note << "moved " << fan.size() << " face(s) across a vertex where the loops of a band region of "
                << region.faces.size() << " faces touch";
           out.notes.push_back(note.str());
-          changed = true;
-          continue;
+          changed = done = true;
+          break;
         }
+        if (done) continue;
         if (d >= max_depth) continue;  // no sub-levels left: only a handle is ever cut
       }
       if (d >= max_depth + max_cuts) continue;
@@ -368,6 +377,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
         for (int f : region.faces) {
           const int b = hi > lo ? std::min(bands - 1, static_cast<int>((value[f] - lo) / (hi - lo) * bands)) : 0;
           label[f] = next_label + b;
+          moved[f] = 0;  // sub-levels put moved faces back in their bands: they may move again
         }
         next_label += bands;
         note << "refined a band region of " << region.faces.size() << " faces (genus " << region.genus
@@ -401,6 +411,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
         group[f] = g;
         depth[f] = d + 1;
       }
+      touched[r] = 1;
       out.notes.push_back(note.str());
       changed = true;
     }
