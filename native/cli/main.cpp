@@ -442,7 +442,7 @@ void unwrap_usage(std::ostream& os) {
         "                     chart is then relaxed with a free boundary, staying injective\n"
         "  --stretch-threshold X\n"
         "                     the normalized L2 stretch aimed at (>= 1, or 0 for off): cone\n"
-        "                     charts above it are cut open from their tip, primitive charts still\n"
+        "                     charts above it are slit open from their tip, primitive charts still\n"
         "                     above it are split along an iso-contour (Section 3.3), and --charts\n"
         "                     auto keeps components within it whole (default 1.1; 0 with\n"
         "                     --fixed-boundary)\n"

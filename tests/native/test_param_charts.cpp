@@ -293,14 +293,18 @@ TEST(Charts, AutoLayoutKeepsComponentsWholeOnlyWithinTheThreshold) {
     EXPECT_NE(atlas.notes[0].find("kept as one chart"), std::string::npos) << atlas.notes[0];
   }
   // The cow as one chart is far above it: it is charted per primitive, and the primitives
-  // above the threshold are split until the atlas is within it.
+  // above the threshold are slit open (cones) or split until the atlas is within it.
   {
     Segmentation seg = segment_mesh(load("spot.obj"), SegmentOptions{});
     const size_t primitives = seg.primitives.size();
     const Atlas atlas = build_atlas(seg, o);
     expect_atlas_valid(seg, atlas, "spot auto");
-    for (const Chart& c : atlas.charts) EXPECT_GE(c.primitive, 0);
-    EXPECT_GT(atlas.charts.size(), primitives);
+    bool slit = false;
+    for (const Chart& c : atlas.charts) {
+      EXPECT_GE(c.primitive, 0);
+      slit = slit || (c.type == PrimitiveType::Cone && !c.cuts.empty());
+    }
+    EXPECT_TRUE(slit || atlas.charts.size() > primitives);
     EXPECT_NE(atlas.notes[0].find("charted per primitive"), std::string::npos) << atlas.notes[0];
     EXPECT_LE(atlas.total.l2_normalized, 1.1);
   }
@@ -447,6 +451,45 @@ TEST(Charts, LongConesAreCutFromTheirTips) {
       EXPECT_NE(chart.notes.back().find("cut from its tip"), std::string::npos) << chart.notes.back();
     }
   }
+}
+
+// A cigar with a finger sticking out sideways from one half: the finger holds no extremum of
+// the height, so it stays inside that cone. The cut from the tip leaves the finger crowded; a
+// second slit, from the vertex the chart stretches most (on the finger), opens it too.
+TEST(Charts, ASecondSlitOpensWhatTheTipCutLeftCrowded) {
+  TriMesh shape = uv_sphere(24, 16);
+  for (int v = 0; v < shape.num_vertices(); ++v) {
+    const double x = shape.positions(v, 0), y = shape.positions(v, 1), z = 3 * shape.positions(v, 2);
+    const double r = std::hypot(x, y), angle = std::atan2(y, x);
+    const double finger = 2.0 * std::exp(-(z - 1.5) * (z - 1.5) / (2 * 0.15 * 0.15)) * std::exp(-angle * angle / (2 * 0.3 * 0.3));
+    const double scale = r > 0 ? (r + finger) / r : 1.0;
+    shape.positions.row(v) << x * scale, y * scale, z;
+  }
+  SegmentOptions so;
+  so.field.axis = Eigen::Vector3d(0, 0, 1);
+  Segmentation plain_seg = segment_mesh(shape, so), seg = plain_seg;
+  ASSERT_EQ(seg.primitives.size(), 2u);
+  AtlasOptions o;
+  o.chart.relax = true;
+  o.layout = ChartLayout::Primitives;
+  const Atlas plain = build_atlas(plain_seg, o);
+  o.stretch_threshold = 1.1;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "cigar with a finger");
+  ASSERT_EQ(atlas.charts.size(), 2u);
+  const auto fingered = std::max_element(plain.charts.begin(), plain.charts.end(), [](const Chart& a, const Chart& b) {
+    return a.distortion.l2_normalized < b.distortion.l2_normalized;
+  });
+  EXPECT_GT(fingered->distortion.l2_normalized, 1.3) << "the test needs a finger the disk map crowds";
+  const auto same = std::find_if(atlas.charts.begin(), atlas.charts.end(),
+                                 [&](const Chart& c) { return c.primitive == fingered->primitive; });
+  ASSERT_NE(same, atlas.charts.end());
+  const Chart& chart = *same;
+  ASSERT_EQ(chart.cuts.size(), 2u);
+  EXPECT_NE(chart.notes.back().find("most stretched vertex"), std::string::npos) << chart.notes.back();
+  const int target = chart.cuts.back().back();
+  EXPECT_GT(std::hypot(seg.mesh.positions(target, 0), seg.mesh.positions(target, 1)), 1.5) << "the slit ends on the finger";
+  EXPECT_LT(chart.distortion.l2_normalized, 1.05);
 }
 
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {

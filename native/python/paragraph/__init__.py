@@ -394,7 +394,7 @@ def unwrap(
             component, its one chart if that chart's normalized L2 stretch is within
             stretch_threshold, else one chart per primitive (notes say which and why);
             with stretch_threshold 0 it is 'primitives'.
-        stretch_threshold: the normalized L2 stretch aimed at: cone charts above it are cut
+        stretch_threshold: the normalized L2 stretch aimed at: cone charts above it are slit
             open from their tip, primitive charts still above it are split along an
             iso-contour of f and re-parameterized (paper, Section 3.3), and charts='auto'
             keeps components within it whole; 0 = none of these. Default

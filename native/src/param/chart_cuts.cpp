@@ -603,16 +603,15 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
   return joined;
 }
 
-std::vector<int> cone_tip_cut(const Segmentation& seg, const Topology& topology, int prim,
-                              std::unordered_set<long long>& cut_edges) {
-  const Primitive& cone = seg.primitives[prim];
-  const int tip = cone_tip(seg, cone);
-  if (tip < 0) return {};
+std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, int prim, int target,
+                          std::unordered_set<long long>& cut_edges) {
+  const Primitive& p = seg.primitives[prim];
   std::vector<char> in_faces(seg.mesh.num_faces(), 0);
-  for (int f : cone.faces) in_faces[f] = 1;
+  for (int f : p.faces) in_faces[f] = 1;
   std::vector<char> reached(seg.mesh.num_vertices(), 0);
-  mark_boundary(topology, cone.faces, in_faces, cut_edges, reached);
-  return cut_from_tip(seg, topology, in_faces, tip, reached, cut_edges);
+  mark_boundary(topology, p.faces, in_faces, cut_edges, reached);
+  if (target < 0 || reached[target]) return {};
+  return cut_from_tip(seg, topology, in_faces, target, reached, cut_edges);
 }
 
 }  // namespace paragraph::param::detail

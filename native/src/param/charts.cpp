@@ -29,9 +29,10 @@ double ms_since(Clock::time_point start) {
 Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
                                  const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts);
 
-// Replaces the chart of cone prim by one cut open from its tip, if that is injective and lowers
-// its stretch (ChartOptions::cut_cone_above); else notes why not.
-void cut_cone_from_tip(const Segmentation& seg, const Topology& topology, int prim, const ChartOptions& options,
+// Slits the chart of cone prim open from its tip, then from its most stretched vertices, for as
+// long as each slit keeps it injective and lowers its stretch (ChartOptions::slit_cones_above);
+// the chart's notes say what each slit did.
+void slit_cone(const Segmentation& seg, const Topology& topology, int prim, const ChartOptions& options,
                        Chart& chart);
 
 }  // namespace
@@ -166,42 +167,70 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   }
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
   chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
-  if (k == 1 && options.cut_cone_above > 0 && chart.distortion.l2_normalized > options.cut_cone_above)
-    cut_cone_from_tip(seg, topology, prim, options, chart);
+  if (k == 1 && options.slit_cones_above > 0 && chart.distortion.l2_normalized > options.slit_cones_above)
+    slit_cone(seg, topology, prim, options, chart);
   return chart;
 }
 
-void cut_cone_from_tip(const Segmentation& seg, const Topology& topology, int prim, const ChartOptions& options,
+void slit_cone(const Segmentation& seg, const Topology& topology, int prim, const ChartOptions& options,
                        Chart& chart) {
+  // The first slit runs from the tip, each further one from the vertex the current chart
+  // stretches most. A slit that does not help is dropped; its target is not tried again.
+  constexpr int kMaxSlits = 4;
   std::unordered_set<long long> edges;
-  const std::vector<int> path = cone_tip_cut(seg, topology, prim, edges);
-  if (path.size() < 2) return;
-  Chart cut;
-  cut.primitive = chart.primitive;
-  cut.type = chart.type;
-  cut.component = chart.component;
-  extract_faces(seg, topology, seg.primitives[prim].faces, edges, cut);
-  const Topology t = build_topology(cut.mesh);
-  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
-  if (loops.size() != 1) return;
-  cut.domain = to_string(options.disk);
-  cut.uv = map_disk(cut, t, loops.front(), options.disk, options, -1);
-  cut.distortion = measure_distortion(cut.mesh, cut.uv, false);
-  cut.injectivity = check_injective(cut.mesh.triangles, cut.uv, loops.front());
-  std::ostringstream note;
-  if (!cut.injectivity.injective() || !(cut.distortion.l2_normalized < chart.distortion.l2_normalized)) {
-    note << "a cut from the tip would not lower its normalized L2 stretch " << chart.distortion.l2_normalized
-         << " (it gives " << cut.distortion.l2_normalized << (cut.injectivity.injective() ? "" : ", not injective")
-         << ")";
-    chart.notes.push_back(note.str());
-    return;
+  std::vector<std::vector<int>> paths;
+  std::unordered_set<int> tried;
+  for (int slit = 0; slit < kMaxSlits && chart.distortion.l2_normalized > options.slit_cones_above; ++slit) {
+    int target = -1;
+    if (slit == 0) {
+      target = cone_tip(seg, seg.primitives[prim]);
+    } else {
+      const Eigen::VectorXd stretch = vertex_stretch(chart.mesh, chart.uv);
+      const Topology ct = build_topology(chart.mesh);
+      std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
+      for (const auto& loop : mesh_boundary_loops(ct))
+        for (int v : loop) on_boundary[v] = 1;
+      double worst = 0;
+      for (int v = 0; v < chart.mesh.num_vertices(); ++v)
+        if (!on_boundary[v] && std::isfinite(stretch[v]) && stretch[v] > worst) {
+          worst = stretch[v];
+          target = chart.vertex_source[v];
+        }
+    }
+    if (!tried.insert(target).second) break;  // a target that did not help once will not now
+    std::unordered_set<long long> trial_edges = edges;
+    const std::vector<int> path = slit_cut(seg, topology, prim, target, trial_edges);
+    if (path.size() < 2) break;
+    Chart cut;
+    cut.primitive = chart.primitive;
+    cut.type = chart.type;
+    cut.component = chart.component;
+    extract_faces(seg, topology, seg.primitives[prim].faces, trial_edges, cut);
+    const Topology t = build_topology(cut.mesh);
+    const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+    if (loops.size() != 1) break;
+    cut.domain = to_string(options.disk);
+    cut.uv = map_disk(cut, t, loops.front(), options.disk, options, -1);
+    cut.distortion = measure_distortion(cut.mesh, cut.uv, false);
+    cut.injectivity = check_injective(cut.mesh.triangles, cut.uv, loops.front());
+    std::ostringstream note;
+    const char* from = slit == 0 ? "its tip" : "its most stretched vertex";
+    if (!cut.injectivity.injective() || !(cut.distortion.l2_normalized < chart.distortion.l2_normalized)) {
+      note << "a cut from " << from << " would not lower its normalized L2 stretch " << chart.distortion.l2_normalized
+           << " (it gives " << cut.distortion.l2_normalized << (cut.injectivity.injective() ? "" : ", not injective")
+           << ")";
+      chart.notes.push_back(note.str());
+      continue;
+    }
+    note << "cut from " << from << " to its boundary (" << path.size() - 1 << " edges): normalized L2 stretch "
+         << chart.distortion.l2_normalized << " -> " << cut.distortion.l2_normalized;
+    edges = std::move(trial_edges);
+    paths.push_back(path);
+    cut.notes = std::move(chart.notes);
+    cut.notes.push_back(note.str());
+    cut.cuts = paths;
+    chart = std::move(cut);
   }
-  note << "cut from its tip to its boundary (" << path.size() - 1 << " edges): normalized L2 stretch "
-       << chart.distortion.l2_normalized << " -> " << cut.distortion.l2_normalized;
-  cut.notes = std::move(chart.notes);
-  cut.notes.push_back(note.str());
-  cut.cuts.push_back(path);
-  chart = std::move(cut);
 }
 
 }  // namespace
@@ -410,7 +439,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   for (const auto& p : seg.primitives)
     if (!whole[p.component]) prims.push_back(p.id);
   ChartOptions prim_options = options.chart;
-  if (options.stretch_threshold > 0) prim_options.cut_cone_above = options.stretch_threshold;
+  if (options.stretch_threshold > 0) prim_options.slit_cones_above = options.stretch_threshold;
   for (Chart& c : chart_primitives(seg, prims, prim_options, atlas.notes)) atlas.charts.push_back(std::move(c));
 
   if (options.stretch_threshold > 0 && options.layout != ChartLayout::Components) {
