@@ -453,10 +453,9 @@ TEST(Charts, LongConesAreCutFromTheirTips) {
   }
 }
 
-// A cigar with a finger sticking out sideways from one half: the finger holds no extremum of
-// the height, so it stays inside that cone. The cut from the tip leaves the finger crowded; a
-// second slit, from the vertex the chart stretches most (on the finger), opens it too.
-TEST(Charts, ASecondSlitOpensWhatTheTipCutLeftCrowded) {
+// A cigar (a sphere stretched 3 times along z) with a finger sticking out sideways from its
+// upper half: the finger holds no extremum of the height, so it stays inside that cone.
+TriMesh cigar_with_a_finger() {
   TriMesh shape = uv_sphere(24, 16);
   for (int v = 0; v < shape.num_vertices(); ++v) {
     const double x = shape.positions(v, 0), y = shape.positions(v, 1), z = 3 * shape.positions(v, 2);
@@ -465,6 +464,13 @@ TEST(Charts, ASecondSlitOpensWhatTheTipCutLeftCrowded) {
     const double scale = r > 0 ? (r + finger) / r : 1.0;
     shape.positions.row(v) << x * scale, y * scale, z;
   }
+  return shape;
+}
+
+// The cut from the tip leaves the finger crowded; a second slit, from the vertex the chart
+// stretches most (on the finger), opens it too.
+TEST(Charts, ASecondSlitOpensWhatTheTipCutLeftCrowded) {
+  const TriMesh shape = cigar_with_a_finger();
   SegmentOptions so;
   so.field.axis = Eigen::Vector3d(0, 0, 1);
   Segmentation plain_seg = segment_mesh(shape, so), seg = plain_seg;
@@ -490,6 +496,32 @@ TEST(Charts, ASecondSlitOpensWhatTheTipCutLeftCrowded) {
   const int target = chart.cuts.back().back();
   EXPECT_GT(std::hypot(seg.mesh.positions(target, 0), seg.mesh.positions(target, 1)), 1.5) << "the slit ends on the finger";
   EXPECT_LT(chart.distortion.l2_normalized, 1.05);
+}
+
+// As one chart (tips joined, the finger crowded) the cigar is above the threshold; a slit from
+// its most stretched vertex brings it within, so Auto keeps it whole: one island.
+TEST(Charts, ASlitKeepsAComponentWhole) {
+  SegmentOptions so;
+  so.field.axis = Eigen::Vector3d(0, 0, 1);
+  const Segmentation base = segment_mesh(cigar_with_a_finger(), so);
+  AtlasOptions o;
+  o.chart.relax = true;
+  o.layout = ChartLayout::Components;
+  Segmentation unslit_seg = base;
+  const Atlas unslit = build_atlas(unslit_seg, o);
+  ASSERT_EQ(unslit.charts.size(), 1u);
+  EXPECT_GT(unslit.charts[0].distortion.l2_normalized, 1.1) << "the test needs a component above the threshold";
+  o.layout = ChartLayout::Auto;
+  o.stretch_threshold = 1.1;
+  Segmentation seg = base;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "cigar with a finger, auto");
+  ASSERT_EQ(atlas.charts.size(), 1u);
+  const Chart& chart = atlas.charts[0];
+  EXPECT_STREQ(chart_kind(chart), "component");
+  EXPECT_LT(chart.distortion.l2_normalized, 1.05);
+  EXPECT_NE(chart.notes.front().find("path(s) to cone tips"), std::string::npos) << chart.notes.front();
+  EXPECT_NE(chart.notes.back().find("most stretched vertex"), std::string::npos) << chart.notes.back();
 }
 
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {

@@ -603,13 +603,12 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
   return joined;
 }
 
-std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, int prim, int target,
+std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int target,
                           std::unordered_set<long long>& cut_edges) {
-  const Primitive& p = seg.primitives[prim];
   std::vector<char> in_faces(seg.mesh.num_faces(), 0);
-  for (int f : p.faces) in_faces[f] = 1;
+  for (int f : faces) in_faces[f] = 1;
   std::vector<char> reached(seg.mesh.num_vertices(), 0);
-  mark_boundary(topology, p.faces, in_faces, cut_edges, reached);
+  mark_boundary(topology, faces, in_faces, cut_edges, reached);
   if (target < 0 || reached[target]) return {};
   return cut_from_tip(seg, topology, in_faces, target, reached, cut_edges);
 }

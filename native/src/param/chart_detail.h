@@ -46,10 +46,10 @@ int cone_tip(const Segmentation& seg, const Primitive& prim);
 // tips were joined.
 int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int component,
                  std::unordered_set<long long>& cut_edges);
-// The shortest edge path inside primitive prim from vertex target to its boundary or to a cut
-// already in cut_edges, added to them: the vertex path (seg.mesh vertices, target last), empty
-// if target is on the boundary or a cut already, or nothing can be reached.
-std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, int prim, int target,
+// The shortest edge path over `faces` from vertex target to their boundary or to a cut already
+// in cut_edges, added to them: the vertex path (seg.mesh vertices, target last), empty if target
+// is on the boundary or a cut already, or nothing can be reached.
+std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int target,
                           std::unordered_set<long long>& cut_edges);
 
 // --- chart_maps.cpp ---------------------------------------------------------------------------

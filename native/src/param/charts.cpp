@@ -29,11 +29,13 @@ double ms_since(Clock::time_point start) {
 Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
                                  const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts);
 
-// Slits the chart of cone prim open from its tip, then from its most stretched vertices, for as
-// long as each slit keeps it injective and lowers its stretch (ChartOptions::slit_cones_above);
-// the chart's notes say what each slit did.
-void slit_cone(const Segmentation& seg, const Topology& topology, int prim, const ChartOptions& options,
-                       Chart& chart);
+// Slits a disk chart made of `faces` (cut open along `edges`) from first_target (if >= 0),
+// then from its most stretched vertices, at most max_slits times and for as long as each slit
+// keeps it injective and lowers its stretch below what it was (ChartOptions::slit_above); the
+// chart's notes say what each slit did.
+void slit_open(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
+               std::unordered_set<long long> edges, int first_target, int max_slits, const ChartOptions& options,
+               Chart& chart);
 
 }  // namespace
 
@@ -167,30 +169,29 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   }
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
   chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
-  if (k == 1 && options.slit_cones_above > 0 && chart.distortion.l2_normalized > options.slit_cones_above)
-    slit_cone(seg, topology, prim, options, chart);
+  // A cone's slits: from its tip, then its most stretched vertices.
+  if (k == 1 && options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above)
+    slit_open(seg, topology, seg.primitives[prim].faces, {}, cone_tip(seg, seg.primitives[prim]), 4, options, chart);
   return chart;
 }
 
-void slit_cone(const Segmentation& seg, const Topology& topology, int prim, const ChartOptions& options,
-                       Chart& chart) {
-  // The first slit runs from the tip, each further one from the vertex the current chart
-  // stretches most. A slit that does not help is dropped; its target is not tried again.
-  constexpr int kMaxSlits = 4;
-  std::unordered_set<long long> edges;
+void slit_open(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
+               std::unordered_set<long long> edges, int first_target, int max_slits, const ChartOptions& options,
+               Chart& chart) {
+  const std::vector<std::vector<int>> earlier_cuts = chart.cuts;
   std::vector<std::vector<int>> paths;
   std::unordered_set<int> tried;
-  for (int slit = 0; slit < kMaxSlits && chart.distortion.l2_normalized > options.slit_cones_above; ++slit) {
-    int target = -1;
-    if (slit == 0) {
-      target = cone_tip(seg, seg.primitives[prim]);
-    } else {
+  for (int slit = 0; slit < max_slits && chart.distortion.l2_normalized > options.slit_above; ++slit) {
+    const bool from_tip = slit == 0 && first_target >= 0;
+    int target = first_target;
+    if (!from_tip) {
       const Eigen::VectorXd stretch = vertex_stretch(chart.mesh, chart.uv);
       const Topology ct = build_topology(chart.mesh);
       std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
       for (const auto& loop : mesh_boundary_loops(ct))
         for (int v : loop) on_boundary[v] = 1;
       double worst = 0;
+      target = -1;
       for (int v = 0; v < chart.mesh.num_vertices(); ++v)
         if (!on_boundary[v] && std::isfinite(stretch[v]) && stretch[v] > worst) {
           worst = stretch[v];
@@ -199,13 +200,13 @@ void slit_cone(const Segmentation& seg, const Topology& topology, int prim, cons
     }
     if (!tried.insert(target).second) break;  // a target that did not help once will not now
     std::unordered_set<long long> trial_edges = edges;
-    const std::vector<int> path = slit_cut(seg, topology, prim, target, trial_edges);
+    const std::vector<int> path = slit_cut(seg, topology, faces, target, trial_edges);
     if (path.size() < 2) break;
     Chart cut;
     cut.primitive = chart.primitive;
     cut.type = chart.type;
     cut.component = chart.component;
-    extract_faces(seg, topology, seg.primitives[prim].faces, trial_edges, cut);
+    extract_faces(seg, topology, faces, trial_edges, cut);
     const Topology t = build_topology(cut.mesh);
     const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
     if (loops.size() != 1) break;
@@ -214,7 +215,7 @@ void slit_cone(const Segmentation& seg, const Topology& topology, int prim, cons
     cut.distortion = measure_distortion(cut.mesh, cut.uv, false);
     cut.injectivity = check_injective(cut.mesh.triangles, cut.uv, loops.front());
     std::ostringstream note;
-    const char* from = slit == 0 ? "its tip" : "its most stretched vertex";
+    const char* from = from_tip ? "its tip" : "its most stretched vertex";
     if (!cut.injectivity.injective() || !(cut.distortion.l2_normalized < chart.distortion.l2_normalized)) {
       note << "a cut from " << from << " would not lower its normalized L2 stretch " << chart.distortion.l2_normalized
            << " (it gives " << cut.distortion.l2_normalized << (cut.injectivity.injective() ? "" : ", not injective")
@@ -228,7 +229,8 @@ void slit_cone(const Segmentation& seg, const Topology& topology, int prim, cons
     paths.push_back(path);
     cut.notes = std::move(chart.notes);
     cut.notes.push_back(note.str());
-    cut.cuts = paths;
+    cut.cuts = earlier_cuts;
+    cut.cuts.insert(cut.cuts.end(), paths.begin(), paths.end());
     chart = std::move(cut);
   }
 }
@@ -313,6 +315,12 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
        << tip_cuts << " path(s) to cone tips" << (slit ? ", a slit along half a contour" : "") << " and "
        << chart.cuts.size() << " path(s) between loops";
   chart.notes.push_back(note.str());
+  if (options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above) {
+    // A whole component is costly to map again: two slits at most.
+    std::unordered_set<long long> edges = cut_edges;
+    for (long long key : path_edges(chart.cuts)) edges.insert(key);
+    slit_open(seg, topology, faces, std::move(edges), -1, 2, options, chart);
+  }
   return chart;
 }
 
@@ -402,6 +410,8 @@ double split_value(const Segmentation& seg, const Chart& chart, double threshold
 }  // namespace
 
 Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
+  ChartOptions chart_options = options.chart;
+  if (options.stretch_threshold > 0) chart_options.slit_above = options.stretch_threshold;
   Atlas atlas;
   auto t0 = Clock::now();
   const Topology topology = build_topology(seg.mesh);
@@ -413,7 +423,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     std::vector<std::string> errors;
     const bool strict = options.layout == ChartLayout::Components;
     std::vector<Chart> charts = chart_all(components, [&](size_t c) {
-      return parameterize_component(seg, topology, static_cast<int>(c), options.chart);
+      return parameterize_component(seg, topology, static_cast<int>(c), chart_options);
     }, strict ? nullptr : &errors);
     for (int c = 0; c < components; ++c) {
       Chart& chart = charts[c];
@@ -438,9 +448,8 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   std::vector<int> prims;
   for (const auto& p : seg.primitives)
     if (!whole[p.component]) prims.push_back(p.id);
-  ChartOptions prim_options = options.chart;
-  if (options.stretch_threshold > 0) prim_options.slit_cones_above = options.stretch_threshold;
-  for (Chart& c : chart_primitives(seg, prims, prim_options, atlas.notes)) atlas.charts.push_back(std::move(c));
+
+  for (Chart& c : chart_primitives(seg, prims, chart_options, atlas.notes)) atlas.charts.push_back(std::move(c));
 
   if (options.stretch_threshold > 0 && options.layout != ChartLayout::Components) {
     std::unordered_set<int> refused;
@@ -472,7 +481,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
            << c.distortion.l2_normalized << " > " << options.stretch_threshold << ") along f = " << value
            << " into " << pieces.size() << " primitives";
       atlas.notes.push_back(note.str());
-      std::vector<Chart> fresh = chart_primitives(seg, pieces, prim_options, atlas.notes);
+      std::vector<Chart> fresh = chart_primitives(seg, pieces, chart_options, atlas.notes);
       atlas.charts[worst] = std::move(fresh[0]);
       for (size_t i = 1; i < fresh.size(); ++i) atlas.charts.push_back(std::move(fresh[i]));
       // Ids of other primitives do not move in split_primitive, but their types may change

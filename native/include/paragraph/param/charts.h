@@ -38,12 +38,13 @@ struct ChartOptions {
   // longer the circle or square (the chart's domain gets the suffix "+relaxed").
   bool relax = false;
   RelaxOptions relax_options;
-  // Cones whose chart has normalized L2 stretch above this (0: never) are slit open: first from
-  // their tip (the extremum of f) to their boundary, then, while it helps, from the vertex the
-  // chart stretches most (at most 4 slits, each kept only if the chart stays injective and its
-  // stretch drops). A long cone squeezed into a disk crowds its tip exponentially; slit open,
-  // it unrolls like a paper cone. build_atlas sets it to its stretch threshold.
-  double slit_cones_above = 0.0;
+  // Cone charts and one-chart components with normalized L2 stretch above this (0: never) are
+  // slit open. A cone first from its tip (the extremum of f) to its boundary, then, while it
+  // helps, from the vertex the chart stretches most (at most 4 slits); a component from its
+  // most stretched vertices (at most 2). Each slit is kept only if the chart stays injective
+  // and its stretch drops. A long cone squeezed into a disk crowds its tip exponentially; slit
+  // open, it unrolls like a paper cone. build_atlas sets it to its stretch threshold.
+  double slit_above = 0.0;
 };
 
 struct Chart {
@@ -93,7 +94,8 @@ struct AtlasOptions {
   // whose normalized L2 stretch exceeds it are split along an iso-contour of f and
   // re-parameterized, at most max_splits times in all. In Auto layout a component stays one
   // chart when that chart's stretch is within it, and a cone above it is first slit open from its
-  // tip (ChartOptions::slit_cones_above). 0 turns all three off (Auto is then Primitives).
+  // tip and a component chart from its most stretched vertices before either is judged
+  // (ChartOptions::slit_above). 0 turns all of it off (Auto is then Primitives).
   double stretch_threshold = 0.0;
   int max_splits = 16;
 };
