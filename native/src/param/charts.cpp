@@ -315,8 +315,11 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
        << tip_cuts << " path(s) to cone tips" << (slit ? ", a slit along half a contour" : "") << " and "
        << chart.cuts.size() << " path(s) between loops";
   chart.notes.push_back(note.str());
-  if (options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above) {
-    // A whole component is costly to map again: two slits at most.
+  // A slit maps the whole component again: two at most, and none on components so large that
+  // the per-primitive charts Auto falls back to are much cheaper than one more map.
+  constexpr int kMaxSlitFaces = 100000;
+  if (options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above &&
+      static_cast<int>(faces.size()) <= kMaxSlitFaces) {
     std::unordered_set<long long> edges = cut_edges;
     for (long long key : path_edges(chart.cuts)) edges.insert(key);
     slit_open(seg, topology, faces, std::move(edges), -1, 2, options, chart);

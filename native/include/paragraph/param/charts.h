@@ -41,7 +41,8 @@ struct ChartOptions {
   // Cone charts and one-chart components with normalized L2 stretch above this (0: never) are
   // slit open. A cone first from its tip (the extremum of f) to its boundary, then, while it
   // helps, from the vertex the chart stretches most (at most 4 slits); a component from its
-  // most stretched vertices (at most 2). Each slit is kept only if the chart stays injective
+  // most stretched vertices (at most 2, on components of up to 100,000 faces: each slit maps
+  // the whole component again). Each slit is kept only if the chart stays injective
   // and its stretch drops. A long cone squeezed into a disk crowds its tip exponentially; slit
   // open, it unrolls like a paper cone. build_atlas sets it to its stretch threshold.
   double slit_above = 0.0;
