@@ -451,7 +451,6 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   std::vector<int> prims;
   for (const auto& p : seg.primitives)
     if (!whole[p.component]) prims.push_back(p.id);
-
   for (Chart& c : chart_primitives(seg, prims, chart_options, atlas.notes)) atlas.charts.push_back(std::move(c));
 
   if (options.stretch_threshold > 0 && options.layout != ChartLayout::Components) {
