@@ -524,6 +524,37 @@ TEST(Charts, ASlitKeepsAComponentWhole) {
   EXPECT_NE(chart.notes.back().find("most stretched vertex"), std::string::npos) << chart.notes.back();
 }
 
+// A body is cut to a disk along paths between its loops; on the knight seen along z with 8
+// levels, one such disk squeezes a protrusion (78 relaxed). Slits from its most stretched
+// vertices open it, on top of the cuts it already has.
+TEST(Charts, SlitsOpenABodyOnTopOfItsCuts) {
+  SegmentOptions so;
+  so.field.axis = Eigen::Vector3d(0, 0, 1);
+  so.levels = 8;
+  const Segmentation base = segment_mesh(load("decimated-knight.off"), so);
+  AtlasOptions o;
+  o.chart.relax = true;
+  o.layout = ChartLayout::Primitives;
+  Segmentation plain_seg = base;
+  const Atlas plain = build_atlas(plain_seg, o);
+  const auto worst = std::max_element(plain.charts.begin(), plain.charts.end(), [](const Chart& a, const Chart& b) {
+    return a.distortion.l2_normalized < b.distortion.l2_normalized;
+  });
+  ASSERT_EQ(worst->type, PrimitiveType::Body);
+  EXPECT_GT(worst->distortion.l2_normalized, 10.0) << "the test needs a body its disk map crowds";
+  o.stretch_threshold = 1.1;
+  o.max_splits = 0;  // slits alone
+  Segmentation seg = base;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "knight z 8");
+  const auto same = std::find_if(atlas.charts.begin(), atlas.charts.end(),
+                                 [&](const Chart& c) { return c.primitive == worst->primitive; });
+  ASSERT_NE(same, atlas.charts.end());
+  EXPECT_GT(same->cuts.size(), worst->cuts.size()) << "slits come on top of the body's cuts";
+  EXPECT_LE(same->distortion.l2_normalized, 1.1);
+  EXPECT_NE(same->notes.back().find("most stretched vertex"), std::string::npos) << same->notes.back();
+}
+
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {
   // Three nearly flat turns of a ring sampled alike on every turn: under height its vertex
   // values come in near-equal clusters, one member per turn. A contour level between two

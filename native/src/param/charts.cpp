@@ -134,6 +134,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     chart.domain = "annulus";
     boundary = loops[0];
     chart.uv = map_annulus(chart, t, loops, options);
+    if (options.relax) chart.notes.push_back("not relaxed: the annulus is the paper's fixed domain, kept for comparison");
   } else if (k == 2) {
     cut_to_disk(chart, options);
     t = build_topology(chart.mesh);
@@ -169,9 +170,14 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   }
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
   chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
-  // A cone's slits: from its tip, then its most stretched vertices.
-  if (k == 1 && options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above)
-    slit_open(seg, topology, seg.primitives[prim].faces, {}, cone_tip(seg, seg.primitives[prim]), 4, options, chart);
+  // Slits: a cone's from its tip, then its most stretched vertices; a body's (already cut to a
+  // disk along chart.cuts) from its most stretched vertices.
+  const bool disk_chart = k == 1 || k >= 3;
+  if (disk_chart && options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above) {
+    const Primitive& p = seg.primitives[prim];
+    if (k == 1) slit_open(seg, topology, p.faces, {}, cone_tip(seg, p), 4, options, chart);
+    else slit_open(seg, topology, p.faces, path_edges(chart.cuts), -1, 4, options, chart);
+  }
   return chart;
 }
 
@@ -216,8 +222,11 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     cut.injectivity = check_injective(cut.mesh.triangles, cut.uv, loops.front());
     std::ostringstream note;
     const char* from = from_tip ? "its tip" : "its most stretched vertex";
-    if (!cut.injectivity.injective() || !(cut.distortion.l2_normalized < chart.distortion.l2_normalized)) {
+    // A seam has a cost too: a slit must take at least 5% off the stretch above isometry.
+    const double excess = chart.distortion.l2_normalized - 1, cut_excess = cut.distortion.l2_normalized - 1;
+    if (!cut.injectivity.injective() || !(cut_excess < 0.95 * excess)) {
       note << "a cut from " << from << " would not lower its normalized L2 stretch " << chart.distortion.l2_normalized
+           << " enough"
            << " (it gives " << cut.distortion.l2_normalized << (cut.injectivity.injective() ? "" : ", not injective")
            << ")";
       chart.notes.push_back(note.str());
