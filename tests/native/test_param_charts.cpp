@@ -555,6 +555,44 @@ TEST(Charts, SlitsOpenABodyOnTopOfItsCuts) {
   EXPECT_NE(same->notes.back().find("most stretched vertex"), std::string::npos) << same->notes.back();
 }
 
+// A gently bent plate with a row of 12 square holes across the height direction: one body with
+// 14 loops. Beyond 8 inner loops one cut map serves several disjoint cuts; the chart must still
+// end as one injective disk with a cut per inner loop.
+TEST(Charts, ABodyWithManyLoopsIsCutSeveralLoopsAtATime) {
+  const int nx = 64, ny = 16;
+  TriMesh plate;
+  plate.positions.resize((nx + 1) * (ny + 1), 3);
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) {
+      const double x = 4.0 * i / nx, y = 1.0 * j / ny;
+      plate.positions.row(j * (nx + 1) + i) << x, y, 0.1 * std::sin(3 * x) * std::cos(2 * y);
+    }
+  std::vector<Eigen::Vector3i> faces;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      if (j >= 6 && j < 10 && i >= 2 && i < 62 && (i % 5 == 1 || i % 5 == 2)) continue;  // a hole
+      const int a = j * (nx + 1) + i, b = a + 1, c = a + nx + 2, d = a + nx + 1;
+      faces.push_back({a, b, c});
+      faces.push_back({a, c, d});
+    }
+  plate.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) plate.triangles.row(static_cast<Eigen::Index>(f)) = faces[f].transpose();
+  SegmentOptions so;
+  so.field.axis = Eigen::Vector3d(0, 1, 0);
+  so.levels = 2;
+  Segmentation seg = segment_mesh(plate, so);
+  ASSERT_EQ(seg.primitives.size(), 1u);
+  const size_t loops = seg.primitives[0].loops.size();
+  ASSERT_GT(loops, 9u) << "the test needs more than 8 inner loops";
+  AtlasOptions o;
+  o.chart.relax = true;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "plate with holes");
+  ASSERT_EQ(atlas.charts.size(), 1u);
+  EXPECT_EQ(atlas.charts[0].cuts.size(), loops - 1);
+  EXPECT_LT(atlas.charts[0].distortion.l2_normalized, 1.05);
+}
+
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {
   // Three nearly flat turns of a ring sampled alike on every turn: under height its vertex
   // values come in near-equal clusters, one member per turn. A contour level between two
