@@ -593,6 +593,47 @@ TEST(Charts, ABodyWithManyLoopsIsCutSeveralLoopsAtATime) {
   EXPECT_LT(atlas.charts[0].distortion.l2_normalized, 1.05);
 }
 
+// segment_mesh leaves a handle in a primitive only when every split failed, and says so; the
+// chart then cuts it open along a non-separating cycle and carries on as a body. Here the whole
+// of a torus with one quad missing is made a single primitive by hand: genus 1, one loop.
+TEST(Charts, APrimitiveWithAHandleIsCutOpenAlongACycle) {
+  TriMesh torus_mesh = torus(1, 0.4, 24, 12);
+  TriMesh open = torus_mesh;
+  open.triangles.resize(torus_mesh.num_faces() - 2, 3);
+  for (int f = 2; f < torus_mesh.num_faces(); ++f) open.triangles.row(f - 2) = torus_mesh.triangles.row(f);
+  Segmentation seg = segment_mesh(open, SegmentOptions{});
+  std::vector<BoundaryLoop> mesh_loops;
+  for (const BoundaryLoop& loop : seg.loops)
+    if (loop.primitive_b < 0) mesh_loops.push_back(loop);
+  ASSERT_EQ(mesh_loops.size(), 1u);
+  Primitive whole;
+  whole.id = 0;
+  whole.component = 0;
+  whole.type = PrimitiveType::Cone;
+  whole.genus = 1;
+  for (int f = 0; f < seg.mesh.num_faces(); ++f) whole.faces.push_back(f);
+  whole.loops = {0};
+  mesh_loops[0].id = 0;
+  mesh_loops[0].primitive_a = 0;
+  seg.loops = mesh_loops;
+  seg.primitives = {whole};
+  seg.primitive_of_face.assign(seg.mesh.num_faces(), 0);
+  ASSERT_FALSE(check_segmentation(seg).empty()) << "a genus-1 primitive breaks the guarantees";
+  ChartOptions o;
+  o.relax = true;
+  const Chart chart = parameterize_primitive(seg, build_topology(seg.mesh), 0, o);
+  EXPECT_TRUE(chart.injectivity.injective());
+  const Topology t = build_topology(chart.mesh);
+  EXPECT_EQ(mesh_boundary_loops(t).size(), 1u);
+  EXPECT_EQ(euler_characteristic(t), 1) << "a disk";
+  ASSERT_FALSE(chart.notes.empty());
+  EXPECT_NE(chart.notes.front().find("handle cycle"), std::string::npos) << chart.notes.front();
+  // The handle's cycle closes on itself; the two cuts joining the three loops follow.
+  ASSERT_EQ(chart.cuts.size(), 3u);
+  EXPECT_EQ(chart.cuts.front().front(), chart.cuts.front().back());
+  EXPECT_LT(chart.distortion.l2_normalized, 1.2);
+}
+
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {
   // Three nearly flat turns of a ring sampled alike on every turn: under height its vertex
   // values come in near-equal clusters, one member per turn. A contour level between two

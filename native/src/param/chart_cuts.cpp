@@ -649,4 +649,82 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
   return cut_from_tip(seg, topology, in_faces, target, reached, cut_edges);
 }
 
+std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
+  const int nv = m.num_vertices(), nf = m.num_faces();
+  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  std::vector<char> on_boundary(nv, 0);
+  for (const auto& loop : loops)
+    for (int v : loop) on_boundary[v] = 1;
+  // Primal tree: shortest paths from an inside vertex, edges touching the boundary expensive, so
+  // that the cycle keeps off the boundary where the handle allows.
+  int root = -1;
+  for (int v = 0; v < nv && root < 0; ++v)
+    if (!on_boundary[v] && t.vertex_halfedge[v] >= 0) root = v;
+  if (root < 0) return {};
+  std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
+  std::vector<int> parent(nv, -1);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+  dist[root] = 0;
+  heap.push({0.0, root});
+  while (!heap.empty()) {
+    const auto [d, u] = heap.top();
+    heap.pop();
+    if (d > dist[u]) continue;
+    for (int h : outgoing(t, u)) {
+      const int w = he_head(t, h);
+      const double nd = d + 1 + 1000.0 * (on_boundary[u] + on_boundary[w]);
+      if (nd < dist[w]) {
+        dist[w] = nd;
+        parent[w] = u;
+        heap.push({nd, w});
+      }
+    }
+  }
+  std::unordered_set<long long> tree;
+  for (int v = 0; v < nv; ++v)
+    if (parent[v] >= 0) tree.insert(edge_key(v, parent[v]));
+  // Dual tree over faces and one cap per boundary loop, across edges off the primal tree.
+  std::vector<int> loop_of(nv, -1);
+  for (size_t l = 0; l < loops.size(); ++l)
+    for (int v : loops[l]) loop_of[v] = static_cast<int>(l);
+  std::vector<std::vector<int>> cap_halfedges(loops.size());
+  for (int h = 0; h < 3 * nf; ++h)
+    if (t.twin[h] < 0 && loop_of[t.tail[h]] >= 0) cap_halfedges[loop_of[t.tail[h]]].push_back(h);
+  std::vector<char> seen(nf + loops.size(), 0);
+  std::unordered_set<long long> crossed;
+  std::vector<int> queue{0};
+  seen[0] = 1;
+  for (size_t qi = 0; qi < queue.size(); ++qi) {
+    const int node = queue[qi];
+    const std::vector<int> hs =
+        node < nf ? std::vector<int>{3 * node, 3 * node + 1, 3 * node + 2} : cap_halfedges[node - nf];
+    for (int h : hs) {
+      const int u = t.tail[h], w = he_head(t, h);
+      if (tree.count(edge_key(u, w))) continue;
+      const int other = node >= nf ? he_face(h) : t.twin[h] >= 0 ? he_face(t.twin[h]) : nf + loop_of[t.tail[h]];
+      if (seen[other]) continue;
+      seen[other] = 1;
+      crossed.insert(edge_key(u, w));
+      queue.push_back(other);
+    }
+  }
+  // An edge in neither tree closes a non-separating cycle through the primal tree.
+  for (int h = 0; h < 3 * nf; ++h) {
+    const int u = t.tail[h], w = he_head(t, h);
+    if (u > w && t.twin[h] >= 0) continue;  // each interior edge once
+    const long long key = edge_key(u, w);
+    if (tree.count(key) || crossed.count(key) || dist[u] == std::numeric_limits<double>::infinity()) continue;
+    std::vector<int> up{u}, down{w};
+    std::unordered_map<int, size_t> at;
+    for (int v = u; parent[v] >= 0; v = parent[v]) up.push_back(parent[v]);
+    for (size_t i = 0; i < up.size(); ++i) at[up[i]] = i;
+    while (!at.count(down.back())) down.push_back(parent[down.back()]);
+    std::vector<int> cycle(up.begin(), up.begin() + static_cast<long>(at.at(down.back())));
+    for (auto it = down.rbegin(); it != down.rend(); ++it) cycle.push_back(*it);
+    return cycle;  // u ... lca ... w; the edge (w, u) closes it
+  }
+  return {};
+}
+
 }  // namespace paragraph::param::detail

@@ -52,6 +52,11 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
 std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int target,
                           std::unordered_set<long long>& cut_edges);
 
+// A non-separating cycle of a chart mesh of genus > 0, as its vertices in order (the last joins
+// the first), found by tree-cotree with every boundary loop capped and kept off the boundary
+// where the handle allows; empty if there is none.
+std::vector<int> handle_cycle(const TriMesh& m, const Topology& t);
+
 // --- chart_maps.cpp ---------------------------------------------------------------------------
 
 double loop_length(const TriMesh& m, const std::vector<int>& loop);

@@ -77,8 +77,34 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   extract_faces(seg, topology, seg.primitives[prim].faces, {}, chart);
   Topology t = build_topology(chart.mesh);
   std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
-  const int k = static_cast<int>(loops.size());
-  const int genus = (2 - euler_characteristic(t) - k) / 2;
+  int k = static_cast<int>(loops.size());
+  int genus = (2 - euler_characteristic(t) - k) / 2;
+  if (k > 0 && genus > 0 && exact_cuts.empty()) {
+    // segment_mesh only leaves a handle in a primitive when every attempt to split it failed
+    // (check_segmentation reports it): the chart cuts it open instead, along non-separating
+    // cycles, and goes on as a body.
+    std::unordered_set<long long> handle_edges;
+    const int handles = genus;
+    for (int attempt = 0; attempt < handles && genus > 0; ++attempt) {
+      const std::vector<int> cycle = handle_cycle(chart.mesh, t);
+      if (cycle.size() < 3) break;
+      std::vector<int> path;
+      for (int v : cycle) path.push_back(chart.vertex_source[v]);
+      path.push_back(path.front());
+      for (size_t i = 1; i < path.size(); ++i) handle_edges.insert(edge_key(path[i - 1], path[i]));
+      chart.cuts.push_back(std::move(path));
+      chart.vertex_source.clear();
+      chart.face_source.clear();
+      extract_faces(seg, topology, seg.primitives[prim].faces, handle_edges, chart);
+      t = build_topology(chart.mesh);
+      loops = loops_by_length(chart.mesh, t);
+      k = static_cast<int>(loops.size());
+      genus = (2 - euler_characteristic(t) - k) / 2;
+    }
+    if (genus == 0)
+      chart.notes.push_back("the primitive had genus " + std::to_string(handles) + ": cut open along " +
+                            std::to_string(chart.cuts.size()) + " handle cycle(s)");
+  }
   if (k == 0 || genus != 0) {
     std::ostringstream msg;
     msg << "primitive " << prim << " is not a disk with holes (genus " << genus << ", " << k

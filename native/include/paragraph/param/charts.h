@@ -67,8 +67,9 @@ struct Chart {
 // "cone", "cylinder", "body", or "component" for a single-chart map of a whole component.
 const char* chart_kind(const Chart& chart);
 
-// Parameterizes one primitive. Throws TopologyError if the primitive is not a genus-0 surface
-// with at least one boundary loop (segment_mesh guarantees it is).
+// Parameterizes one primitive. A primitive with handles (segment_mesh leaves one only when every
+// split failed, and check_segmentation reports it) is first cut open along non-separating
+// cycles. Throws TopologyError if it has no boundary loop or its handles cannot be cut.
 Chart parameterize_primitive(const Segmentation& segmentation, const Topology& topology, int primitive,
                              const ChartOptions& options = {});
 
