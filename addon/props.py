@@ -159,7 +159,7 @@ def unwrap_properties():
         "stretch_threshold": FloatProperty(
             name="Stretch Threshold",
             description="Normalized L2 stretch aimed at (1 = no distortion; 0: off): cones "
-                        "above it are slit open from their tip, charts still above it are split, and "
+                        "and bodies above it are slit open, charts still above it are split, and "
                         "Auto keeps parts within it as one island. "
                         "Used only with Relax (the exact domains rarely come within it)",
             default=1.1, min=0.0, soft_max=4.0,

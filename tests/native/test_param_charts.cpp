@@ -556,9 +556,8 @@ TEST(Charts, SlitsOpenABodyOnTopOfItsCuts) {
 }
 
 // A gently bent plate with a row of 12 square holes across the height direction: one body with
-// 14 loops. Beyond 8 inner loops one cut map serves several disjoint cuts; the chart must still
-// end as one injective disk with a cut per inner loop.
-TEST(Charts, ABodyWithManyLoopsIsCutSeveralLoopsAtATime) {
+// 14 loops, cut loop by loop into one injective disk with a cut per inner loop.
+TEST(Charts, ABodyWithManyLoopsEndsAsOneDisk) {
   const int nx = 64, ny = 16;
   TriMesh plate;
   plate.positions.resize((nx + 1) * (ny + 1), 3);

@@ -287,7 +287,8 @@ class Unwrap:
             mode the faces are the input triangles; use corner_uv_for() to get the input's
             corner order.
         seam_edges: int32 (k, 2), vertex pairs (u < v) of segmentation's mesh where the uv map
-            is discontinuous: chart boundaries and the cuts that opened cylinders and bodies.
+            is discontinuous: chart boundaries, the cuts that opened cylinders and bodies, and
+            slits.
         charts: one dict per chart: primitive, type ('cone'|'cylinder'|'body'), domain
             ('circle'|'square'|'rectangle'|'annulus'), faces (int32, faces of the
             segmentation), l2, linf, l2_normalized, linf_normalized, angle_distortion,
@@ -394,8 +395,8 @@ def unwrap(
             component, its one chart if that chart's normalized L2 stretch is within
             stretch_threshold, else one chart per primitive (notes say which and why);
             with stretch_threshold 0 it is 'primitives'.
-        stretch_threshold: the normalized L2 stretch aimed at: cone charts above it are slit
-            open from their tip, primitive charts still above it are split along an
+        stretch_threshold: the normalized L2 stretch aimed at: cone and body charts above it
+            are slit open (cones from their tip), charts still above it are split along an
             iso-contour of f and re-parameterized (paper, Section 3.3), and charts='auto'
             keeps components within it whole; 0 = none of these. Default
             DEFAULT_STRETCH_THRESHOLD (1.1) when relax is on, 0 with the fixed domains.

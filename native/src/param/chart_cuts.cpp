@@ -246,59 +246,23 @@ std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const
 
 // Cuts a cylinder or body open until one boundary loop remains (Sections 3.1.1 and 3.1.2):
 // map with the longest loop on the unit circle and the others free, cut along the pre-image
-// of the shortest segment from the outer loop to the nearest inner one, repeat. A body with
-// many loops (a noisy field's many small cones around it) would need a solve per loop: beyond
-// 8 inner loops, one map serves the nearer half of them, each cut along its own shortest
-// segment, as long as the paths share no vertex.
+// of the shortest segment from the outer loop to the nearest inner one, repeat.
 void cut_to_disk(Chart& chart, const ChartOptions& options) {
-  constexpr size_t kOneByOne = 8;
   for (;;) {
     const Topology t = build_topology(chart.mesh);
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
     if (loops.size() <= 1) return;
     const UVs uv = cut_map(chart.mesh, t, loops[0], options);
+    const auto [best, nearest] = shortest_cut_segment(uv, loops);
     std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
     for (const auto& loop : loops)
       for (int v : loop) on_boundary[v] = 1;
-    const size_t inner = loops.size() - 1;
-    std::vector<std::vector<int>> paths;
-    if (inner <= kOneByOne) {
-      const auto [best, nearest] = shortest_cut_segment(uv, loops);
-      paths.push_back(cut_path(chart.mesh, t, uv, loops[0], loops[nearest], best.first, best.second, on_boundary,
-                               chart.notes));
-    } else {
-      std::vector<std::pair<double, size_t>> by_distance;
-      std::vector<std::pair<int, int>> ends(loops.size());
-      for (size_t l = 1; l < loops.size(); ++l) {
-        ends[l] = closest_pair(uv, loops[0], loops[l]);
-        by_distance.push_back({(uv.row(ends[l].first) - uv.row(ends[l].second)).norm(), l});
-      }
-      std::sort(by_distance.begin(), by_distance.end());
-      std::vector<char> used(chart.mesh.num_vertices(), 0);
-      for (size_t i = 0; i < by_distance.size() && paths.size() < (inner + 1) / 2; ++i) {
-        const size_t l = by_distance[i].second;
-        std::vector<int> path;
-        try {
-          path = cut_path(chart.mesh, t, uv, loops[0], loops[l], ends[l].first, ends[l].second, on_boundary,
-                          chart.notes);
-        } catch (const TopologyError&) {
-          if (paths.empty() && i + 1 == by_distance.size()) throw;
-          continue;  // this loop waits for a later map
-        }
-        if (std::any_of(path.begin(), path.end(), [&](int v) { return used[v] != 0; })) continue;
-        for (int v : path) used[v] = 1;
-        paths.push_back(std::move(path));
-      }
-      if (paths.empty()) throw TopologyError("chart: no cut joins the outer loop to any of " + std::to_string(inner) +
-                                             " inner loops without crossing another cut");
-    }
-    for (const std::vector<int>& path : paths) {
-      std::vector<int> cut;
-      for (int v : path) cut.push_back(chart.vertex_source[v]);
-      chart.cuts.push_back(std::move(cut));
-      // Paths share no vertex, so each one's star is as the topology of this round says.
-      cut_open(chart, t, path);
-    }
+    const std::vector<int> path = cut_path(chart.mesh, t, uv, loops[0], loops[nearest], best.first, best.second,
+                                           on_boundary, chart.notes);
+    std::vector<int> cut;
+    for (int v : path) cut.push_back(chart.vertex_source[v]);
+    chart.cuts.push_back(std::move(cut));
+    cut_open(chart, t, path);
   }
 }
 

@@ -29,10 +29,22 @@ double ms_since(Clock::time_point start) {
 Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
                                  const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts);
 
+// Chart vertices that share a mesh vertex, each paired with the first of them: the cut copies
+// of a chart extracted with cut edges.
+std::vector<std::pair<int, int>> copies_of(const Chart& chart) {
+  std::unordered_map<int, int> first;
+  std::vector<std::pair<int, int>> pairs;
+  for (int v = 0; v < static_cast<int>(chart.vertex_source.size()); ++v) {
+    const auto [it, fresh] = first.emplace(chart.vertex_source[v], v);
+    if (!fresh) pairs.emplace_back(it->second, v);
+  }
+  return pairs;
+}
+
 // Slits a disk chart made of `faces` (cut open along `edges`) from first_target (if >= 0),
-// then from its most stretched vertices, at most max_slits times and for as long as each slit
-// keeps it injective and lowers its stretch below what it was (ChartOptions::slit_above); the
-// chart's notes say what each slit did.
+// then from its most stretched vertices, at most max_slits times, while it is above
+// ChartOptions::slit_above. A slit is kept only if the chart stays injective and it takes at
+// least 5% off the stretch above isometry; the chart's notes say what each slit did.
 void slit_open(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
                std::unordered_set<long long> edges, int first_target, int max_slits, const ChartOptions& options,
                Chart& chart);
@@ -101,6 +113,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
       k = static_cast<int>(loops.size());
       genus = (2 - euler_characteristic(t) - k) / 2;
     }
+    chart.cut_copies = copies_of(chart);
     if (genus == 0)
       chart.notes.push_back("the primitive had genus " + std::to_string(handles) + ": cut open along " +
                             std::to_string(chart.cuts.size()) + " handle cycle(s)");
@@ -233,7 +246,7 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     if (!tried.insert(target).second) break;  // a target that did not help once will not now
     std::unordered_set<long long> trial_edges = edges;
     const std::vector<int> path = slit_cut(seg, topology, faces, target, trial_edges);
-    if (path.size() < 2) break;
+    if (path.size() < 2) continue;  // nothing to cut from there; the next target may do
     Chart cut;
     cut.primitive = chart.primitive;
     cut.type = chart.type;
@@ -266,6 +279,7 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     cut.notes.push_back(note.str());
     cut.cuts = earlier_cuts;
     cut.cuts.insert(cut.cuts.end(), paths.begin(), paths.end());
+    cut.cut_copies = copies_of(cut);
     chart = std::move(cut);
   }
 }

@@ -38,12 +38,13 @@ struct ChartOptions {
   // longer the circle or square (the chart's domain gets the suffix "+relaxed").
   bool relax = false;
   RelaxOptions relax_options;
-  // Cone charts and one-chart components with normalized L2 stretch above this (0: never) are
-  // slit open. A cone first from its tip (the extremum of f) to its boundary, then, while it
-  // helps, from the vertex the chart stretches most (at most 4 slits); a component from its
+  // Cone and body charts and one-chart components with normalized L2 stretch above this (0:
+  // never) are slit open. A cone first from its tip (the extremum of f) to its boundary, then,
+  // while it helps, from the vertex the chart stretches most (at most 4 slits); a body, on top
+  // of its loop cuts, from its most stretched vertices (at most 4); a component from its
   // most stretched vertices (at most 2, on components of up to 100,000 faces: each slit maps
   // the whole component again). Each slit is kept only if the chart stays injective
-  // and its stretch drops. A long cone squeezed into a disk crowds its tip exponentially; slit
+  // and the slit takes 5% off its stretch above isometry. A long cone squeezed into a disk crowds its tip exponentially; slit
   // open, it unrolls like a paper cone. build_atlas sets it to its stretch threshold.
   double slit_above = 0.0;
 };
