@@ -631,6 +631,23 @@ TEST(Charts, APrimitiveWithAHandleIsCutOpenAlongACycle) {
   ASSERT_EQ(chart.cuts.size(), 3u);
   EXPECT_EQ(chart.cuts.front().front(), chart.cuts.front().back());
   EXPECT_LT(chart.distortion.l2_normalized, 1.2);
+
+  // A whole closed torus as one primitive (no loop at all): cut along one cycle it is a tube,
+  // which then goes the body's way, not the square cylinder's.
+  Segmentation closed = segment_mesh(torus_mesh, SegmentOptions{});
+  Primitive all = whole;
+  all.faces.clear();
+  for (int f = 0; f < closed.mesh.num_faces(); ++f) all.faces.push_back(f);
+  all.loops.clear();
+  closed.loops.clear();
+  closed.primitives = {all};
+  closed.primitive_of_face.assign(closed.mesh.num_faces(), 0);
+  const Chart tube = parameterize_primitive(closed, build_topology(closed.mesh), 0, o);
+  EXPECT_TRUE(tube.injectivity.injective());
+  const Topology tt = build_topology(tube.mesh);
+  EXPECT_EQ(mesh_boundary_loops(tt).size(), 1u);
+  EXPECT_EQ(euler_characteristic(tt), 1) << "a disk";
+  EXPECT_LT(tube.distortion.l2_normalized, 1.2);
 }
 
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {

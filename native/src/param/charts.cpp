@@ -91,7 +91,11 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
   int k = static_cast<int>(loops.size());
   int genus = (2 - euler_characteristic(t) - k) / 2;
-  if (k > 0 && genus > 0 && exact_cuts.empty()) {
+  // Cut open along handle cycles, a chart is neither the paper's cone nor its cylinder: it goes
+  // the body's way (cut to a disk between its loops).
+  bool handles_cut = false;
+  if (genus > 0 && exact_cuts.empty()) {
+    handles_cut = true;
     // segment_mesh only leaves a handle in a primitive when every attempt to split it failed
     // (check_segmentation reports it): the chart cuts it open instead, along non-separating
     // cycles, and goes on as a body.
@@ -148,7 +152,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     t = build_topology(chart.mesh);
   }
   std::vector<int> boundary;
-  if (k == 1) {
+  if (k == 1 && !handles_cut) {
     boundary = loops[0];
     chart.domain = to_string(options.disk);
     int center = -1;
@@ -169,12 +173,12 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
       }
     }
     chart.uv = map_disk(chart, t, boundary, options.disk, options, center);
-  } else if (k == 2 && options.cylinder == CylinderDomain::Annulus) {
+  } else if (k == 2 && options.cylinder == CylinderDomain::Annulus && !handles_cut) {
     chart.domain = "annulus";
     boundary = loops[0];
     chart.uv = map_annulus(chart, t, loops, options);
     if (options.relax) chart.notes.push_back("not relaxed: the annulus is the paper's fixed domain, kept for comparison");
-  } else if (k == 2) {
+  } else if (k == 2 && !handles_cut) {
     cut_to_disk(chart, options);
     t = build_topology(chart.mesh);
     boundary = mesh_boundary_loops(t).front();
@@ -211,10 +215,10 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
   // Slits: a cone's from its tip, then its most stretched vertices; a body's (already cut to a
   // disk along chart.cuts) from its most stretched vertices.
-  const bool disk_chart = k == 1 || k >= 3;
-  if (disk_chart && options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above) {
+  const bool cone = k == 1 && !handles_cut, body = k >= 3 || handles_cut;
+  if ((cone || body) && options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above) {
     const Primitive& p = seg.primitives[prim];
-    if (k == 1) slit_open(seg, topology, p.faces, {}, cone_tip(seg, p), 4, options, chart);
+    if (cone) slit_open(seg, topology, p.faces, {}, cone_tip(seg, p), 4, options, chart);
     else slit_open(seg, topology, p.faces, path_edges(chart.cuts), -1, 4, options, chart);
   }
   return chart;

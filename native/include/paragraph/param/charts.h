@@ -70,7 +70,8 @@ const char* chart_kind(const Chart& chart);
 
 // Parameterizes one primitive. A primitive with handles (segment_mesh leaves one only when every
 // split failed, and check_segmentation reports it) is first cut open along non-separating
-// cycles. Throws TopologyError if it has no boundary loop or its handles cannot be cut.
+// cycles (also when it has no loop at all). Throws TopologyError if it is a closed sphere or
+// its handles cannot be cut.
 Chart parameterize_primitive(const Segmentation& segmentation, const Topology& topology, int primitive,
                              const ChartOptions& options = {});
 
