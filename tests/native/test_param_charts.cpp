@@ -29,6 +29,20 @@ SegmentOptions height_z(int levels) {
   return o;
 }
 
+// The atlas's chart of highest normalized L2 stretch (atlas.charts must not be empty).
+const Chart& most_stretched(const Atlas& atlas) {
+  return *std::max_element(atlas.charts.begin(), atlas.charts.end(), [](const Chart& a, const Chart& b) {
+    return a.distortion.l2_normalized < b.distortion.l2_normalized;
+  });
+}
+
+// The atlas's chart of primitive prim, or nullptr.
+const Chart* chart_of(const Atlas& atlas, int prim) {
+  for (const Chart& c : atlas.charts)
+    if (c.primitive == prim) return &c;
+  return nullptr;
+}
+
 void expect_atlas_valid(const Segmentation& seg, const Atlas& atlas, const std::string& what) {
   ASSERT_EQ(atlas.corner_uv.rows(), 3 * seg.mesh.num_faces()) << what;
   EXPECT_EQ(atlas.total.flipped, 0) << what;
@@ -483,13 +497,10 @@ TEST(Charts, ASecondSlitOpensWhatTheTipCutLeftCrowded) {
   const Atlas atlas = build_atlas(seg, o);
   expect_atlas_valid(seg, atlas, "cigar with a finger");
   ASSERT_EQ(atlas.charts.size(), 2u);
-  const auto fingered = std::max_element(plain.charts.begin(), plain.charts.end(), [](const Chart& a, const Chart& b) {
-    return a.distortion.l2_normalized < b.distortion.l2_normalized;
-  });
-  EXPECT_GT(fingered->distortion.l2_normalized, 1.3) << "the test needs a finger the disk map crowds";
-  const auto same = std::find_if(atlas.charts.begin(), atlas.charts.end(),
-                                 [&](const Chart& c) { return c.primitive == fingered->primitive; });
-  ASSERT_NE(same, atlas.charts.end());
+  const Chart& fingered = most_stretched(plain);
+  EXPECT_GT(fingered.distortion.l2_normalized, 1.3) << "the test needs a finger the disk map crowds";
+  const Chart* same = chart_of(atlas, fingered.primitive);
+  ASSERT_NE(same, nullptr);
   const Chart& chart = *same;
   ASSERT_EQ(chart.cuts.size(), 2u);
   EXPECT_NE(chart.notes.back().find("most stretched vertex"), std::string::npos) << chart.notes.back();
@@ -537,9 +548,7 @@ TEST(Charts, SlitsOpenABodyOnTopOfItsCuts) {
   o.layout = ChartLayout::Primitives;
   Segmentation plain_seg = base;
   const Atlas plain = build_atlas(plain_seg, o);
-  const auto worst = std::max_element(plain.charts.begin(), plain.charts.end(), [](const Chart& a, const Chart& b) {
-    return a.distortion.l2_normalized < b.distortion.l2_normalized;
-  });
+  const Chart* worst = &most_stretched(plain);
   ASSERT_EQ(worst->type, PrimitiveType::Body);
   EXPECT_GT(worst->distortion.l2_normalized, 10.0) << "the test needs a body its disk map crowds";
   o.stretch_threshold = 1.1;
@@ -547,9 +556,8 @@ TEST(Charts, SlitsOpenABodyOnTopOfItsCuts) {
   Segmentation seg = base;
   const Atlas atlas = build_atlas(seg, o);
   expect_atlas_valid(seg, atlas, "knight z 8");
-  const auto same = std::find_if(atlas.charts.begin(), atlas.charts.end(),
-                                 [&](const Chart& c) { return c.primitive == worst->primitive; });
-  ASSERT_NE(same, atlas.charts.end());
+  const Chart* same = chart_of(atlas, worst->primitive);
+  ASSERT_NE(same, nullptr);
   EXPECT_GT(same->cuts.size(), worst->cuts.size()) << "slits come on top of the body's cuts";
   EXPECT_LE(same->distortion.l2_normalized, 1.1);
   EXPECT_NE(same->notes.back().find("most stretched vertex"), std::string::npos) << same->notes.back();

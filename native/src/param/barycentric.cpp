@@ -244,7 +244,7 @@ class BarycentricSystem {
     a.makeCompressed();
 
     Eigen::Matrix<double, Eigen::Dynamic, 2> x;
-    if (num_free_ >= kIterativeUnknowns && solve_iteratively(a, rhs, x)) {
+    if (num_free_ >= detail::kMultigridUnknowns && solve_iteratively(a, rhs, x)) {
       check_residual(a, rhs, x, "multigrid BiCGSTAB");
       for (int i = 0; i < n; ++i)
         if (free_index_[i] >= 0) uv.row(i) = x.row(free_index_[i]);
@@ -273,10 +273,6 @@ class BarycentricSystem {
   }
 
  private:
-  // From this many free vertices on, a multigrid-preconditioned Krylov solve is cheaper than
-  // the sparse LU, whose fill-in grows faster than the chart.
-  static constexpr int kIterativeUnknowns = 20000;
-
   // BiCGSTAB to near machine precision (the map of a fine chart has triangles many orders of
   // magnitude smaller than the domain); false if it did not get there, and the LU solves.
   static bool solve_iteratively(const Eigen::SparseMatrix<double>& a, const Eigen::Matrix<double, Eigen::Dynamic, 2>& rhs,

@@ -254,9 +254,7 @@ void cut_to_disk(Chart& chart, const ChartOptions& options) {
     if (loops.size() <= 1) return;
     const UVs uv = cut_map(chart.mesh, t, loops[0], options);
     const auto [best, nearest] = shortest_cut_segment(uv, loops);
-    std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
-    for (const auto& loop : loops)
-      for (int v : loop) on_boundary[v] = 1;
+    const std::vector<char> on_boundary = on_loops(chart.mesh.num_vertices(), loops);
     const std::vector<int> path = cut_path(chart.mesh, t, uv, loops[0], loops[nearest], best.first, best.second,
                                            on_boundary, chart.notes);
     std::vector<int> cut;
@@ -616,9 +614,7 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
 std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
   const int nv = m.num_vertices(), nf = m.num_faces();
   const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
-  std::vector<char> on_boundary(nv, 0);
-  for (const auto& loop : loops)
-    for (int v : loop) on_boundary[v] = 1;
+  const std::vector<char> on_boundary = on_loops(nv, loops);
   // Primal tree: shortest paths from an inside vertex, edges touching the boundary expensive, so
   // that the cycle keeps off the boundary where the handle allows.
   int root = -1;

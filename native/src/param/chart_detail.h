@@ -22,6 +22,14 @@ inline long long edge_key(int u, int v) {
 
 inline Eigen::Vector3d point(const TriMesh& m, int v) { return m.positions.row(v).transpose(); }
 
+// 1 for the vertices on any of the loops, of a mesh of n vertices.
+inline std::vector<char> on_loops(int n, const std::vector<std::vector<int>>& loops) {
+  std::vector<char> mask(n, 0);
+  for (const auto& loop : loops)
+    for (int v : loop) mask[v] = 1;
+  return mask;
+}
+
 // --- chart_cuts.cpp ---------------------------------------------------------------------------
 
 // `faces` of seg.mesh as chart.mesh, glued across every edge between two of them except the

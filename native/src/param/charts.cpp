@@ -157,20 +157,10 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     chart.domain = to_string(options.disk);
     int center = -1;
     if (options.center_critical_point) {
-      // The extremum of f inside the cone: the vertex farthest in f from its boundary.
-      double boundary_f = 0;
-      for (int v : boundary) boundary_f += seg.field[chart.vertex_source[v]];
-      boundary_f /= boundary.size();
-      std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
-      for (int v : boundary) on_boundary[v] = 1;
-      double best = -1;
-      for (int v = 0; v < chart.mesh.num_vertices(); ++v) {
-        const double d = std::abs(seg.field[chart.vertex_source[v]] - boundary_f);
-        if (!on_boundary[v] && d > best) {
-          best = d;
-          center = v;
-        }
-      }
+      // The extremum of f inside the cone (its tip) goes to the centre.
+      const int tip = cone_tip(seg, seg.primitives[prim]);
+      for (int v = 0; v < chart.mesh.num_vertices() && center < 0; ++v)
+        if (chart.vertex_source[v] == tip) center = v;
     }
     chart.uv = map_disk(chart, t, boundary, options.disk, options, center);
   } else if (k == 2 && options.cylinder == CylinderDomain::Annulus && !handles_cut) {
@@ -235,10 +225,8 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     int target = first_target;
     if (!from_tip) {
       const Eigen::VectorXd stretch = vertex_stretch(chart.mesh, chart.uv);
-      const Topology ct = build_topology(chart.mesh);
-      std::vector<char> on_boundary(chart.mesh.num_vertices(), 0);
-      for (const auto& loop : mesh_boundary_loops(ct))
-        for (int v : loop) on_boundary[v] = 1;
+      const std::vector<char> on_boundary =
+          on_loops(chart.mesh.num_vertices(), mesh_boundary_loops(build_topology(chart.mesh)));
       double worst = 0;
       target = -1;
       for (int v = 0; v < chart.mesh.num_vertices(); ++v)

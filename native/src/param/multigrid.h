@@ -18,6 +18,10 @@
 namespace paragraph::param::detail {
 
 using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
+
+// From this many unknowns on, the charts' systems are solved by multigrid-preconditioned Krylov
+// methods rather than factorized: a factorization's fill-in grows faster than the chart.
+constexpr int kMultigridUnknowns = 20000;
 using Block = Eigen::MatrixXd;  // one column per right-hand side
 
 class Multigrid {

@@ -172,7 +172,7 @@ class Proxy {
         slot_.push_back(i >= 0 && j >= 0 ? static_cast<int>(&a_.coeffRef(i, j) - a_.valuePtr()) : -1);
       });
     for (int k = 0; k < n_; ++k) diagonal_.push_back(static_cast<int>(&a_.coeffRef(k, k) - a_.valuePtr()));
-    if (n_ < kIterativeUnknowns) use_factorization();
+    if (n_ < detail::kMultigridUnknowns) use_factorization();
   }
 
   // Refills P at x and refactorizes it (or builds its multigrid); false if that failed.
@@ -243,9 +243,8 @@ class Proxy {
   }
 
  private:
-  // From this many variables on, the proxy is solved by multigrid-preconditioned conjugate
-  // gradients: a factorization of a 300k-vertex chart costs seconds, a multigrid setup a tenth.
-  static constexpr int kIterativeUnknowns = 20000;
+  // Conjugate gradients (from detail::kMultigridUnknowns variables) stop early: any iterate is a
+  // descent direction.
   static constexpr double kDirectionTolerance = 1e-2;
   static constexpr int kDirectionIterations = 30;
 
