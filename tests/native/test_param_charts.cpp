@@ -250,7 +250,12 @@ TEST(Charts, RelaxationLowersStretchAndKeepsCylindersSeamless) {
     const Chart free = parameterize_primitive(seg, topology, prim.id, relaxed);
     EXPECT_TRUE(free.injectivity.injective()) << "primitive " << prim.id;
     EXPECT_LE(free.distortion.l2_normalized, fixed.distortion.l2_normalized + 1e-9) << "primitive " << prim.id;
-    if (prim.type != PrimitiveType::Cylinder) continue;
+    if (prim.type != PrimitiveType::Cylinder) {
+      // Cones and bodies (cut to disks) relax from their conformal flattening, not the circle.
+      EXPECT_EQ(free.domain.rfind("conformal", 0), 0u) << "primitive " << prim.id << ": " << free.domain;
+      EXPECT_LT(free.distortion.l2_normalized, 1.05) << "primitive " << prim.id;
+      continue;
+    }
     // The two copies of the cut still differ by one and the same translation (its sign says
     // which side of the cut the copy took).
     ASSERT_FALSE(free.cut_copies.empty());

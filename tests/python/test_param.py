@@ -191,7 +191,17 @@ def test_flat_disk_is_nearly_isometric():
     assert result.total["l2_normalized"] < 1.1
     assert result.seam_edges.shape == (0, 2)  # one chart, no cut: nothing to mark
     boundary = result.charts[0]
-    assert boundary["domain"] in ("circle", "circle+relaxed") and boundary["cuts"] == []
+    assert boundary["domain"] in ("conformal", "conformal+relaxed") and boundary["cuts"] == []
+    # A planar chart flattens onto itself: the conformal start is already isometric.
+    assert result.total["l2_normalized"] < 1 + 1e-9 and result.total["linf_normalized"] < 1 + 1e-9
+
+
+def test_flat_disk_on_the_papers_circle():
+    pos, tris = flat_disk()
+    result = paragraph.unwrap(pos, tris, axis="z", relax=False)
+    assert result.charts[0]["domain"] == "circle"
+    assert_valid_atlas(result, pos, tris)
+    assert result.total["l2_normalized"] < 1.1
 
 
 def test_sphere():

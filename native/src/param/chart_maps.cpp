@@ -5,6 +5,7 @@
 #include <unordered_map>
 
 #include "chart_detail.h"
+#include "flatten.h"
 #include "paragraph/errors.h"
 #include "paragraph/param/barycentric.h"
 #include "paragraph/param/relax.h"
@@ -164,6 +165,28 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
 // its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
              const ChartOptions& options, int center) {
+  if (options.relax) {
+    // A conformal start (flatten.h) leaves the relaxation a fraction of the steps the circle
+    // does. Should it be refused, or the relaxation from it end in an overlap, the circle's
+    // way below follows.
+    FlattenOptions flatten;
+    flatten.weights = options.weights;
+    for (size_t i = 0; i < loop.size(); ++i) {
+      const int before = loop[(i + loop.size() - 1) % loop.size()], after = loop[(i + 1) % loop.size()];
+      if (before != after && chart.vertex_source[before] == chart.vertex_source[after]) flatten.tips.push_back(loop[i]);
+    }
+    FlattenResult start = flatten_boundary_first(chart.mesh, t, loop, flatten);
+    if (start.uv) {
+      RelaxResult relaxed = relax_chart(chart.mesh, *start.uv, loop, {}, options.relax_options);
+      if (!relaxed.stopped_by_overlap) {
+        chart.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
+        return relaxed.kept_initial ? *start.uv : relaxed.uv;
+      }
+      chart.notes.push_back("the relaxation from the conformal start ran into an overlap: relaxed from the circle");
+    } else {
+      chart.notes.push_back("no conformal start (" + start.refused + "): relaxed from the circle");
+    }
+  }
   // With relaxation the rings widen outwards, so that the chart sits well inside the circle
   // and has room to take its own shape.
   Extension ext(chart.mesh);

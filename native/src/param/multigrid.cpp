@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <string>
+#include <thread>
 
 #include "paragraph/errors.h"
 
@@ -244,9 +246,10 @@ KrylovResult solve_bicgstab(const RowMatrix& a, const Multigrid& m, const Block&
   if (a.rows() != m.matrix().rows() || a.cols() != a.rows() || b.rows() != a.rows())
     throw SolverError("solve_bicgstab: sizes do not match");
   if (x.rows() != b.rows() || x.cols() != b.cols()) x.setZero(b.rows(), b.cols());
-  KrylovResult result;
-  result.converged = true;
-  for (Eigen::Index c = 0; c < b.cols(); ++c) {
+  // Columns are independent: on a large system the second runs on the other core.
+  std::vector<KrylovResult> column_result(b.cols());
+  auto solve_column = [&](Eigen::Index c) {
+    KrylovResult& result = column_result[c];
     const Eigen::VectorXd bc = b.col(c);
     const double b_norm = bc.norm();
     const double target = tolerance * (b_norm > 0 ? b_norm : 1.0);
@@ -293,9 +296,37 @@ KrylovResult solve_bicgstab(const RowMatrix& a, const Multigrid& m, const Block&
     // The recursive residual drifts from the true one over many iterations: report the true one.
     const double true_residual = (bc - a * xc).norm() / (b_norm > 0 ? b_norm : 1.0);
     x.col(c) = xc;
-    result.iterations = std::max(result.iterations, it);
-    result.relative_residual = std::max(result.relative_residual, true_residual);
-    result.converged = result.converged && true_residual <= tolerance * 10;
+    result.iterations = it;
+    result.relative_residual = true_residual;
+    result.converged = true_residual <= tolerance * 10;
+  };
+  if (b.cols() == 2 && a.rows() >= kMultigridUnknowns) {
+    // Out of memory on either thread is rethrown on this one, once both have stopped.
+    std::exception_ptr failure[2];
+    std::thread second([&]() {
+      try {
+        solve_column(1);
+      } catch (...) {
+        failure[1] = std::current_exception();
+      }
+    });
+    try {
+      solve_column(0);
+    } catch (...) {
+      failure[0] = std::current_exception();
+    }
+    second.join();
+    for (const std::exception_ptr& f : failure)
+      if (f) std::rethrow_exception(f);
+  } else {
+    for (Eigen::Index c = 0; c < b.cols(); ++c) solve_column(c);
+  }
+  KrylovResult result;
+  result.converged = true;
+  for (const KrylovResult& column : column_result) {
+    result.iterations = std::max(result.iterations, column.iterations);
+    result.relative_residual = std::max(result.relative_residual, column.relative_residual);
+    result.converged = result.converged && column.converged;
   }
   return result;
 }

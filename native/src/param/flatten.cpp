@@ -1,0 +1,193 @@
+#include "flatten.h"
+
+#include <array>
+#include <cmath>
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+
+#include "chart_detail.h"
+#include "multigrid.h"
+#include "paragraph/errors.h"
+#include "paragraph/param/metrics.h"
+
+namespace paragraph::param::detail {
+namespace {
+
+// Solves the Dirichlet Laplacian a x = b (symmetric positive definite): factorized when small,
+// multigrid-preconditioned conjugate gradients when large. False if neither got there.
+bool solve_dirichlet(const Eigen::SparseMatrix<double>& a, const Eigen::VectorXd& b, Eigen::VectorXd& x) {
+  if (a.rows() >= kMultigridUnknowns) {
+    try {
+      const RowMatrix rows = a;
+      const Multigrid multigrid(rows);
+      Block solution = Block::Zero(b.size(), 1);
+      // The scale factor only shapes the boundary polygon: a few digits are plenty.
+      const KrylovResult result = solve_cg(rows, multigrid, b, solution, 1e-8, 200);
+      if (result.converged && solution.allFinite()) {
+        x = solution.col(0);
+        return true;
+      }
+    } catch (const SolverError&) {
+      // a matrix the multigrid cannot coarsen: factorize it instead
+    }
+  }
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(a);
+  if (ldlt.info() != Eigen::Success) return false;
+  x = ldlt.solve(b);
+  return ldlt.info() == Eigen::Success && x.allFinite();
+}
+
+}  // namespace
+
+FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topology, const std::vector<int>& loop,
+                                     const FlattenOptions& options) {
+  FlattenResult result;
+  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
+  const int m = static_cast<int>(loop.size());
+  if (m < 3 || nf == 0) {
+    result.refused = "a boundary of fewer than three vertices";
+    return result;
+  }
+  // Corner angles and cotangents. A triangle with no area has no conformal structure: its
+  // angles still count towards the curvature, its stiffness does not.
+  std::vector<double> angle_sum(nv, 0.0);
+  std::vector<std::array<double, 3>> cotangent(nf, {0.0, 0.0, 0.0});
+  for (int f = 0; f < nf; ++f) {
+    const int v[3] = {mesh.triangles(f, 0), mesh.triangles(f, 1), mesh.triangles(f, 2)};
+    double scale = 0;
+    for (int c = 0; c < 3; ++c) scale = std::max(scale, (point(mesh, v[(c + 1) % 3]) - point(mesh, v[c])).squaredNorm());
+    for (int c = 0; c < 3; ++c) {
+      const Eigen::Vector3d e1 = point(mesh, v[(c + 1) % 3]) - point(mesh, v[c]);
+      const Eigen::Vector3d e2 = point(mesh, v[(c + 2) % 3]) - point(mesh, v[c]);
+      const double cross = e1.cross(e2).norm(), dot = e1.dot(e2);
+      angle_sum[v[c]] += std::atan2(cross, dot);
+      if (cross > 1e-12 * scale) cotangent[f][c] = dot / cross;
+    }
+  }
+  // Unknowns of u: the interior vertices, and the tips of slits. Kept at its own angle (about
+  // 2 pi), a tip would leave the slit's two sides on top of each other; it opens flat instead,
+  // the sides continuing each other, its scale free (a Neumann condition). The rest of the
+  // boundary keeps u = 0.
+  constexpr double kTipAngle = M_PI;
+  std::vector<int> unknown(nv, 0);
+  std::vector<char> tip(nv, 0);
+  for (int v : loop) {
+    if (v < 0 || v >= nv) throw InvalidInputError("flatten_boundary_first: boundary vertex " + std::to_string(v) + " out of range");
+    unknown[v] = -1;
+  }
+  for (int v : options.tips)
+    if (v >= 0 && v < nv && unknown[v] < 0 && angle_sum[v] > kTipAngle) {
+      tip[v] = 1;
+      unknown[v] = 0;
+    }
+  int ni = 0;
+  for (int v = 0; v < nv; ++v)
+    if (unknown[v] >= 0) unknown[v] = ni++;
+  // The cotangent Laplacian A (positive semi-definite) on the unknowns, and the rows of the
+  // other boundary vertices against them.
+  std::vector<Eigen::Triplet<double>> entries;
+  std::vector<std::vector<std::pair<int, double>>> boundary_row(nv);
+  for (int f = 0; f < nf; ++f)
+    for (int c = 0; c < 3; ++c) {
+      if (cotangent[f][c] == 0) continue;
+      const int i = mesh.triangles(f, (c + 1) % 3), j = mesh.triangles(f, (c + 2) % 3);
+      const double w = 0.5 * cotangent[f][c];
+      const int ui = unknown[i], uj = unknown[j];
+      if (ui >= 0 && uj >= 0) {
+        entries.emplace_back(ui, uj, -w);
+        entries.emplace_back(uj, ui, -w);
+      }
+      if (ui >= 0) entries.emplace_back(ui, ui, w);
+      if (uj >= 0) entries.emplace_back(uj, uj, w);
+      if (ui < 0 && uj >= 0) boundary_row[i].emplace_back(uj, -w);
+      if (uj < 0 && ui >= 0) boundary_row[j].emplace_back(ui, -w);
+    }
+
+  // Flat interior: -(A u)_i = Omega_i, the angle defect. At a tip the boundary turns by
+  // pi - kTipAngle instead of its own pi - angle: (A u)_t is the difference.
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(ni);
+  if (ni > 0) {
+    Eigen::SparseMatrix<double> a(ni, ni);
+    a.setFromTriplets(entries.begin(), entries.end());
+    Eigen::VectorXd rhs(ni);
+    for (int v = 0; v < nv; ++v)
+      if (unknown[v] >= 0) rhs[unknown[v]] = tip[v] ? angle_sum[v] - kTipAngle : angle_sum[v] - 2 * M_PI;
+    if (!solve_dirichlet(a, rhs, u)) {
+      result.refused = "the Poisson solve for the conformal scale failed";
+      return result;
+    }
+  }
+  // Boundary turning angles: the geodesic curvature plus the flux of u through the boundary.
+  std::vector<double> turning(m);
+  double total = 0;
+  for (int i = 0; i < m; ++i) {
+    const int v = loop[i];
+    double flux = 0;
+    for (const auto& [j, a_vj] : boundary_row[v]) flux += a_vj * u[j];
+    turning[i] = tip[v] ? M_PI - kTipAngle : M_PI - angle_sum[v] + flux;
+    total += turning[i];
+  }
+  // Gauss-Bonnet: the turning of a flat disk's boundary is 2 pi. Anything else is not one disk
+  // (another hole, a handle) or a solve that went wrong.
+  if (!(std::abs(total - 2 * M_PI) < 1e-4 * 2 * M_PI)) {
+    result.refused = "the boundary turns by " + std::to_string(total) + " rather than 2 pi";
+    return result;
+  }
+  // Edge i runs from loop[i] to loop[i + 1], its direction turned by the angles so far. Kept at
+  // its 3D length (u = 0 on the boundary), then closed by the least weighted change of lengths.
+  std::vector<Eigen::Vector2d> direction(m);
+  std::vector<double> length(m);
+  double heading = 0;
+  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d gap = Eigen::Vector2d::Zero();
+  for (int i = 0; i < m; ++i) {
+    if (i > 0) heading += turning[i];
+    direction[i] = Eigen::Vector2d(std::cos(heading), std::sin(heading));
+    const int a = loop[i], b = loop[(i + 1) % m];
+    const double scale = (tip[a] ? u[unknown[a]] : 0.0) + (tip[b] ? u[unknown[b]] : 0.0);
+    length[i] = std::exp(0.5 * scale) * (point(mesh, b) - point(mesh, a)).norm();
+    normal += length[i] * direction[i] * direction[i].transpose();
+    gap += length[i] * direction[i];
+  }
+  const Eigen::Vector2d lambda = -normal.fullPivLu().solve(gap);
+  Eigen::Matrix<double, Eigen::Dynamic, 2> corners(m, 2);
+  Eigen::Vector2d at = Eigen::Vector2d::Zero();
+  for (int i = 0; i < m; ++i) {
+    corners.row(i) = at.transpose();
+    const double factor = 1 + direction[i].dot(lambda);
+    if (!(factor > 0.1)) {
+      result.refused = "closing the boundary polygon would collapse edge " + std::to_string(i);
+      return result;
+    }
+    at += factor * length[i] * direction[i];
+  }
+
+  // The interior: a barycentric map inside the polygon, mirrored if the loop ran clockwise.
+  std::vector<int> fixed(nv, -1);
+  for (int i = 0; i < m; ++i) fixed[loop[i]] = i;
+  UVs uv;
+  try {
+    uv = solve_barycentric(barycentric_weights(mesh, topology, options.weights), fixed, corners);
+  } catch (const SolverError& e) {
+    result.refused = std::string("the interior map failed: ") + e.what();
+    return result;
+  }
+  double signed_area = 0;
+  for (int f = 0; f < nf; ++f) {
+    const Eigen::Vector2d a = uv.row(mesh.triangles(f, 0)), b = uv.row(mesh.triangles(f, 1)),
+                          c = uv.row(mesh.triangles(f, 2));
+    signed_area += (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+  }
+  if (signed_area < 0) uv.col(1) = -uv.col(1);
+  const InjectivityReport check = check_injective(mesh.triangles, uv, loop);
+  if (!check.injective()) {
+    result.refused = "the polygon is not simple or the interior map folds (" + std::to_string(check.flipped) +
+                     " flipped, " + std::to_string(check.degenerate) + " degenerate)";
+    return result;
+  }
+  result.uv = std::move(uv);
+  return result;
+}
+
+}  // namespace paragraph::param::detail

@@ -1,0 +1,37 @@
+#pragma once
+// A free-boundary conformal start for the relaxation of a disk chart, in the manner of
+// boundary-first flattening (Sawhney and Crane 2017): the conformal scale factor u that keeps
+// every boundary edge its length and makes the interior flat (a Poisson problem with u = 0 on
+// the boundary), the boundary curvature that this scaling implies (the Dirichlet-to-Neumann map
+// of u), a polygon with those lengths and turning angles, closed by the least change of its edge
+// lengths, and the interior as a barycentric map inside that polygon.
+//
+// Mapping to a circle puts most of a chart's distortion into a shape the chart does not have; the
+// relaxation then spends most of its steps undoing it. From this start it has only the
+// conformal map's area distortion left to even out. The polygon need not be convex, so the
+// interior map is checked exactly and the start refused when it is not injective.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "paragraph/mesh/mesh.h"
+#include "paragraph/mesh/topology.h"
+#include "paragraph/param/barycentric.h"
+
+namespace paragraph::param::detail {
+
+struct FlattenOptions {
+  WeightKind weights = WeightKind::ShapePreserving;  // of the interior map inside the polygon
+  std::vector<int> tips;  // boundary vertices where a slit ends (its two sides meet)
+};
+
+struct FlattenResult {
+  std::optional<UVs> uv;  // one row per vertex, injective; empty when refused
+  std::string refused;    // why there is no start (a closing that collapses an edge, a solve, an overlap)
+};
+
+// mesh: a disk whose boundary is `loop` (vertex indices in boundary order).
+FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topology, const std::vector<int>& loop,
+                                     const FlattenOptions& options = {});
+
+}  // namespace paragraph::param::detail

@@ -1,0 +1,203 @@
+// Tests of the conformal start (boundary-first flattening): planar and developable charts come
+// out isometric (wrong turning angles or a wrong closure would bend them), a curved cap keeps
+// its boundary lengths (the Dirichlet-to-Neumann flux is right, on the factorized and on the
+// multigrid path), slit tips open flat, and what is not a disk is refused.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "param/flatten.h"
+#include "paragraph/mesh/shapes.h"
+#include "paragraph/mesh/topology.h"
+#include "paragraph/param/barycentric.h"
+#include "paragraph/param/metrics.h"
+
+namespace paragraph::param::detail {
+namespace {
+
+// An nx x ny grid of unit squares in the z = 0 plane, each split along a diagonal that
+// alternates; cells where keep(i, j) is false are left out.
+template <typename Keep>
+TriMesh grid(int nx, int ny, Keep keep) {
+  std::vector<int> index((nx + 1) * (ny + 1), -1);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector3i> faces;
+  auto at = [&](int i, int j) {
+    int& k = index[j * (nx + 1) + i];
+    if (k < 0) {
+      k = static_cast<int>(points.size());
+      points.emplace_back(i, j, 0);
+    }
+    return k;
+  };
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      if (!keep(i, j)) continue;
+      const int a = at(i, j), b = at(i + 1, j), c = at(i + 1, j + 1), d = at(i, j + 1);
+      if ((i + j) % 2) {
+        faces.emplace_back(a, b, c);
+        faces.emplace_back(a, c, d);
+      } else {
+        faces.emplace_back(a, b, d);
+        faces.emplace_back(b, c, d);
+      }
+    }
+  TriMesh m;
+  m.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
+  for (size_t v = 0; v < points.size(); ++v) m.positions.row(v) = points[v].transpose();
+  m.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) m.triangles.row(f) = faces[f].transpose();
+  return m;
+}
+
+std::vector<int> boundary(const TriMesh& m) {
+  const auto loops = mesh_boundary_loops(build_topology(m));
+  EXPECT_EQ(loops.size(), 1u);
+  return loops.front();
+}
+
+FlattenResult flatten(const TriMesh& m, const std::vector<int>& loop, const std::vector<int>& tips = {}) {
+  FlattenOptions options;
+  options.tips = tips;
+  return flatten_boundary_first(m, build_topology(m), loop, options);
+}
+
+// Largest relative change of a boundary edge's length from 3D to uv.
+double boundary_length_change(const TriMesh& m, const UVs& uv, const std::vector<int>& loop) {
+  double worst = 0;
+  for (size_t i = 0; i < loop.size(); ++i) {
+    const int a = loop[i], b = loop[(i + 1) % loop.size()];
+    const double l3 = (m.positions.row(a) - m.positions.row(b)).norm(), l2 = (uv.row(a) - uv.row(b)).norm();
+    worst = std::max(worst, std::abs(l2 / l3 - 1));
+  }
+  return worst;
+}
+
+TEST(Flatten, ANonConvexPlanarChartFlattensOntoItself) {
+  // An L: two reflex corners' worth of turning to get right.
+  const TriMesh l = grid(12, 12, [](int i, int j) { return i < 5 || j < 5; });
+  std::vector<int> loop = boundary(l);
+  for (bool reversed : {false, true}) {
+    if (reversed) std::reverse(loop.begin(), loop.end());
+    const FlattenResult r = flatten(l, loop);
+    ASSERT_TRUE(r.uv) << r.refused;
+    const DistortionReport d = measure_distortion(l, *r.uv, false);
+    EXPECT_EQ(d.flipped, 0) << "reversed " << reversed;
+    EXPECT_NEAR(d.l2_normalized, 1.0, 1e-9) << "reversed " << reversed;
+    EXPECT_NEAR(d.linf_normalized, 1.0, 1e-9) << "reversed " << reversed;
+    EXPECT_LT(boundary_length_change(l, *r.uv, loop), 1e-9);
+  }
+}
+
+TEST(Flatten, ARolledStripUnrollsFlat) {
+  // A 4 x 40 strip rolled into three quarters of a cylinder: developable, so the start is an
+  // isometry, where the circle would squeeze it badly.
+  TriMesh strip = grid(40, 4, [](int, int) { return true; });
+  const double radius = 40 / (1.5 * M_PI);
+  for (int v = 0; v < strip.num_vertices(); ++v) {
+    const double x = strip.positions(v, 0);
+    strip.positions(v, 0) = radius * std::cos(x / radius);
+    strip.positions(v, 2) = radius * std::sin(x / radius);
+  }
+  const std::vector<int> loop = boundary(strip);
+  const FlattenResult r = flatten(strip, loop);
+  ASSERT_TRUE(r.uv) << r.refused;
+  const DistortionReport d = measure_distortion(strip, *r.uv, false);
+  EXPECT_NEAR(d.l2_normalized, 1.0, 1e-9);
+  EXPECT_NEAR(d.linf_normalized, 1.0, 1e-9);
+
+  std::vector<int> fixed(strip.num_vertices(), -1);
+  UVs circle(loop.size(), 2);
+  for (size_t i = 0; i < loop.size(); ++i) {
+    fixed[loop[i]] = static_cast<int>(i);
+    const double a = 2 * M_PI * static_cast<double>(i) / static_cast<double>(loop.size());
+    circle.row(i) << std::cos(a), std::sin(a);
+  }
+  const UVs tutte = solve_barycentric(barycentric_weights(strip, build_topology(strip), WeightKind::ShapePreserving),
+                                      fixed, circle);
+  EXPECT_GT(measure_distortion(strip, tutte, false).l2_normalized, 1.5);
+}
+
+// The unit disk lifted onto a sphere of radius 1.5: positive curvature throughout, so the
+// boundary must turn by the flux of the scale factor for the polygon to close.
+TriMesh cap(int rings, int segments) {
+  TriMesh m = disk(rings, segments);
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    const double x = m.positions(v, 0), y = m.positions(v, 1);
+    m.positions(v, 2) = std::sqrt(2.25 - x * x - y * y);
+  }
+  return m;
+}
+
+TEST(Flatten, ACurvedCapClosesKeepingItsBoundaryLengths) {
+  // 1,600 unknowns are factorized, 27,000 go through the multigrid.
+  for (const auto& [rings, segments] : {std::pair{40, 40}, std::pair{90, 300}}) {
+    const TriMesh m = cap(rings, segments);
+    const std::vector<int> loop = boundary(m);
+    const FlattenResult r = flatten(m, loop);
+    ASSERT_TRUE(r.uv) << r.refused;
+    const DistortionReport d = measure_distortion(m, *r.uv, false);
+    EXPECT_EQ(d.flipped, 0);
+    EXPECT_EQ(d.degenerate, 0);
+    // Without the boundary flux the polygon would be a loop turning by less than 2 pi, and
+    // closing it would stretch its edges by tens of percent.
+    EXPECT_LT(boundary_length_change(m, *r.uv, loop), 0.01) << rings << " rings";
+    EXPECT_LT(d.angle_distortion, 1.01) << rings << " rings";  // conformal, up to the mesh
+  }
+}
+
+TEST(Flatten, SlitTipsOpenFlat) {
+  // A 10 x 10 square slit from the middle of its bottom side up to its centre: the vertices
+  // left of the slit are copied for the cells on its right.
+  TriMesh m = grid(10, 10, [](int, int) { return true; });
+  const int nv = m.num_vertices();
+  int tip = -1;
+  for (int v = 0; v < nv; ++v)
+    if (m.positions(v, 0) == 5 && m.positions(v, 1) == 5) tip = v;
+  std::vector<int> copy_of(nv, -1);
+  int added = 0;
+  for (int v = 0; v < nv; ++v)
+    if (m.positions(v, 0) == 5 && m.positions(v, 1) < 5) copy_of[v] = nv + added++;
+  m.positions.conservativeResize(nv + added, 3);
+  for (int v = 0; v < nv; ++v)
+    if (copy_of[v] >= 0) m.positions.row(copy_of[v]) = m.positions.row(v);
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const double cx = (m.positions(m.triangles(f, 0), 0) + m.positions(m.triangles(f, 1), 0) + m.positions(m.triangles(f, 2), 0)) / 3;
+    const double cy = (m.positions(m.triangles(f, 0), 1) + m.positions(m.triangles(f, 1), 1) + m.positions(m.triangles(f, 2), 1)) / 3;
+    if (cx > 5 && cy < 5)
+      for (int c = 0; c < 3; ++c)
+        if (copy_of[m.triangles(f, c)] >= 0) m.triangles(f, c) = copy_of[m.triangles(f, c)];
+  }
+  const std::vector<int> loop = boundary(m);
+  ASSERT_EQ(loop.size(), 40u + 10u);
+
+  // Kept as a slit, its two sides lie on each other: refused.
+  EXPECT_FALSE(flatten(m, loop).uv);
+  const FlattenResult r = flatten(m, loop, {tip});
+  ASSERT_TRUE(r.uv) << r.refused;
+  EXPECT_EQ(measure_distortion(m, *r.uv, false).flipped, 0);
+  double angle = 0;
+  for (int f = 0; f < m.num_faces(); ++f)
+    for (int c = 0; c < 3; ++c)
+      if (m.triangles(f, c) == tip) {
+        const Eigen::Vector2d p = r.uv->row(tip), a = r.uv->row(m.triangles(f, (c + 1) % 3)),
+                              b = r.uv->row(m.triangles(f, (c + 2) % 3));
+        const Eigen::Vector2d e1 = a - p, e2 = b - p;
+        angle += std::atan2(std::abs(e1.x() * e2.y() - e1.y() * e2.x()), e1.dot(e2));
+      }
+  EXPECT_NEAR(angle, M_PI, 1e-6);
+}
+
+TEST(Flatten, WhatIsNotADiskIsRefused) {
+  const TriMesh tube = open_cylinder(4, 16);
+  const auto loops = mesh_boundary_loops(build_topology(tube));
+  ASSERT_EQ(loops.size(), 2u);
+  const FlattenResult r = flatten(tube, loops.front());
+  EXPECT_FALSE(r.uv);
+  EXPECT_NE(r.refused.find("turns"), std::string::npos) << r.refused;
+}
+
+}  // namespace
+}  // namespace paragraph::param::detail
