@@ -570,19 +570,22 @@ TEST(Charts, SlitsOpenABodyOnTopOfItsCuts) {
 
 // A gently bent plate with a row of 12 square holes across the height direction: one body with
 // 14 loops, cut loop by loop into one injective disk with a cut per inner loop.
-TEST(Charts, ABodyWithManyLoopsEndsAsOneDisk) {
-  const int nx = 64, ny = 16;
+// A bent plate 4 long with rows of 13 holes (2 x 4 cells, 1 x 4 at the ends), segmented along y
+// with 2 levels: one body.
+Segmentation plate_with_holes(int hole_rows) {
+  const int nx = 64, ny = 6 + 6 * hole_rows;
   TriMesh plate;
   plate.positions.resize((nx + 1) * (ny + 1), 3);
   for (int j = 0; j <= ny; ++j)
     for (int i = 0; i <= nx; ++i) {
-      const double x = 4.0 * i / nx, y = 1.0 * j / ny;
+      const double x = 4.0 * i / nx, y = 1.0 * j / 16;
       plate.positions.row(j * (nx + 1) + i) << x, y, 0.1 * std::sin(3 * x) * std::cos(2 * y);
     }
   std::vector<Eigen::Vector3i> faces;
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) {
-      if (j >= 6 && j < 10 && i >= 2 && i < 62 && (i % 5 == 1 || i % 5 == 2)) continue;  // a hole
+      const bool hole_row = j >= 6 && (j - 6) % 6 < 4;
+      if (hole_row && i >= 2 && i < 62 && (i % 5 == 1 || i % 5 == 2)) continue;
       const int a = j * (nx + 1) + i, b = a + 1, c = a + nx + 2, d = a + nx + 1;
       faces.push_back({a, b, c});
       faces.push_back({a, c, d});
@@ -592,17 +595,40 @@ TEST(Charts, ABodyWithManyLoopsEndsAsOneDisk) {
   SegmentOptions so;
   so.field.axis = Eigen::Vector3d(0, 1, 0);
   so.levels = 2;
-  Segmentation seg = segment_mesh(plate, so);
-  ASSERT_EQ(seg.primitives.size(), 1u);
-  const size_t loops = seg.primitives[0].loops.size();
-  ASSERT_GT(loops, 9u) << "the test needs more than 8 inner loops";
-  AtlasOptions o;
-  o.chart.relax = true;
-  const Atlas atlas = build_atlas(seg, o);
-  expect_atlas_valid(seg, atlas, "plate with holes");
-  ASSERT_EQ(atlas.charts.size(), 1u);
-  EXPECT_EQ(atlas.charts[0].cuts.size(), loops - 1);
-  EXPECT_LT(atlas.charts[0].distortion.l2_normalized, 1.05);
+  return segment_mesh(plate, so);
+}
+
+TEST(Charts, ABodyWithManyLoopsEndsAsOneDisk) {
+  // 14 loops: cut one map at a time (Section 3.1.2). 40 loops: joined by a tree of shortest
+  // paths, cut at once.
+  for (int rows : {1, 3}) {
+    Segmentation seg = plate_with_holes(rows);
+    ASSERT_EQ(seg.primitives.size(), 1u);
+    const size_t loops = seg.primitives[0].loops.size();
+    ASSERT_EQ(loops, 1u + 13u * rows);
+    AtlasOptions o;
+    o.chart.relax = true;
+    const Atlas atlas = build_atlas(seg, o);
+    expect_atlas_valid(seg, atlas, "plate with holes");
+    ASSERT_EQ(atlas.charts.size(), 1u);
+    const Chart& chart = atlas.charts[0];
+    EXPECT_EQ(chart.cuts.size(), loops - 1);
+    EXPECT_EQ(mesh_boundary_loops(build_topology(chart.mesh)).size(), 1u);
+    EXPECT_LT(chart.distortion.l2_normalized, 1.05) << rows << " rows of holes";
+    const bool tree = std::any_of(chart.notes.begin(), chart.notes.end(),
+                                  [](const std::string& n) { return n.find("tree of shortest paths") != std::string::npos; });
+    EXPECT_EQ(tree, loops > 16) << rows << " rows of holes";
+    if (!tree) continue;
+    // Every cut joins a new loop to the tree by a shortest path: no longer than the hole
+    // spacing allows (3 cells = 0.19 apart along a row, 2 cells = 0.125 between rows).
+    double longest = 0;
+    for (const auto& cut : chart.cuts) {
+      double length = 0;
+      for (size_t i = 1; i < cut.size(); ++i) length += (seg.mesh.positions.row(cut[i]) - seg.mesh.positions.row(cut[i - 1])).norm();
+      longest = std::max(longest, length);
+    }
+    EXPECT_LT(longest, 0.5);
+  }
 }
 
 // segment_mesh leaves a handle in a primitive only when every split failed, and says so; the

@@ -244,14 +244,139 @@ std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const
   return {best, nearest};
 }
 
+// Paths along mesh edges that join every loop to loops[0] (the longest) as a tree, by one
+// Dijkstra over 3D edge lengths that grows from loops[0]: the first unjoined loop the search
+// reaches is joined along the path it came by, and that path and loop become sources too.
+// A path runs through interior vertices only. Each path goes from the tree to a new loop.
+std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& t,
+                                              const std::vector<std::vector<int>>& loops) {
+  const int nv = m.num_vertices();
+  std::vector<int> loop_of(nv, -1);
+  for (size_t l = 0; l < loops.size(); ++l)
+    for (int v : loops[l]) loop_of[v] = static_cast<int>(l);
+  std::vector<char> joined(loops.size(), 0);
+  std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
+  std::vector<int> pred(nv, -1);
+  using Entry = std::pair<double, int>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap;
+  auto seed = [&](int v) {
+    dist[v] = 0;
+    pred[v] = -1;
+    heap.emplace(0.0, v);
+  };
+  joined[0] = 1;
+  for (int v : loops[0]) seed(v);
+  std::vector<std::vector<int>> paths;
+  size_t remaining = loops.size() - 1;
+  while (!heap.empty() && remaining > 0) {
+    const auto [d, v] = heap.top();
+    heap.pop();
+    if (d > dist[v]) continue;
+    const int l = loop_of[v];
+    if (l >= 0 && !joined[l]) {
+      std::vector<int> path{v};
+      for (int u = v; pred[u] >= 0;) path.push_back(u = pred[u]);
+      std::reverse(path.begin(), path.end());
+      joined[l] = 1;
+      --remaining;
+      for (int w : path) seed(w);
+      for (int w : loops[l]) seed(w);
+      paths.push_back(std::move(path));
+      continue;
+    }
+    for (int h : outgoing(t, v)) {
+      // Both ends of the fan: the head of h and, at a boundary vertex, the tail of the
+      // previous half-edge of the last face.
+      for (int w : {he_head(t, h), t.tail[he_prev(h)]}) {
+        const double nd = d + (point(m, w) - point(m, v)).norm();
+        if (nd < dist[w]) {
+          dist[w] = nd;
+          pred[w] = v;
+          heap.emplace(nd, w);
+        }
+      }
+    }
+  }
+  if (remaining > 0)
+    throw TopologyError("a chart's " + std::to_string(remaining) + " of " + std::to_string(loops.size()) +
+                        " boundary loops cannot be reached from its longest loop");
+  return paths;
+}
+
+// Cuts the chart mesh open along a set of its edges at once (which may branch): corners of a
+// vertex stay together across uncut edges; every further group of corners gets a copy.
+void cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<long long>& cut_edges) {
+  const int nf = chart.mesh.num_faces(), nv = chart.mesh.num_vertices();
+  std::vector<int> parent(3 * nf);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  auto corner_of = [&](int f, int v) {
+    for (int c = 0; c < 3; ++c)
+      if (chart.mesh.triangles(f, c) == v) return 3 * f + c;
+    return -1;
+  };
+  for (int h = 0; h < 3 * nf; ++h) {
+    const int o = t.twin[h];
+    if (o < h) continue;  // each interior edge once; boundary edges have no twin
+    const int u = t.tail[h], v = he_head(t, h);
+    if (cut_edges.count(edge_key(u, v))) continue;
+    for (int w : {u, v}) {
+      const int a = find(corner_of(he_face(h), w)), b = find(corner_of(he_face(o), w));
+      if (a != b) parent[a] = b;
+    }
+  }
+  std::vector<int> first_class(nv, -1);
+  std::unordered_map<int, int> copy_of_class;
+  std::vector<int> copies;  // source vertex of each new vertex
+  for (int f = 0; f < nf; ++f)
+    for (int c = 0; c < 3; ++c) {
+      const int v = chart.mesh.triangles(f, c), cls = find(3 * f + c);
+      if (first_class[v] < 0) first_class[v] = cls;
+      if (cls == first_class[v]) continue;
+      auto [it, added] = copy_of_class.emplace(cls, nv + static_cast<int>(copies.size()));
+      if (added) copies.push_back(v);
+      chart.mesh.triangles(f, c) = it->second;
+    }
+  chart.mesh.positions.conservativeResize(nv + static_cast<Eigen::Index>(copies.size()), 3);
+  for (size_t i = 0; i < copies.size(); ++i) {
+    const int v = copies[i], copy = nv + static_cast<int>(i);
+    chart.mesh.positions.row(copy) = chart.mesh.positions.row(v);
+    chart.vertex_source.push_back(chart.vertex_source[v]);
+    chart.cut_copies.emplace_back(v, copy);
+  }
+}
+
 // Cuts a cylinder or body open until one boundary loop remains (Sections 3.1.1 and 3.1.2):
 // map with the longest loop on the unit circle and the others free, cut along the pre-image
-// of the shortest segment from the outer loop to the nearest inner one, repeat.
+// of the shortest segment from the outer loop to the nearest inner one, repeat. That is one
+// map per loop: a body with more than kMappedCutLoops loops (noise under a field whose
+// extrema it follows: hundreds of tiny cones around one body) is instead joined by one tree
+// of shortest 3D paths, cut at once.
+constexpr size_t kMappedCutLoops = 16;
+
 void cut_to_disk(Chart& chart, const ChartOptions& options) {
   for (;;) {
     const Topology t = build_topology(chart.mesh);
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
     if (loops.size() <= 1) return;
+    if (loops.size() > kMappedCutLoops) {
+      std::unordered_set<long long> edges;
+      for (const std::vector<int>& path : loop_tree_paths(chart.mesh, t, loops)) {
+        std::vector<int> cut;
+        for (size_t i = 0; i < path.size(); ++i) {
+          if (i > 0) edges.insert(edge_key(path[i - 1], path[i]));
+          cut.push_back(chart.vertex_source[path[i]]);
+        }
+        chart.cuts.push_back(std::move(cut));
+      }
+      cut_open_edges(chart, t, edges);
+      chart.notes.push_back(std::to_string(loops.size()) + " boundary loops joined by a tree of shortest paths (one map per cut from " +
+                            std::to_string(kMappedCutLoops) + " loops down)");
+      continue;
+    }
     const UVs uv = cut_map(chart.mesh, t, loops[0], options);
     const auto [best, nearest] = shortest_cut_segment(uv, loops);
     const std::vector<char> on_boundary = on_loops(chart.mesh.num_vertices(), loops);
