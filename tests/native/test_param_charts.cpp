@@ -687,6 +687,20 @@ TEST(Charts, APrimitiveWithAHandleIsCutOpenAlongACycle) {
   EXPECT_EQ(mesh_boundary_loops(tt).size(), 1u);
   EXPECT_EQ(euler_characteristic(tt), 1) << "a disk";
   EXPECT_LT(tube.distortion.l2_normalized, 1.2);
+
+  // The single-chart layout cuts such a handle too, rather than refusing the component.
+  AtlasOptions components;
+  components.layout = ChartLayout::Components;
+  components.chart.relax = true;
+  const Atlas atlas = build_atlas(seg, components);
+  expect_atlas_valid(seg, atlas, "component with a handle");
+  ASSERT_EQ(atlas.charts.size(), 1u);
+  const Chart& whole_chart = atlas.charts[0];
+  EXPECT_LT(whole_chart.primitive, 0);
+  EXPECT_EQ(euler_characteristic(build_topology(whole_chart.mesh)), 1) << "a disk";
+  EXPECT_TRUE(std::any_of(whole_chart.notes.begin(), whole_chart.notes.end(), [](const std::string& n) {
+    return n.find("component had genus 1: cut open along 1 handle cycle") != std::string::npos;
+  }));
 }
 
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {

@@ -41,6 +41,37 @@ std::vector<std::pair<int, int>> copies_of(const Chart& chart) {
   return pairs;
 }
 
+// Cuts a chart extracted from `faces` along cut_edges open along non-separating cycles
+// (tree-cotree) until it has genus 0 or no cycle is left, re-extracting it each time; the
+// cycles join cut_edges and chart.cuts, and a note says what was cut. what: "primitive" or
+// "component", for the note.
+void cut_handles(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
+                 std::unordered_set<long long>& cut_edges, Chart& chart, const char* what) {
+  auto genus_of = [](const Topology& t) {
+    return (2 - euler_characteristic(t) - static_cast<int>(mesh_boundary_loops(t).size())) / 2;
+  };
+  Topology t = build_topology(chart.mesh);
+  const int handles = genus_of(t);
+  int cut = 0;
+  for (int genus = handles; cut < handles && genus > 0; ++cut) {
+    const std::vector<int> cycle = handle_cycle(chart.mesh, t);
+    if (cycle.size() < 3) break;
+    std::vector<int> path;
+    for (int v : cycle) path.push_back(chart.vertex_source[v]);
+    path.push_back(path.front());
+    for (size_t i = 1; i < path.size(); ++i) cut_edges.insert(edge_key(path[i - 1], path[i]));
+    chart.cuts.push_back(std::move(path));
+    chart.vertex_source.clear();
+    chart.face_source.clear();
+    extract_faces(seg, topology, faces, cut_edges, chart);
+    t = build_topology(chart.mesh);
+    genus = genus_of(t);
+  }
+  if (handles > 0)
+    chart.notes.push_back(std::string("the ") + what + " had genus " + std::to_string(handles) + ": cut open along " +
+                          std::to_string(cut) + " handle cycle(s)" + (genus_of(t) == 0 ? "" : ", not enough"));
+}
+
 // Slits a disk chart made of `faces` (cut open along `edges`) from first_target (if >= 0),
 // then from its most stretched vertices, at most max_slits times, while it is above
 // ChartOptions::slit_above. A slit is kept only if the chart stays injective and it takes at
@@ -97,30 +128,14 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   if (genus > 0 && exact_cuts.empty()) {
     handles_cut = true;
     // segment_mesh only leaves a handle in a primitive when every attempt to split it failed
-    // (check_segmentation reports it): the chart cuts it open instead, along non-separating
-    // cycles, and goes on as a body.
+    // (check_segmentation reports it): the chart cuts it open instead.
     std::unordered_set<long long> handle_edges;
-    const int handles = genus;
-    for (int attempt = 0; attempt < handles && genus > 0; ++attempt) {
-      const std::vector<int> cycle = handle_cycle(chart.mesh, t);
-      if (cycle.size() < 3) break;
-      std::vector<int> path;
-      for (int v : cycle) path.push_back(chart.vertex_source[v]);
-      path.push_back(path.front());
-      for (size_t i = 1; i < path.size(); ++i) handle_edges.insert(edge_key(path[i - 1], path[i]));
-      chart.cuts.push_back(std::move(path));
-      chart.vertex_source.clear();
-      chart.face_source.clear();
-      extract_faces(seg, topology, seg.primitives[prim].faces, handle_edges, chart);
-      t = build_topology(chart.mesh);
-      loops = loops_by_length(chart.mesh, t);
-      k = static_cast<int>(loops.size());
-      genus = (2 - euler_characteristic(t) - k) / 2;
-    }
+    cut_handles(seg, topology, seg.primitives[prim].faces, handle_edges, chart, "primitive");
     chart.cut_copies = copies_of(chart);
-    if (genus == 0)
-      chart.notes.push_back("the primitive had genus " + std::to_string(handles) + ": cut open along " +
-                            std::to_string(chart.cuts.size()) + " handle cycle(s)");
+    t = build_topology(chart.mesh);
+    loops = loops_by_length(chart.mesh, t);
+    k = static_cast<int>(loops.size());
+    genus = (2 - euler_characteristic(t) - k) / 2;
   }
   if (k == 0 || genus != 0) {
     std::ostringstream msg;
@@ -334,8 +349,16 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
   }
   extract_faces(seg, topology, faces, cut_edges, chart);
   Topology t = build_topology(chart.mesh);
-  const int k = static_cast<int>(mesh_boundary_loops(t).size());
-  const int genus = (2 - euler_characteristic(t) - k) / 2;
+  int k = static_cast<int>(mesh_boundary_loops(t).size());
+  int genus = (2 - euler_characteristic(t) - k) / 2;
+  if (genus > 0) {
+    // A handle the contours did not cut (one left inside a primitive, or a Reeb cycle whose
+    // contours the spanning tree kept): cut open along a cycle, as for a primitive.
+    cut_handles(seg, topology, faces, cut_edges, chart, "component");
+    t = build_topology(chart.mesh);
+    k = static_cast<int>(mesh_boundary_loops(t).size());
+    genus = (2 - euler_characteristic(t) - k) / 2;
+  }
   if (k == 0 || genus != 0) {
     std::ostringstream msg;
     msg << "component " << component << " does not open into a disk with holes (genus " << genus << ", " << k
