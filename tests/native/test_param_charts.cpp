@@ -570,8 +570,8 @@ TEST(Charts, SlitsOpenABodyOnTopOfItsCuts) {
 
 // A gently bent plate with a row of 12 square holes across the height direction: one body with
 // 14 loops, cut loop by loop into one injective disk with a cut per inner loop.
-// A bent plate 4 long with rows of 13 holes (2 x 4 cells, 1 x 4 at the ends), segmented along y
-// with 2 levels: one body.
+// A bent plate 4 long with rows of 10 or 11 holes (2 x 4 cells, some 1 x 4 at the ends), segmented along y
+// with 2 levels: one body. Its cells are quads (two triangles of one polygon each).
 Segmentation plate_with_holes(int hole_rows) {
   const int nx = 64, ny = 6 + 6 * hole_rows;
   TriMesh plate;
@@ -584,14 +584,21 @@ Segmentation plate_with_holes(int hole_rows) {
   std::vector<Eigen::Vector3i> faces;
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) {
+      // Holes 2 cells wide every 6; each row shifted by 3 cells from the last, so that the
+      // shortest way from a hole to the next row runs slantwise, across the quads' diagonals.
       const bool hole_row = j >= 6 && (j - 6) % 6 < 4;
-      if (hole_row && i >= 2 && i < 62 && (i % 5 == 1 || i % 5 == 2)) continue;
+      const int shifted = i + 3 * ((j - 6) / 6);
+      if (hole_row && i >= 2 && i < 62 && (shifted % 6 == 1 || shifted % 6 == 2)) continue;
       const int a = j * (nx + 1) + i, b = a + 1, c = a + nx + 2, d = a + nx + 1;
       faces.push_back({a, b, c});
       faces.push_back({a, c, d});
     }
   plate.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
-  for (size_t f = 0; f < faces.size(); ++f) plate.triangles.row(static_cast<Eigen::Index>(f)) = faces[f].transpose();
+  plate.polygon_ids.resize(static_cast<Eigen::Index>(faces.size()));
+  for (size_t f = 0; f < faces.size(); ++f) {
+    plate.triangles.row(static_cast<Eigen::Index>(f)) = faces[f].transpose();
+    plate.polygon_ids[static_cast<Eigen::Index>(f)] = static_cast<int>(f / 2);
+  }
   SegmentOptions so;
   so.field.axis = Eigen::Vector3d(0, 1, 0);
   so.levels = 2;
@@ -599,13 +606,13 @@ Segmentation plate_with_holes(int hole_rows) {
 }
 
 TEST(Charts, ABodyWithManyLoopsEndsAsOneDisk) {
-  // 14 loops: cut one map at a time (Section 3.1.2). 40 loops: joined by a tree of shortest
-  // paths, cut at once.
+  // 12 loops: cut one map at a time (Section 3.1.2). 33 loops: joined by a tree of shortest
+  // paths, cut at once. Either way no quad is cut in two (expect_atlas_valid).
   for (int rows : {1, 3}) {
     Segmentation seg = plate_with_holes(rows);
     ASSERT_EQ(seg.primitives.size(), 1u);
     const size_t loops = seg.primitives[0].loops.size();
-    ASSERT_EQ(loops, 1u + 13u * rows);
+    ASSERT_EQ(loops > 16, rows > 1) << loops << " loops";
     AtlasOptions o;
     o.chart.relax = true;
     const Atlas atlas = build_atlas(seg, o);
@@ -620,14 +627,20 @@ TEST(Charts, ABodyWithManyLoopsEndsAsOneDisk) {
     EXPECT_EQ(tree, loops > 16) << rows << " rows of holes";
     if (!tree) continue;
     // Every cut joins a new loop to the tree by a shortest path: no longer than the hole
-    // spacing allows (3 cells = 0.19 apart along a row, 2 cells = 0.125 between rows).
+    // spacing allows (4 cells = 0.25 apart along a row, 2 cells = 0.125 between rows).
     double longest = 0;
+    int diagonals = 0;  // edges across a quad: both x and y change
     for (const auto& cut : chart.cuts) {
       double length = 0;
-      for (size_t i = 1; i < cut.size(); ++i) length += (seg.mesh.positions.row(cut[i]) - seg.mesh.positions.row(cut[i - 1])).norm();
+      for (size_t i = 1; i < cut.size(); ++i) {
+        const Eigen::RowVector3d step = seg.mesh.positions.row(cut[i]) - seg.mesh.positions.row(cut[i - 1]);
+        length += step.norm();
+        diagonals += step.x() != 0 && step.y() != 0;
+      }
       longest = std::max(longest, length);
     }
     EXPECT_LT(longest, 0.5);
+    EXPECT_EQ(diagonals, 0);
   }
 }
 

@@ -247,9 +247,10 @@ std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const
 // Paths along mesh edges that join every loop to loops[0] (the longest) as a tree, by one
 // Dijkstra over 3D edge lengths that grows from loops[0]: the first unjoined loop the search
 // reaches is joined along the path it came by, and that path and loop become sources too.
-// A path runs through interior vertices only. Each path goes from the tree to a new loop.
+// A path runs through interior vertices only, and along polygon diagonals only if allowed.
+// Each path goes from the tree to a new loop; TopologyError if a loop cannot be reached.
 std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& t,
-                                              const std::vector<std::vector<int>>& loops) {
+                                              const std::vector<std::vector<int>>& loops, bool allow_diagonals) {
   const int nv = m.num_vertices();
   std::vector<int> loop_of(nv, -1);
   for (size_t l = 0; l < loops.size(); ++l)
@@ -285,9 +286,24 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
       continue;
     }
     for (int h : outgoing(t, v)) {
-      // Both ends of the fan: the head of h and, at a boundary vertex, the tail of the
-      // previous half-edge of the last face.
-      for (int w : {he_head(t, h), t.tail[he_prev(h)]}) {
+      // Both edges of v in the face of h: the one h runs along, and the previous one (at a
+      // boundary vertex the last face's is no other face's).
+      for (int e : {h, he_prev(h)}) {
+        const int w = e == h ? he_head(t, h) : t.tail[e];
+        // As in cut_path: no polygon diagonal, and no two consecutive path edges on one
+        // triangle (it would lie flat on the boundary).
+        if (!allow_diagonals && m.polygon_ids.size() && t.twin[e] >= 0 &&
+            m.polygon_ids[he_face(e)] == m.polygon_ids[he_face(t.twin[e])])
+          continue;
+        if (pred[v] >= 0) {
+          bool flat = false;
+          for (int side : {e, t.twin[e]})
+            if (side >= 0) {
+              const int f = he_face(side);
+              flat = flat || m.triangles(f, 0) == pred[v] || m.triangles(f, 1) == pred[v] || m.triangles(f, 2) == pred[v];
+            }
+          if (flat) continue;
+        }
         const double nd = d + (point(m, w) - point(m, v)).norm();
         if (nd < dist[w]) {
           dist[w] = nd;
@@ -363,8 +379,15 @@ void cut_to_disk(Chart& chart, const ChartOptions& options) {
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
     if (loops.size() <= 1) return;
     if (loops.size() > kMappedCutLoops) {
+      std::vector<std::vector<int>> paths;
+      try {
+        paths = loop_tree_paths(chart.mesh, t, loops, false);
+      } catch (const TopologyError&) {
+        paths = loop_tree_paths(chart.mesh, t, loops, true);
+        chart.notes.push_back("a cut had to cross a polygon diagonal");
+      }
       std::unordered_set<long long> edges;
-      for (const std::vector<int>& path : loop_tree_paths(chart.mesh, t, loops)) {
+      for (const std::vector<int>& path : paths) {
         std::vector<int> cut;
         for (size_t i = 0; i < path.size(); ++i) {
           if (i > 0) edges.insert(edge_key(path[i - 1], path[i]));
