@@ -644,6 +644,27 @@ TEST(Charts, ABodyWithManyLoopsEndsAsOneDisk) {
   }
 }
 
+// The quad horse with 40 one-quad holes, noise and a rotation (horse_quad.holes.off, from a
+// stress run): cuts must find their way between the holes along quad edges. The rule against
+// two path edges on one triangle made a search over vertices give up there and cut through a
+// quad, which the OBJ export and the Blender operator refuse.
+TEST(Charts, CutsFindTheirWayAroundQuadsBetweenManyHoles) {
+  const TriMesh holes = load("horse_quad.holes.off");
+  ASSERT_GT(holes.polygon_ids.size(), 0);
+  for (int levels : {16, 48}) {
+    SegmentOptions so;
+    so.levels = levels;
+    Segmentation seg = segment_mesh(holes, so);
+    AtlasOptions o;
+    o.layout = ChartLayout::Primitives;
+    o.chart.relax = true;
+    const Atlas atlas = build_atlas(seg, o);
+    expect_atlas_valid(seg, atlas, std::to_string(levels) + " levels");
+    for (const Chart& c : atlas.charts)
+      for (const std::string& note : c.notes) EXPECT_EQ(note.find("diagonal"), std::string::npos) << note;
+  }
+}
+
 // segment_mesh leaves a handle in a primitive only when every split failed, and says so; the
 // chart then cuts it open along a non-separating cycle and carries on as a body. Here the whole
 // of a torus with one quad missing is made a single primitive by hand: genus 1, one loop.

@@ -104,59 +104,79 @@ std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, co
   auto is_diagonal = [&](int h) {
     return m.polygon_ids.size() && t.twin[h] >= 0 && m.polygon_ids[he_face(h)] == m.polygon_ids[he_face(t.twin[h])];
   };
+  // The two-edges-on-a-triangle rule depends on the edge a vertex was reached by, so the
+  // search runs over half-edges (arrival at the head of h along h), not vertices: a vertex
+  // reached first the wrong way may still be passed through the right way.
+  const int nh = 3 * m.num_faces();
+  auto third = [&](int h) {  // the vertex of h's face off h, or -1 for no face
+    if (h < 0) return -1;
+    const int f = he_face(h);
+    return m.triangles(f, 0) + m.triangles(f, 1) + m.triangles(f, 2) - t.tail[h] - he_head(t, h);
+  };
   for (int allow_diagonals = 0; allow_diagonals < 2; ++allow_diagonals) {
-    std::vector<double> dist(m.num_vertices(), std::numeric_limits<double>::infinity());
-    std::vector<int> prev(m.num_vertices(), -1);
+    std::vector<double> dist(nh, std::numeric_limits<double>::infinity());
+    std::vector<int> prev(nh, -1);  // the half-edge before, -1 from a vertex of A
     using Item = std::pair<double, int>;
     std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
-    for (int s : loop_a) {
-      dist[s] = kOffPenalty * (uv.row(s).transpose() - a).norm();
-      heap.push({dist[s], s});
-    }
+    // Steps along h from the end of `before` (-1: from a vertex of A, costing `start`).
+    auto step = [&](int before, int h, double start) {
+      const int u = t.tail[h], v = he_head(t, h);
+      if (on_boundary[v] && !in_b[v]) return;
+      if (!allow_diagonals && is_diagonal(h)) return;
+      if (before >= 0) {
+        // Two consecutive path edges on one triangle would leave that triangle flat on a
+        // straight side of the domain.
+        const int w = t.tail[before];
+        if (v == w || third(h) == w || third(t.twin[h]) == w) return;
+      }
+      const Eigen::Vector2d x = uv.row(u).transpose(), y = uv.row(v).transpose();
+      const double off = point_segment_distance(0.5 * (x + y), a, b) / scale;
+      const double d = (before >= 0 ? dist[before] : start) + (y - x).norm() * (1 + kOffPenalty * off) + 1e-12 * scale;
+      if (d < dist[h]) {
+        dist[h] = d;
+        prev[h] = before;
+        heap.push({d, h});
+      }
+    };
+    for (int s : loop_a)
+      for (int h : outgoing(t, s)) step(-1, h, kOffPenalty * (uv.row(s).transpose() - a).norm());
     int best_end = -1;
     double best_total = std::numeric_limits<double>::infinity();
     while (!heap.empty()) {
-      const auto [d, u] = heap.top();
+      const auto [d, h] = heap.top();
       heap.pop();
-      if (d > dist[u]) continue;
+      if (d > dist[h]) continue;
       if (d >= best_total) break;
+      const int u = he_head(t, h);
       if (in_b[u]) {
         const double total = d + kOffPenalty * (uv.row(u).transpose() - b).norm();
-        if (total < best_total && prev[u] >= 0) {
+        if (total < best_total) {
           best_total = total;
-          best_end = u;
+          best_end = h;
         }
         continue;
       }
-      if (prev[u] >= 0 && on_boundary[u]) continue;  // inner path vertices stay off boundaries
-      for (int h : outgoing(t, u)) {
-        const int v = he_head(t, h);
-        if (on_boundary[v] && !in_b[v]) continue;
-        if (!allow_diagonals && is_diagonal(h)) continue;
-        // Two consecutive path edges on one triangle would leave that triangle flat on a
-        // straight side of the domain.
-        if (prev[u] >= 0) {
-          const int w = prev[u];
-          const int x1 = m.triangles(he_face(h), 0) + m.triangles(he_face(h), 1) + m.triangles(he_face(h), 2) - u - v;
-          const int x2 = t.twin[h] >= 0 ? m.triangles(he_face(t.twin[h]), 0) + m.triangles(he_face(t.twin[h]), 1) +
-                                              m.triangles(he_face(t.twin[h]), 2) - u - v
-                                        : -1;
-          if (x1 == w || x2 == w) continue;
-        }
-        const Eigen::Vector2d x = uv.row(u).transpose(), y = uv.row(v).transpose();
-        const double off = point_segment_distance(0.5 * (x + y), a, b) / scale;
-        const double w = (y - x).norm() * (1 + kOffPenalty * off) + 1e-12 * scale;
-        if (d + w < dist[v]) {
-          dist[v] = d + w;
-          prev[v] = u;
-          heap.push({dist[v], v});
-        }
-      }
+      if (on_boundary[u]) continue;  // inner path vertices stay off boundaries
+      for (int next : outgoing(t, u)) step(h, next, 0.0);
     }
     if (best_end < 0) continue;
-    std::vector<int> path{best_end};
-    while (prev[path.back()] >= 0) path.push_back(prev[path.back()]);
-    std::reverse(path.begin(), path.end());
+    std::vector<int> walk{he_head(t, best_end)};
+    for (int h = best_end; h >= 0; h = prev[h]) walk.push_back(t.tail[h]);
+    std::reverse(walk.begin(), walk.end());
+    // Over half-edges the walk may pass a vertex twice (a detour to arrive the right way); a
+    // cut must be a simple path, so such a loop is cut short, at the cost of the rule above.
+    std::vector<int> path;
+    std::unordered_map<int, size_t> at;
+    for (int v : walk) {
+      const auto it = at.find(v);
+      if (it != at.end()) {
+        for (size_t i = it->second + 1; i < path.size(); ++i) at.erase(path[i]);
+        path.resize(it->second + 1);
+        continue;
+      }
+      at[v] = path.size();
+      path.push_back(v);
+    }
     if (allow_diagonals) notes.push_back("a cut had to cross a polygon diagonal");
     return path;
   }
@@ -290,20 +310,11 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
       // boundary vertex the last face's is no other face's).
       for (int e : {h, he_prev(h)}) {
         const int w = e == h ? he_head(t, h) : t.tail[e];
-        // As in cut_path: no polygon diagonal, and no two consecutive path edges on one
-        // triangle (it would lie flat on the boundary).
+        // As in cut_path, no polygon diagonal. (cut_path's rule against two path edges on
+        // one triangle is for the straight sides of a square; a tree-cut body maps to a disk.)
         if (!allow_diagonals && m.polygon_ids.size() && t.twin[e] >= 0 &&
             m.polygon_ids[he_face(e)] == m.polygon_ids[he_face(t.twin[e])])
           continue;
-        if (pred[v] >= 0) {
-          bool flat = false;
-          for (int side : {e, t.twin[e]})
-            if (side >= 0) {
-              const int f = he_face(side);
-              flat = flat || m.triangles(f, 0) == pred[v] || m.triangles(f, 1) == pred[v] || m.triangles(f, 2) == pred[v];
-            }
-          if (flat) continue;
-        }
         const double nd = d + (point(m, w) - point(m, v)).norm();
         if (nd < dist[w]) {
           dist[w] = nd;
