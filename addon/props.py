@@ -119,7 +119,8 @@ def unwrap_properties():
         "disk": EnumProperty(
             name="Disk Domain",
             description="Domain of cones and bodies",
-            items=(("CIRCLE", "Circle", "Unit disk"), ("SQUARE", "Square", "Unit square")),
+            items=(("CIRCLE", "Circle", "Unit disk; when relaxing, the chart's conformal flattening instead"),
+                   ("SQUARE", "Square", "Unit square, also as the start of the relaxation")),
             default="CIRCLE",
         ),
         "cylinder": EnumProperty(

@@ -246,6 +246,13 @@ def test_square_disk_domain():
     result = paragraph.unwrap(pos, tris, axis="z", disk="square", relax=False)
     assert_valid_atlas(result, pos, tris)
     assert {c["domain"] for c in result.charts if c["type"] == "cone"} == {"square"}
+    # Relaxed, the square is still the start asked for; the default circle's place is taken by
+    # the conformal flattening.
+    relaxed = paragraph.unwrap(pos, tris, axis="z", disk="square", charts="primitives")
+    assert_valid_atlas(relaxed, pos, tris)
+    assert {c["domain"] for c in relaxed.charts if c["type"] == "cone"} <= {"square", "square+relaxed"}
+    default = paragraph.unwrap(pos, tris, axis="z", charts="primitives")
+    assert {c["domain"] for c in default.charts if c["type"] == "cone"} <= {"conformal", "conformal+relaxed"}
 
 
 def test_reduce_stretch_does_not_increase_stretch():

@@ -165,10 +165,10 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
 // its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
              const ChartOptions& options, int center) {
-  if (options.relax) {
+  if (options.relax && domain == DiskDomain::Circle) {
     // A conformal start (flatten.h) leaves the relaxation a fraction of the steps the circle
-    // does. Should it be refused, or the relaxation from it end in an overlap, the circle's
-    // way below follows.
+    // does, so it takes the default circle's place (a square asked for is kept). Should it be
+    // refused, or the relaxation from it end in an overlap, the circle's way below follows.
     FlattenOptions flatten;
     flatten.weights = options.weights;
     for (size_t i = 0; i < loop.size(); ++i) {
