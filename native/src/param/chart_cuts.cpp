@@ -101,9 +101,6 @@ std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, co
   constexpr double kOffPenalty = 20;
   std::vector<char> in_b(m.num_vertices(), 0);
   for (int v : loop_b) in_b[v] = 1;
-  auto is_diagonal = [&](int h) {
-    return m.polygon_ids.size() && t.twin[h] >= 0 && m.polygon_ids[he_face(h)] == m.polygon_ids[he_face(t.twin[h])];
-  };
   // The two-edges-on-a-triangle rule depends on the edge a vertex was reached by, so the
   // search runs over half-edges (arrival at the head of h along h), not vertices: a vertex
   // reached first the wrong way may still be passed through the right way.
@@ -122,7 +119,7 @@ std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, co
     auto step = [&](int before, int h, double start) {
       const int u = t.tail[h], v = he_head(t, h);
       if (on_boundary[v] && !in_b[v]) return;
-      if (!allow_diagonals && is_diagonal(h)) return;
+      if (!allow_diagonals && is_polygon_diagonal(m, t, h)) return;
       if (before >= 0) {
         // Two consecutive path edges on one triangle would leave that triangle flat on a
         // straight side of the domain.
@@ -312,9 +309,7 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
         const int w = e == h ? he_head(t, h) : t.tail[e];
         // As in cut_path, no polygon diagonal. (cut_path's rule against two path edges on
         // one triangle is for the straight sides of a square; a tree-cut body maps to a disk.)
-        if (!allow_diagonals && m.polygon_ids.size() && t.twin[e] >= 0 &&
-            m.polygon_ids[he_face(e)] == m.polygon_ids[he_face(t.twin[e])])
-          continue;
+        if (!allow_diagonals && is_polygon_diagonal(m, t, e)) continue;
         const double nd = d + (point(m, w) - point(m, v)).norm();
         if (nd < dist[w]) {
           dist[w] = nd;
@@ -694,10 +689,6 @@ bool mark_boundary(const Topology& topology, const std::vector<int>& faces, cons
 // the path from the reached end to the tip, empty if no reached vertex can be reached.
 std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology, const std::vector<char>& in_faces,
                               int tip, std::vector<char>& reached, std::unordered_set<long long>& cut_edges) {
-  auto diagonal = [&](int h) {
-    const int o = topology.twin[h];
-    return seg.mesh.polygon_ids.size() && o >= 0 && seg.mesh.polygon_ids[he_face(h)] == seg.mesh.polygon_ids[he_face(o)];
-  };
   std::unordered_map<int, double> dist{{tip, 0.0}};
   std::unordered_map<int, int> from;
   using Item = std::pair<double, int>;
@@ -713,7 +704,7 @@ std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology,
       break;
     }
     for (int h : outgoing(topology, u)) {
-      if (!in_faces[he_face(h)] || diagonal(h)) continue;
+      if (!in_faces[he_face(h)] || is_polygon_diagonal(seg.mesh, topology, h)) continue;
       const int w = he_head(topology, h);
       const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
       auto it = dist.find(w);

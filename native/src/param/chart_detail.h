@@ -22,6 +22,18 @@ inline long long edge_key(int u, int v) {
 
 inline Eigen::Vector3d point(const TriMesh& m, int v) { return m.positions.row(v).transpose(); }
 
+// True when half-edge h runs inside a polygon (two triangles of one input face): cuts keep
+// off such edges so that no polygon is split between two sides of a seam.
+inline bool is_polygon_diagonal(const TriMesh& m, const Topology& t, int h) {
+  const int o = t.twin[h];
+  return m.polygon_ids.size() && o >= 0 && m.polygon_ids[he_face(h)] == m.polygon_ids[he_face(o)];
+}
+
+// Genus of an orientable surface with the given number of boundary loops.
+inline int genus_of(const Topology& t, int boundary_loops) {
+  return (2 - euler_characteristic(t) - boundary_loops) / 2;
+}
+
 // 1 for the vertices on any of the loops, of a mesh of n vertices.
 inline std::vector<char> on_loops(int n, const std::vector<std::vector<int>>& loops) {
   std::vector<char> mask(n, 0);

@@ -47,13 +47,11 @@ std::vector<std::pair<int, int>> copies_of(const Chart& chart) {
 // "component", for the note.
 void cut_handles(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
                  std::unordered_set<long long>& cut_edges, Chart& chart, const char* what) {
-  auto genus_of = [](const Topology& t) {
-    return (2 - euler_characteristic(t) - static_cast<int>(mesh_boundary_loops(t).size())) / 2;
-  };
+  auto genus = [](const Topology& t) { return genus_of(t, static_cast<int>(mesh_boundary_loops(t).size())); };
   Topology t = build_topology(chart.mesh);
-  const int handles = genus_of(t);
+  const int handles = genus(t);
   int cut = 0;
-  for (int genus = handles; cut < handles && genus > 0; ++cut) {
+  for (int left = handles; cut < handles && left > 0; ++cut) {
     const std::vector<int> cycle = handle_cycle(chart.mesh, t);
     if (cycle.size() < 3) break;
     std::vector<int> path;
@@ -65,11 +63,11 @@ void cut_handles(const Segmentation& seg, const Topology& topology, const std::v
     chart.face_source.clear();
     extract_faces(seg, topology, faces, cut_edges, chart);
     t = build_topology(chart.mesh);
-    genus = genus_of(t);
+    left = genus(t);
   }
   if (handles > 0)
     chart.notes.push_back(std::string("the ") + what + " had genus " + std::to_string(handles) + ": cut open along " +
-                          std::to_string(cut) + " handle cycle(s)" + (genus_of(t) == 0 ? "" : ", not enough"));
+                          std::to_string(cut) + " handle cycle(s)" + (genus(t) == 0 ? "" : ", not enough"));
 }
 
 // Slits a disk chart made of `faces` (cut open along `edges`) from first_target (if >= 0),
@@ -121,7 +119,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   Topology t = build_topology(chart.mesh);
   std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
   int k = static_cast<int>(loops.size());
-  int genus = (2 - euler_characteristic(t) - k) / 2;
+  int genus = genus_of(t, k);
   // Cut open along handle cycles, a chart is neither the paper's cone nor its cylinder: it goes
   // the body's way (cut to a disk between its loops).
   bool handles_cut = false;
@@ -135,7 +133,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     t = build_topology(chart.mesh);
     loops = loops_by_length(chart.mesh, t);
     k = static_cast<int>(loops.size());
-    genus = (2 - euler_characteristic(t) - k) / 2;
+    genus = genus_of(t, k);
   }
   if (k == 0 || genus != 0) {
     std::ostringstream msg;
@@ -350,14 +348,14 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
   extract_faces(seg, topology, faces, cut_edges, chart);
   Topology t = build_topology(chart.mesh);
   int k = static_cast<int>(mesh_boundary_loops(t).size());
-  int genus = (2 - euler_characteristic(t) - k) / 2;
+  int genus = genus_of(t, k);
   if (genus > 0) {
     // A handle the contours did not cut (one left inside a primitive, or a Reeb cycle whose
     // contours the spanning tree kept): cut open along a cycle, as for a primitive.
     cut_handles(seg, topology, faces, cut_edges, chart, "component");
     t = build_topology(chart.mesh);
     k = static_cast<int>(mesh_boundary_loops(t).size());
-    genus = (2 - euler_characteristic(t) - k) / 2;
+    genus = genus_of(t, k);
   }
   if (k == 0 || genus != 0) {
     std::ostringstream msg;
