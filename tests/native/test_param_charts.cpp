@@ -781,3 +781,46 @@ TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {
     EXPECT_LT(atlas.total.l2_normalized, 1.1) << levels << " levels";
   }
 }
+
+TEST(Charts, LargeChartsMapThroughACoarseChartAboutAsWellAsAtFullSize) {
+  // coarse_chart_vertices scaled down to these meshes: a torus as one chart (12,800 vertices,
+  // cut to a disk through a coarse cut map, then mapped as a disk) and a tube (29,000
+  // vertices, a cylinder cut open onto the square) go through a coarse chart.
+  struct Case {
+    const char* name;
+    TriMesh mesh;
+    ChartLayout layout;
+  };
+  const Case cases[] = {{"torus 160x80", torus(1.0, 0.4, 160, 80), ChartLayout::Components},
+                        {"tube 120x240", open_cylinder(120, 240), ChartLayout::Primitives}};
+  for (const Case& test : cases) {
+    Segmentation seg = segment_mesh(test.mesh, height_z(16));
+    AtlasOptions full;
+    full.layout = test.layout;
+    full.chart.relax = true;
+    full.chart.coarse_chart_vertices = 0;
+    AtlasOptions coarse = full;
+    coarse.chart.coarse_chart_vertices = 5000;
+    const Atlas reference = build_atlas(seg, full), atlas = build_atlas(seg, coarse);
+    expect_atlas_valid(seg, atlas, test.name);
+    ASSERT_EQ(atlas.charts.size(), reference.charts.size()) << test.name;
+    int through_coarse = 0;
+    for (size_t i = 0; i < atlas.charts.size(); ++i) {
+      const Chart& c = atlas.charts[i];
+      const std::string chart = std::string(test.name) + ", chart " + std::to_string(i) + " (" + chart_kind(c) + ")";
+      through_coarse += std::any_of(c.notes.begin(), c.notes.end(), [](const std::string& note) {
+        return note.rfind("relaxed as a coarse chart", 0) == 0;
+      });
+      EXPECT_LT(c.distortion.l2_normalized, reference.charts[i].distortion.l2_normalized + 0.01) << chart;
+      if (c.type != PrimitiveType::Cylinder || c.primitive < 0) continue;
+      // The strip still closes: the cut copies kept the coarse chart's one translation.
+      ASSERT_FALSE(c.cut_copies.empty()) << chart;
+      const Eigen::Vector2d shift = (c.uv.row(c.cut_copies[0].second) - c.uv.row(c.cut_copies[0].first)).transpose();
+      for (const auto& [a, b] : c.cut_copies) {
+        const Eigen::Vector2d d = (c.uv.row(b) - c.uv.row(a)).transpose();
+        EXPECT_LT(std::min((d - shift).norm(), (d + shift).norm()), 1e-9 * shift.norm()) << chart;
+      }
+    }
+    EXPECT_EQ(through_coarse, 1) << test.name;
+  }
+}

@@ -9,6 +9,7 @@
 #include <unordered_set>
 
 #include "chart_detail.h"
+#include "coarsen.h"
 #include "paragraph/errors.h"
 
 namespace paragraph::param::detail {
@@ -243,6 +244,17 @@ UVs cut_map(const TriMesh& m, const Topology& t, const std::vector<int>& outer, 
   return solve(m, t, pin_on_circle(m, outer), plain);
 }
 
+// cut_map of a large chart computed on its coarse chart (coarsen.h), whose loops are the
+// chart's: the closest points of the loops' images are then those of a map of the coarse
+// chart, and the chart's other vertices, put back between, only guide the cut's search.
+UVs coarse_cut_map(const TriMesh& m, const std::vector<std::vector<int>>& loops, const ChartOptions& options) {
+  const std::vector<char> keep = on_loops(m.num_vertices(), loops);
+  const CoarseChart coarse = coarsen_chart(m, keep, coarsen_options(options));
+  std::vector<int> outer;
+  for (int v : loops[0]) outer.push_back(coarse.to_coarse[v]);
+  return interpolate_chart(m, coarse, cut_map(coarse.mesh, build_topology(coarse.mesh), outer, options));
+}
+
 // The shortest segment from the outer loop (loops[0]) to an inner one: its ends (p, q) and the
 // index of the inner loop.
 std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const std::vector<std::vector<int>>& loops) {
@@ -406,7 +418,8 @@ void cut_to_disk(Chart& chart, const ChartOptions& options) {
                             std::to_string(kMappedCutLoops) + " loops down)");
       continue;
     }
-    const UVs uv = cut_map(chart.mesh, t, loops[0], options);
+    const bool coarse = options.coarse_chart_vertices > 0 && chart.mesh.num_vertices() >= options.coarse_chart_vertices;
+    const UVs uv = coarse ? coarse_cut_map(chart.mesh, loops, options) : cut_map(chart.mesh, t, loops[0], options);
     const auto [best, nearest] = shortest_cut_segment(uv, loops);
     const std::vector<char> on_boundary = on_loops(chart.mesh.num_vertices(), loops);
     const std::vector<int> path = cut_path(chart.mesh, t, uv, loops[0], loops[nearest], best.first, best.second,

@@ -5,6 +5,7 @@
 #include <unordered_map>
 
 #include "chart_detail.h"
+#include "coarsen.h"
 #include "flatten.h"
 #include "paragraph/errors.h"
 #include "paragraph/param/barycentric.h"
@@ -161,6 +162,44 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
   return s;
 }
 
+// The relaxed map of a large chart through its coarse chart (coarsen.h): map_coarse(coarse
+// chart, its topology, its boundary loop) maps the coarse chart as any other (a Chart with the
+// same domain and its vertices' sources and cut copies), and the collapsed vertices are put
+// back. Empty if a stage refused: the caller then maps the chart at full size. No relaxation at
+// full size follows: on the 590k-face torus as one chart it took the normalized L2 stretch from
+// 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and putting the vertices back cost
+// 1.5 s together.
+template <typename MapCoarse>
+std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
+                                            MapCoarse&& map_coarse) {
+  const std::vector<char> keep = on_loops(chart.mesh.num_vertices(), {loop});
+  const CoarseChart coarse = coarsen_chart(chart.mesh, keep, coarsen_options(options));
+  if (2 * coarse.mesh.num_vertices() > chart.mesh.num_vertices()) return std::nullopt;
+  Chart small;
+  small.domain = chart.domain;
+  small.mesh = coarse.mesh;
+  for (int v : coarse.to_fine) small.vertex_source.push_back(chart.vertex_source[v]);
+  for (const auto& [original, copy] : chart.cut_copies)  // on the boundary, so never collapsed
+    small.cut_copies.emplace_back(coarse.to_coarse[original], coarse.to_coarse[copy]);
+  std::vector<int> coarse_loop;
+  for (int v : loop) coarse_loop.push_back(coarse.to_coarse[v]);
+  const UVs coarse_uv = map_coarse(small, build_topology(small.mesh), coarse_loop);
+  std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, coarse_uv);
+  if (!uv || !check_injective(chart.mesh.triangles, *uv, loop).injective()) return std::nullopt;
+  // Putting the vertices back relaxes them, whether or not the coarse chart was.
+  const bool relaxed = small.domain.size() >= 8 && small.domain.compare(small.domain.size() - 8, 8, "+relaxed") == 0;
+  chart.domain = relaxed ? small.domain : small.domain + "+relaxed";
+  for (const std::string& note : small.notes) chart.notes.push_back("coarse chart: " + note);
+  chart.notes.push_back("relaxed as a coarse chart of " + std::to_string(coarse.mesh.num_vertices()) +
+                        " vertices, then refined");
+  return uv;
+}
+
+bool map_through_coarse(const Chart& chart, const ChartOptions& options) {
+  return options.relax && options.relax_options.max_iterations > 0 && options.coarse_chart_vertices > 0 &&
+         chart.mesh.num_vertices() >= options.coarse_chart_vertices;
+}
+
 // Disk chart: the virtual ring pinned on the unit circle, or on the unit square with corners at
 // its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
@@ -174,6 +213,13 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
     for (size_t i = 0; i < loop.size(); ++i) {
       const int before = loop[(i + loop.size() - 1) % loop.size()], after = loop[(i + 1) % loop.size()];
       if (before != after && chart.vertex_source[before] == chart.vertex_source[after]) flatten.tips.push_back(loop[i]);
+    }
+    if (map_through_coarse(chart, options)) {
+      auto map_coarse = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop) {
+        return map_disk(coarse, ct, coarse_loop, domain, options, -1);
+      };
+      if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, map_coarse)) return *uv;
+      chart.notes.push_back("the coarse chart's map could not be refined: mapped at full size");
     }
     FlattenResult start = flatten_boundary_first(chart.mesh, t, loop, flatten);
     if (start.uv) {
@@ -252,6 +298,14 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
     }
     return out;
   };
+  if (map_through_coarse(chart, options)) {
+    // The coarse loop runs as the chart's, so the corners sit at the same places along it.
+    auto map_coarse = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop) {
+      return map_cylinder(coarse, ct, coarse_loop, corner_at, width, options);
+    };
+    if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, map_coarse)) return *uv;
+    chart.notes.push_back("the coarse chart's map could not be refined: mapped at full size");
+  }
   const std::vector<int> bottom = segment(0, 1), right = segment(1, 2), top = segment(2, 3), left = segment(3, 0);
   Extension ext(chart.mesh);
   const auto bottom_layers = ext.add_layers(chart.mesh, t, loop, bottom, false);

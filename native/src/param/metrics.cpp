@@ -234,6 +234,10 @@ int orient2d(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Ve
   const double r = (a.y() - c.y()) * (b.x() - c.x());
   const double det = l - r;
   const double sum = std::abs(l) + std::abs(r);
+  // A difference of two doubles rounds to zero only when they are equal, so a zero factor on
+  // both sides (a shared corner, as for every pair of neighbouring triangles) is an exact zero.
+  // (A non-finite coordinate makes sum non-finite and goes on to the exact test's error.)
+  if (std::isfinite(sum) && (a.x() == c.x() || b.y() == c.y()) && (a.y() == c.y() || b.x() == c.x())) return 0;
   // With u = 2^-53, the computed det differs from the true one by at most
   // (3u + 16u^2)(|l| + |r|) when nothing underflows; 2^-51 * sum covers that, the rounding of
   // sum and of the bound, and (since sum >= 2^-800) the absolute error of underflowed products.

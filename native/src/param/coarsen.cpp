@@ -1,0 +1,390 @@
+#include "coarsen.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Dense>
+
+namespace paragraph::param::detail {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+Eigen::Vector3d point(const TriMesh& m, int v) { return m.positions.row(v).transpose(); }
+
+// 4 sqrt(3) area / sum of squared edge lengths: 1 for an equilateral triangle, 0 for a flat one.
+double shape_quality(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const double edges = (b - a).squaredNorm() + (c - b).squaredNorm() + (a - c).squaredNorm();
+  return edges > 0 ? 2 * std::sqrt(3.0) * (b - a).cross(c - a).norm() / edges : 0;
+}
+
+// One triangle of a vertex's star as a function of that vertex's uv p: its Jacobian is
+// J(p) = p g^T + c (the other two corners held), and det J(p) = slope . p + det c.
+struct StarTerm {
+  double area = 0;
+  Eigen::Vector2d g;
+  Eigen::Matrix2d c;
+  Eigen::Vector2d slope;
+  double det_c = 0;
+
+  double det(const Eigen::Vector2d& p) const { return slope.dot(p) + det_c; }
+};
+
+// The star of a vertex at its current uv: the term of every face in `faces` (each has the
+// vertex at one corner), the Jacobian taken against the face's own 3D shape.
+void star_terms(const TriMesh& chart, const Triangles& tris, const UVs& uv, int vertex, const int* faces, int count,
+                std::vector<StarTerm>& terms) {
+  terms.clear();
+  for (int i = 0; i < count; ++i) {
+    const int f = faces[i];
+    const int v[3] = {tris(f, 0), tris(f, 1), tris(f, 2)};
+    const int k = v[0] == vertex ? 0 : v[1] == vertex ? 1 : 2;
+    const Eigen::Vector3d e1 = point(chart, v[1]) - point(chart, v[0]), e2 = point(chart, v[2]) - point(chart, v[0]);
+    const double l1 = e1.norm(), twice_area = e1.cross(e2).norm();
+    Eigen::Matrix2d inverse_rest = Eigen::Matrix2d::Identity();
+    StarTerm t;
+    if (l1 > 0 && twice_area > 0) {  // else no shape to keep, only the orientation
+      Eigen::Matrix2d rest;
+      rest << l1, e1.dot(e2) / l1, 0, twice_area / l1;
+      inverse_rest = rest.inverse();
+      t.area = 0.5 * twice_area;
+    }
+    Eigen::Matrix<double, 3, 2> corner_gradient;
+    corner_gradient << -1, -1, 1, 0, 0, 1;
+    const Eigen::Matrix<double, 3, 2> g = corner_gradient * inverse_rest;  // J = sum_i uv_i g_i^T
+    t.g = g.row(k).transpose();
+    t.c.setZero();
+    for (int j = 0; j < 3; ++j)
+      if (j != k) t.c += uv.row(v[j]).transpose() * g.row(j);
+    t.slope = Eigen::Vector2d(t.g(0) * t.c(1, 1) - t.g(1) * t.c(1, 0), t.g(1) * t.c(0, 0) - t.g(0) * t.c(0, 1));
+    t.det_c = t.c.determinant();
+    terms.push_back(t);
+  }
+}
+
+// Symmetric Dirichlet energy of the star at p (infinity if a triangle is flipped or flat); with
+// gradient, also its gradient and the scalar Hessian of SLIM's proxy at p.
+double star_energy(const std::vector<StarTerm>& terms, const Eigen::Vector2d& p, Eigen::Vector2d* gradient = nullptr,
+                   double* proxy = nullptr) {
+  double e = 0;
+  if (gradient) gradient->setZero();
+  if (proxy) *proxy = 0;
+  for (const StarTerm& t : terms) {
+    const Eigen::Matrix2d j = p * t.g.transpose() + t.c;
+    const double d = j.determinant();
+    if (!(d > 0)) return kInf;
+    const double n2 = j.squaredNorm(), inv_d2 = 1 / (d * d);
+    e += t.area * n2 * (1 + inv_d2);
+    if (!gradient) continue;
+    Eigen::Matrix2d cofactor;
+    cofactor << j(1, 1), -j(1, 0), -j(0, 1), j(0, 0);
+    *gradient += t.area * (2 * (1 + inv_d2) * j - 2 * n2 * inv_d2 / d * cofactor) * t.g;
+    // SLIM's weight at the singular values of J (as relax.cpp's proxy).
+    const double a = 0.5 * (j(0, 0) + j(1, 1)), b = 0.5 * (j(0, 0) - j(1, 1));
+    const double c = 0.5 * (j(1, 0) + j(0, 1)), s = 0.5 * (j(1, 0) - j(0, 1));
+    const double big = std::sqrt(a * a + s * s), small = std::sqrt(b * b + c * c);
+    double w = 0;
+    for (double sigma : {big + small, std::abs(big - small)}) {
+      const double sg = std::max(sigma, 1e-8);
+      w += 0.5 * (std::abs(sg - 1) < 1e-8 ? 4.0 : (sg - 1 / (sg * sg * sg)) / (sg - 1));
+    }
+    *proxy += 2 * t.area * std::min(w, 1e4) * t.g.squaredNorm();
+  }
+  return e;
+}
+
+// A few proxy-Newton steps of one vertex within its star, each no longer than keeps every
+// triangle's orientation; p must be feasible and stays so.
+void optimize_vertex(const std::vector<StarTerm>& terms, Eigen::Vector2d& p, int iterations) {
+  Eigen::Vector2d gradient;
+  double h = 0;
+  double e = star_energy(terms, p, &gradient, &h);
+  for (int it = 0; it < iterations && std::isfinite(e); ++it) {
+    if (!(h > 0)) return;
+    const Eigen::Vector2d d = -gradient / h;
+    const double slope = gradient.dot(d);
+    if (!(slope < 0)) return;
+    double step = 1;
+    for (const StarTerm& t : terms) {
+      const double rate = t.slope.dot(d);
+      if (rate < 0) step = std::min(step, 0.9 * t.det(p) / -rate);
+    }
+    bool accepted = false;
+    for (int tries = 0; tries < 12 && step > 0; ++tries, step *= 0.5) {
+      const Eigen::Vector2d q = p + step * d;
+      const double e_new = star_energy(terms, q);
+      if (e_new <= e + 1e-4 * step * slope) {
+        const bool settled = e - e_new < 1e-6 * e;
+        p = q;
+        e = star_energy(terms, p, &gradient, &h);
+        accepted = !settled;
+        break;
+      }
+    }
+    if (!accepted) return;
+  }
+}
+
+// Where a vertex put back by undoing its collapse into u keeps every triangle of its star
+// oriented: at u itself the two triangles it shared with u are flat and all others are as they
+// were on the coarser level, so a short step from u into the wedge where the two open up does.
+// The centroid of the star's other corners is tried first and kept when it does better.
+std::optional<Eigen::Vector2d> place_vertex(const std::vector<StarTerm>& terms, const std::vector<char>& shares_u,
+                                            const Eigen::Vector2d& at_u, const Eigen::Vector2d& centroid,
+                                            double reach) {
+  std::optional<Eigen::Vector2d> best;
+  double best_energy = kInf;
+  const double centroid_energy = star_energy(terms, centroid);
+  if (std::isfinite(centroid_energy)) {
+    best = centroid;
+    best_energy = centroid_energy;
+  }
+  Eigen::Vector2d direction = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < terms.size(); ++i)
+    if (shares_u[i] && terms[i].slope.norm() > 0) direction += terms[i].slope.normalized();
+  if (direction.norm() > 1e-12 && reach > 0) {
+    direction.normalize();
+    for (double eps = 0.5 * reach, floor = 1e-12 * reach; eps > floor; eps *= 0.5) {
+      const Eigen::Vector2d q = at_u + eps * direction;
+      const double e = star_energy(terms, q);
+      if (std::isfinite(e)) {
+        if (e < best_energy) best = q;
+        break;
+      }
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+CoarsenOptions coarsen_options(const ChartOptions& options) {
+  CoarsenOptions coarsen;
+  coarsen.target_vertices = std::max(options.coarse_chart_vertices / 3, 100);
+  return coarsen;
+}
+
+CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarsenOptions& options) {
+  const int nv = chart.num_vertices(), nf = chart.num_faces();
+  CoarseChart out;
+  out.triangles = chart.triangles;
+  out.alive.assign(nf, 1);
+  Triangles& tris = out.triangles;
+  std::vector<std::vector<int>> star(nv);
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) star[tris(f, k)].push_back(f);
+  // The vertices next to a kept one stay too: the triangles on the boundary keep their shape,
+  // so a flattening of the coarse chart has the fine chart's boundary corners to work with.
+  std::vector<char> held(keep.begin(), keep.end());
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k)
+      if (keep[tris(f, k)])
+        for (int j = 0; j < 3; ++j) held[tris(f, j)] = 1;
+  const int target = std::max<long long>(options.target_vertices,
+                                         static_cast<long long>(options.held_multiple) * std::count(held.begin(), held.end(), 1));
+  std::vector<char> removed(nv, 0);
+  std::vector<int> mark(nv, -1), touched(nv, -1);
+  int stamp = 0, remaining = nv;
+  std::vector<int> ring;
+
+  auto contains = [&](int f, int v) { return tris(f, 0) == v || tris(f, 1) == v || tris(f, 2) == v; };
+  auto neighbours = [&](int v, std::vector<int>& out_ring) {
+    out_ring.clear();
+    for (int f : star[v])
+      for (int k = 0; k < 3; ++k)
+        if (tris(f, k) != v) out_ring.push_back(tris(f, k));
+    std::sort(out_ring.begin(), out_ring.end());
+    out_ring.erase(std::unique(out_ring.begin(), out_ring.end()), out_ring.end());
+  };
+  // Topology: u and v may share only the two vertices across their edge (the link condition),
+  // and no new edge may join two kept vertices (a boundary vertex collapsing onto another
+  // would leave an edge across the chart and triangles with all corners on the boundary, on
+  // which a flattening has nothing to bend). Shape: no triangle of v's star turns over or
+  // degenerates in 3D.
+  auto allowed = [&](int v, int u, const std::vector<int>& ring_v) {
+    ++stamp;
+    for (int f : star[u])
+      for (int k = 0; k < 3; ++k) mark[tris(f, k)] = stamp;
+    int common = 0, shared_faces = 0;
+    for (int w : ring_v) {
+      if (w == u) continue;
+      if (mark[w] == stamp) ++common;
+      else if (keep[u] && keep[w]) return false;
+    }
+    for (int f : star[v]) shared_faces += contains(f, u);
+    if (common != 2 || shared_faces != 2) return false;
+    for (int f : star[v]) {
+      if (contains(f, u)) continue;
+      Eigen::Vector3d before[3], after[3];
+      for (int k = 0; k < 3; ++k) {
+        before[k] = point(chart, tris(f, k));
+        after[k] = point(chart, tris(f, k) == v ? u : tris(f, k));
+      }
+      const Eigen::Vector3d n0 = (before[1] - before[0]).cross(before[2] - before[0]);
+      const Eigen::Vector3d n1 = (after[1] - after[0]).cross(after[2] - after[0]);
+      if (!(n0.dot(n1) > options.min_normal_cosine * n0.norm() * n1.norm())) return false;
+      const double q = shape_quality(after[0], after[1], after[2]);
+      if (q < options.min_quality && q < shape_quality(before[0], before[1], before[2])) return false;
+    }
+    return true;
+  };
+  auto collapse = [&](int v, int u) {
+    CoarseChart::Collapse c;
+    c.v = v;
+    c.u = u;
+    c.begin = static_cast<int>(out.corners.size());
+    for (int f : star[v]) {
+      const int k = tris(f, 0) == v ? 0 : tris(f, 1) == v ? 1 : 2;
+      out.corners.push_back(3 * f + k);
+      if (contains(f, u)) {
+        out.alive[f] = 0;
+        for (int j = 0; j < 3; ++j) {
+          const int w = tris(f, j);
+          if (w == v) continue;
+          auto& s = star[w];
+          s.erase(std::find(s.begin(), s.end(), f));
+        }
+      } else {
+        tris(f, k) = u;
+        star[u].push_back(f);
+      }
+    }
+    c.end = static_cast<int>(out.corners.size());
+    out.collapses.push_back(c);
+    star[v].clear();
+    removed[v] = 1;
+    --remaining;
+  };
+
+  // Each round visits the candidates shortest edge first, by quarter octaves of length and in
+  // index order within one (a full sort would scatter the visits over memory for little gain).
+  std::vector<std::pair<int, int>> order;
+  std::vector<std::pair<double, int>> by_length;
+  for (int round = 0; remaining > target; ++round) {
+    order.clear();
+    for (int v = 0; v < nv; ++v) {
+      if (removed[v] || held[v]) continue;
+      double shortest = kInf;
+      for (int f : star[v])
+        for (int k = 0; k < 3; ++k)
+          if (tris(f, k) != v) shortest = std::min(shortest, (point(chart, tris(f, k)) - point(chart, v)).squaredNorm());
+      order.emplace_back(shortest > 0 ? static_cast<int>(std::floor(2 * std::log2(shortest))) : std::numeric_limits<int>::min(), v);
+    }
+    std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    int collapsed = 0;
+    for (const auto& [bin, v] : order) {
+      if (remaining <= target) break;
+      if (touched[v] == round) continue;
+      neighbours(v, ring);
+      by_length.clear();
+      for (int u : ring) by_length.emplace_back((point(chart, u) - point(chart, v)).squaredNorm(), u);
+      std::sort(by_length.begin(), by_length.end());
+      for (const auto& [l, u] : by_length) {
+        if (!allowed(v, u, ring)) continue;
+        for (int w : ring) touched[w] = round;
+        collapse(v, u);
+        ++collapsed;
+        break;
+      }
+    }
+    // A round that collapses almost nothing means the shape checks hold the rest.
+    if (collapsed == 0 || collapsed * 100 < static_cast<int>(order.size())) break;
+  }
+
+  out.to_coarse.assign(nv, -1);
+  for (int v = 0; v < nv; ++v)
+    if (!removed[v]) {
+      out.to_coarse[v] = static_cast<int>(out.to_fine.size());
+      out.to_fine.push_back(v);
+    }
+  out.mesh.positions.resize(static_cast<Eigen::Index>(out.to_fine.size()), 3);
+  for (size_t i = 0; i < out.to_fine.size(); ++i) out.mesh.positions.row(i) = chart.positions.row(out.to_fine[i]);
+  int faces = 0;
+  for (int f = 0; f < nf; ++f) faces += out.alive[f];
+  out.mesh.triangles.resize(faces, 3);
+  for (int f = 0, row = 0; f < nf; ++f)
+    if (out.alive[f]) {
+      for (int k = 0; k < 3; ++k) out.mesh.triangles(row, k) = out.to_coarse[tris(f, k)];
+      ++row;
+    }
+  return out;
+}
+
+UVs interpolate_chart(const TriMesh& chart, const CoarseChart& coarse, const UVs& coarse_uv) {
+  UVs uv = UVs::Zero(chart.num_vertices(), 2);
+  for (size_t i = 0; i < coarse.to_fine.size(); ++i) uv.row(coarse.to_fine[i]) = coarse_uv.row(static_cast<Eigen::Index>(i));
+  Triangles tris = coarse.triangles;
+  for (auto c = coarse.collapses.rbegin(); c != coarse.collapses.rend(); ++c) {
+    Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+    for (int i = c->begin; i < c->end; ++i) {
+      const int f = coarse.corners[i] / 3;
+      tris(f, coarse.corners[i] % 3) = c->v;
+      for (int j = 0; j < 3; ++j)
+        if (tris(f, j) != c->v) centroid += uv.row(tris(f, j)).transpose();
+    }
+    uv.row(c->v) = (centroid / (2.0 * (c->end - c->begin))).transpose();
+  }
+  return uv;
+}
+
+std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarseChart& coarse,
+                                 const UVs& coarse_uv, int sweeps) {
+  const int nv = chart.num_vertices(), nf = chart.num_faces();
+  UVs uv = UVs::Zero(nv, 2);
+  for (size_t i = 0; i < coarse.to_fine.size(); ++i) uv.row(coarse.to_fine[i]) = coarse_uv.row(static_cast<Eigen::Index>(i));
+  Triangles tris = coarse.triangles;
+  std::vector<int> faces;
+  std::vector<char> shares_u;
+  std::vector<StarTerm> terms;
+  for (auto c = coarse.collapses.rbegin(); c != coarse.collapses.rend(); ++c) {
+    faces.clear();
+    shares_u.clear();
+    Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+    double reach = kInf;
+    for (int i = c->begin; i < c->end; ++i) {
+      const int f = coarse.corners[i] / 3, k = coarse.corners[i] % 3;
+      tris(f, k) = c->v;
+      faces.push_back(f);
+      bool with_u = false;
+      for (int j = 0; j < 3; ++j) {
+        const int w = tris(f, j);
+        if (w == c->v) continue;
+        with_u |= w == c->u;
+        centroid += uv.row(w).transpose();
+        if (w != c->u) reach = std::min(reach, (uv.row(w) - uv.row(c->u)).norm());
+      }
+      shares_u.push_back(with_u);
+    }
+    centroid /= 2.0 * static_cast<double>(faces.size());
+    star_terms(chart, tris, uv, c->v, faces.data(), static_cast<int>(faces.size()), terms);
+    const std::optional<Eigen::Vector2d> p =
+        place_vertex(terms, shares_u, uv.row(c->u).transpose(), centroid, std::isfinite(reach) ? reach : 0);
+    if (!p) return std::nullopt;
+    Eigen::Vector2d q = *p;
+    optimize_vertex(terms, q, 4);
+    uv.row(c->v) = q.transpose();
+  }
+
+  // Sweeps over the whole chart, each vertex within its full star.
+  std::vector<int> offset(nv + 1, 0), incident(3 * static_cast<size_t>(nf));
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) ++offset[chart.triangles(f, k) + 1];
+  for (int v = 0; v < nv; ++v) offset[v + 1] += offset[v];
+  {
+    std::vector<int> fill(offset.begin(), offset.end() - 1);
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) incident[fill[chart.triangles(f, k)]++] = f;
+  }
+  for (int s = 0; s < sweeps; ++s)
+    for (int v = 0; v < nv; ++v) {
+      if (keep[v]) continue;
+      star_terms(chart, chart.triangles, uv, v, &incident[offset[v]], offset[v + 1] - offset[v], terms);
+      Eigen::Vector2d p = uv.row(v).transpose();
+      optimize_vertex(terms, p, 1);
+      uv.row(v) = p.transpose();
+    }
+  return uv;
+}
+
+}  // namespace paragraph::param::detail

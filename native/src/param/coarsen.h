@@ -1,0 +1,72 @@
+#pragma once
+// Coarse-to-fine relaxation of large charts (in the manner of Sander, Snyder, Gortler and Hoppe's
+// texture mapping of progressive meshes, 2001). Every step of the relaxation (relax.h) solves a
+// system over the whole chart, and a 300k-vertex chart needs a dozen of them: most of what those
+// steps even out is distortion at the scale of the chart, which a chart of 20k vertices shows as
+// well. So a large chart is coarsened by half-edge collapses of its interior vertices, the coarse
+// chart is flattened and relaxed, and the collapses are undone one by one, each vertex put back
+// inside its star where its triangles keep their orientation and then moved to lower its star's
+// symmetric Dirichlet energy. The boundary is never collapsed: the fine chart's boundary is the
+// coarse chart's, so a map that flips no triangle stays globally injective.
+#include <optional>
+#include <vector>
+
+#include "paragraph/mesh/mesh.h"
+#include "paragraph/param/charts.h"
+#include "paragraph/param/metrics.h"
+
+namespace paragraph::param::detail {
+
+struct CoarsenOptions {
+  int target_vertices = 20000;  // stop at about this many vertices (the boundary stays whole)
+  // ... but keep at least this many times the vertices that are never collapsed (the kept ones
+  // and their neighbours): a coarse chart that is mostly boundary has too few triangles inside
+  // to give its boundary the right shape.
+  int held_multiple = 4;
+  // A collapse may not turn a triangle's 3D normal by more than this (cosine), nor leave a
+  // triangle below this shape quality (4 sqrt(3) area / sum of squared edges; 1 is equilateral)
+  // where it was above it.
+  double min_normal_cosine = 0.3;
+  double min_quality = 0.3;
+};
+
+// A third of options.coarse_chart_vertices (at least 100).
+CoarsenOptions coarsen_options(const ChartOptions& options);
+
+// The chart at its coarsest and the record of the collapses that led there.
+struct CoarseChart {
+  TriMesh mesh;                // the surviving vertices (at their own positions) and triangles
+  std::vector<int> to_fine;    // coarse vertex -> chart vertex
+  std::vector<int> to_coarse;  // chart vertex -> coarse vertex, or -1 if collapsed
+  // The record, for prolong_chart: the chart's triangles at the coarsest level (collapsed
+  // vertices replaced), which of them are left, and per collapse of v into u the corners
+  // (3 face + corner) that held v.
+  Triangles triangles;
+  std::vector<char> alive;
+  struct Collapse {
+    int v = -1, u = -1;
+    int begin = 0, end = 0;  // its corners in `corners`
+  };
+  std::vector<Collapse> collapses;
+  std::vector<int> corners;
+};
+
+// Collapses interior vertices (keep[v] == 0) of a manifold chart into a neighbour, shortest
+// edges first, in rounds of collapses with disjoint stars, until target_vertices remain or no
+// collapse is allowed. Collapses keep the chart's topology (the link condition) and its shape
+// (options); the kept vertices are never collapsed.
+CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarsenOptions& options = {});
+
+// The chart's uv from an injective coarse_uv of coarse.mesh: the collapses undone in reverse,
+// each vertex placed where its star keeps its orientation and then moved to lower its star's
+// energy, followed by `sweeps` rounds of such moves over every vertex not kept. The kept
+// vertices stay where coarse_uv puts them. Empty if a vertex could not be put back without
+// flipping a triangle (the caller then relaxes the chart at full size).
+std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarseChart& coarse,
+                                 const UVs& coarse_uv, int sweeps = 2);
+
+// The chart's uv from any coarse_uv, each collapsed vertex put back at the mean of its star's
+// other corners: no orientation kept, for guiding searches (a cut near a segment's pre-image).
+UVs interpolate_chart(const TriMesh& chart, const CoarseChart& coarse, const UVs& coarse_uv);
+
+}  // namespace paragraph::param::detail
