@@ -20,8 +20,20 @@ namespace paragraph::param::detail {
 // boundary loops.
 void extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
                    const std::unordered_set<long long>& cut_edges, Chart& chart) {
-  std::unordered_map<int, int> local_face;
-  for (size_t i = 0; i < faces.size(); ++i) local_face[faces[i]] = static_cast<int>(i);
+  // Face -> index in `faces` (-1 if not one of them): an array for a chart that is a good part
+  // of the mesh, a hash map for a small one (a mesh-sized array per small primitive adds up).
+  const bool dense = 16 * faces.size() >= static_cast<size_t>(seg.mesh.num_faces());
+  std::vector<int> dense_index(dense ? seg.mesh.num_faces() : 0, -1);
+  std::unordered_map<int, int> sparse_index;
+  for (size_t i = 0; i < faces.size(); ++i) {
+    if (dense) dense_index[faces[i]] = static_cast<int>(i);
+    else sparse_index[faces[i]] = static_cast<int>(i);
+  }
+  auto local_face = [&](int face) {
+    if (dense) return dense_index[face];
+    const auto it = sparse_index.find(face);
+    return it == sparse_index.end() ? -1 : it->second;
+  };
   // Union-find over corners (3 * local face + c): corners of one vertex in faces glued along
   // an edge belong to the same fan.
   const int nc = 3 * static_cast<int>(faces.size());
@@ -32,7 +44,7 @@ void extract_faces(const Segmentation& seg, const Topology& t, const std::vector
     return x;
   };
   auto corner_of = [&](int face, int vertex) {
-    const int lf = local_face.at(face);
+    const int lf = local_face(face);
     for (int c = 0; c < 3; ++c)
       if (seg.mesh.triangles(face, c) == vertex) return 3 * lf + c;
     return -1;
@@ -40,7 +52,7 @@ void extract_faces(const Segmentation& seg, const Topology& t, const std::vector
   for (int f : faces)
     for (int c = 0; c < 3; ++c) {
       const int h = 3 * f + c, o = t.twin[h];
-      if (o < 0 || !local_face.count(he_face(o))) continue;
+      if (o < 0 || local_face(he_face(o)) < 0) continue;
       const int u = t.tail[h], v = he_head(t, h);
       if (cut_edges.count(edge_key(u, v))) continue;
       const int a1 = find(corner_of(f, u)), a2 = find(corner_of(he_face(o), u));
@@ -48,18 +60,17 @@ void extract_faces(const Segmentation& seg, const Topology& t, const std::vector
       const int b1 = find(corner_of(f, v)), b2 = find(corner_of(he_face(o), v));
       if (b1 != b2) parent[b1] = b2;
     }
-  std::unordered_map<int, int> vertex_of_class;
+  std::vector<int> vertex_of_class(nc, -1);
   chart.mesh.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
   chart.face_source = faces;
   for (size_t i = 0; i < faces.size(); ++i)
     for (int c = 0; c < 3; ++c) {
-      const int cls = find(3 * static_cast<int>(i) + c);
-      auto it = vertex_of_class.find(cls);
-      if (it == vertex_of_class.end()) {
-        it = vertex_of_class.emplace(cls, static_cast<int>(chart.vertex_source.size())).first;
+      int& vertex = vertex_of_class[find(3 * static_cast<int>(i) + c)];
+      if (vertex < 0) {
+        vertex = static_cast<int>(chart.vertex_source.size());
         chart.vertex_source.push_back(seg.mesh.triangles(faces[i], c));
       }
-      chart.mesh.triangles(i, c) = it->second;
+      chart.mesh.triangles(i, c) = vertex;
     }
   chart.mesh.positions.resize(static_cast<Eigen::Index>(chart.vertex_source.size()), 3);
   for (size_t v = 0; v < chart.vertex_source.size(); ++v)
@@ -700,10 +711,29 @@ bool mark_boundary(const Topology& topology, const std::vector<int>& faces, cons
 // Shortest edge path (3D length) from tip to a reached vertex, over edges of in_faces that are
 // not polygon diagonals; its edges go into cut_edges and its vertices become reached. Returns
 // the path from the reached end to the tip, empty if no reached vertex can be reached.
+// Distances and predecessors of a Dijkstra search over seg.mesh, dense for speed and reset
+// only where a search went, so that many short searches cost what they explore.
+struct PathSearch {
+  std::vector<double> dist;
+  std::vector<int> from, touched;
+  explicit PathSearch(int nv) : dist(nv, std::numeric_limits<double>::infinity()), from(nv, -1) {}
+  void reset() {
+    for (int v : touched) {
+      dist[v] = std::numeric_limits<double>::infinity();
+      from[v] = -1;
+    }
+    touched.clear();
+  }
+};
+
 std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology, const std::vector<char>& in_faces,
-                              int tip, std::vector<char>& reached, std::unordered_set<long long>& cut_edges) {
-  std::unordered_map<int, double> dist{{tip, 0.0}};
-  std::unordered_map<int, int> from;
+                              int tip, std::vector<char>& reached, std::unordered_set<long long>& cut_edges,
+                              PathSearch& search) {
+  search.reset();
+  std::vector<double>& dist = search.dist;
+  std::vector<int>& from = search.from;
+  dist[tip] = 0;
+  search.touched.push_back(tip);
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
   heap.push({0.0, tip});
@@ -716,23 +746,27 @@ std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology,
       end = u;
       break;
     }
-    for (int h : outgoing(topology, u)) {
-      if (!in_faces[he_face(h)] || is_polygon_diagonal(seg.mesh, topology, h)) continue;
+    const int start = topology.vertex_halfedge[u];
+    for (int h = start; h >= 0;) {
       const int w = he_head(topology, h);
-      const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
-      auto it = dist.find(w);
-      if (it == dist.end() || nd < it->second) {
-        dist[w] = nd;
-        from[w] = u;
-        heap.push({nd, w});
+      if (in_faces[he_face(h)] && !is_polygon_diagonal(seg.mesh, topology, h)) {
+        const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
+        if (nd < dist[w]) {
+          if (from[w] < 0 && w != tip) search.touched.push_back(w);
+          dist[w] = nd;
+          from[w] = u;
+          heap.push({nd, w});
+        }
       }
+      h = he_rotate_cw(topology, h);
+      if (h == start) break;
     }
   }
   std::vector<int> path;
   if (end < 0) return path;
-  for (int v = end; v != tip; v = from.at(v)) {
+  for (int v = end; v != tip; v = from[v]) {
     path.push_back(v);
-    cut_edges.insert(edge_key(v, from.at(v)));
+    cut_edges.insert(edge_key(v, from[v]));
     reached[v] = 1;
   }
   path.push_back(tip);
@@ -759,8 +793,9 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
   size_t first = 0;
   if (!mark_boundary(topology, faces, in_faces, cut_edges, reached)) reached[tips[first++]] = 1;  // closed genus-0: grow the tree from one tip
   int joined = 0;
+  PathSearch search(seg.mesh.num_vertices());
   for (size_t i = first; i < tips.size(); ++i)
-    if (!reached[tips[i]] && !cut_from_tip(seg, topology, in_faces, tips[i], reached, cut_edges).empty()) ++joined;
+    if (!reached[tips[i]] && !cut_from_tip(seg, topology, in_faces, tips[i], reached, cut_edges, search).empty()) ++joined;
   return joined;
 }
 
@@ -771,7 +806,8 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
   std::vector<char> reached(seg.mesh.num_vertices(), 0);
   mark_boundary(topology, faces, in_faces, cut_edges, reached);
   if (target < 0 || reached[target]) return {};
-  return cut_from_tip(seg, topology, in_faces, target, reached, cut_edges);
+  PathSearch search(seg.mesh.num_vertices());
+  return cut_from_tip(seg, topology, in_faces, target, reached, cut_edges, search);
 }
 
 std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {

@@ -31,35 +31,53 @@ struct StarTerm {
   double det(const Eigen::Vector2d& p) const { return slope.dot(p) + det_c; }
 };
 
+// A triangle's 3D area and the gradients of its barycentric coordinates in a frame of its own
+// plane: the Jacobian of a map with corner images uv_i is J = sum_i uv_i g_i^T.
+struct FaceFrame {
+  double area = 0;
+  Eigen::Matrix<double, 3, 2> g;
+};
+
+FaceFrame face_frame(const TriMesh& chart, int a, int b, int c) {
+  const Eigen::Vector3d e1 = point(chart, b) - point(chart, a), e2 = point(chart, c) - point(chart, a);
+  const double l1 = e1.norm(), twice_area = e1.cross(e2).norm();
+  Eigen::Matrix2d inverse_rest = Eigen::Matrix2d::Identity();
+  FaceFrame frame;
+  if (l1 > 0 && twice_area > 0) {  // else no shape to keep, only the orientation
+    Eigen::Matrix2d rest;
+    rest << l1, e1.dot(e2) / l1, 0, twice_area / l1;
+    inverse_rest = rest.inverse();
+    frame.area = 0.5 * twice_area;
+  }
+  Eigen::Matrix<double, 3, 2> corner_gradient;
+  corner_gradient << -1, -1, 1, 0, 0, 1;
+  frame.g = corner_gradient * inverse_rest;
+  return frame;
+}
+
+// The term of face f (corners v, `vertex` at corner k) at the current uv of its other corners.
+StarTerm star_term(const FaceFrame& frame, const UVs& uv, const int v[3], int k) {
+  StarTerm t;
+  t.area = frame.area;
+  t.g = frame.g.row(k).transpose();
+  t.c.setZero();
+  for (int j = 0; j < 3; ++j)
+    if (j != k) t.c += uv.row(v[j]).transpose() * frame.g.row(j);
+  t.slope = Eigen::Vector2d(t.g(0) * t.c(1, 1) - t.g(1) * t.c(1, 0), t.g(1) * t.c(0, 0) - t.g(0) * t.c(0, 1));
+  t.det_c = t.c.determinant();
+  return t;
+}
+
 // The star of a vertex at its current uv: the term of every face in `faces` (each has the
-// vertex at one corner), the Jacobian taken against the face's own 3D shape.
+// vertex at one corner), against the faces' own 3D shapes, or their precomputed `frames`.
 void star_terms(const TriMesh& chart, const Triangles& tris, const UVs& uv, int vertex, const int* faces, int count,
-                std::vector<StarTerm>& terms) {
+                std::vector<StarTerm>& terms, const std::vector<FaceFrame>* frames = nullptr) {
   terms.clear();
   for (int i = 0; i < count; ++i) {
     const int f = faces[i];
     const int v[3] = {tris(f, 0), tris(f, 1), tris(f, 2)};
     const int k = v[0] == vertex ? 0 : v[1] == vertex ? 1 : 2;
-    const Eigen::Vector3d e1 = point(chart, v[1]) - point(chart, v[0]), e2 = point(chart, v[2]) - point(chart, v[0]);
-    const double l1 = e1.norm(), twice_area = e1.cross(e2).norm();
-    Eigen::Matrix2d inverse_rest = Eigen::Matrix2d::Identity();
-    StarTerm t;
-    if (l1 > 0 && twice_area > 0) {  // else no shape to keep, only the orientation
-      Eigen::Matrix2d rest;
-      rest << l1, e1.dot(e2) / l1, 0, twice_area / l1;
-      inverse_rest = rest.inverse();
-      t.area = 0.5 * twice_area;
-    }
-    Eigen::Matrix<double, 3, 2> corner_gradient;
-    corner_gradient << -1, -1, 1, 0, 0, 1;
-    const Eigen::Matrix<double, 3, 2> g = corner_gradient * inverse_rest;  // J = sum_i uv_i g_i^T
-    t.g = g.row(k).transpose();
-    t.c.setZero();
-    for (int j = 0; j < 3; ++j)
-      if (j != k) t.c += uv.row(v[j]).transpose() * g.row(j);
-    t.slope = Eigen::Vector2d(t.g(0) * t.c(1, 1) - t.g(1) * t.c(1, 0), t.g(1) * t.c(0, 0) - t.g(0) * t.c(0, 1));
-    t.det_c = t.c.determinant();
-    terms.push_back(t);
+    terms.push_back(star_term(frames ? (*frames)[f] : face_frame(chart, v[0], v[1], v[2]), uv, v, k));
   }
 }
 
@@ -115,7 +133,7 @@ void optimize_vertex(const std::vector<StarTerm>& terms, Eigen::Vector2d& p, int
       const Eigen::Vector2d q = p + step * d;
       const double e_new = star_energy(terms, q);
       if (e_new <= e + 1e-4 * step * slope) {
-        const bool settled = e - e_new < 1e-6 * e;
+        const bool settled = e - e_new < 1e-4 * e;
         p = q;
         e = star_energy(terms, p, &gradient, &h);
         accepted = !settled;
@@ -189,13 +207,19 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   std::vector<int> ring;
 
   auto contains = [&](int f, int v) { return tris(f, 0) == v || tris(f, 1) == v || tris(f, 2) == v; };
+  std::vector<int> seen(nv, -1);
+  int seen_stamp = 0;
   auto neighbours = [&](int v, std::vector<int>& out_ring) {
     out_ring.clear();
+    ++seen_stamp;
     for (int f : star[v])
-      for (int k = 0; k < 3; ++k)
-        if (tris(f, k) != v) out_ring.push_back(tris(f, k));
-    std::sort(out_ring.begin(), out_ring.end());
-    out_ring.erase(std::unique(out_ring.begin(), out_ring.end()), out_ring.end());
+      for (int k = 0; k < 3; ++k) {
+        const int w = tris(f, k);
+        if (w != v && seen[w] != seen_stamp) {
+          seen[w] = seen_stamp;
+          out_ring.push_back(w);
+        }
+      }
   };
   // Topology: u and v may share only the two vertices across their edge (the link condition),
   // and no new edge may join two kept vertices (a boundary vertex collapsing onto another
@@ -257,23 +281,33 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
     --remaining;
   };
 
-  // Each round visits the candidates shortest edge first, by quarter octaves of length and in
-  // index order within one (a full sort would scatter the visits over memory for little gain).
-  std::vector<std::pair<int, int>> order;
+  // Each round visits the candidates shortest edge first, by octaves of squared length and in
+  // index order within one (a counting sort: a full sort would scatter the visits over memory
+  // for little gain).
+  std::vector<int> order, bin_of(nv), bin_start;
   std::vector<std::pair<double, int>> by_length;
   for (int round = 0; remaining > target; ++round) {
-    order.clear();
+    int lowest = std::numeric_limits<int>::max(), highest = std::numeric_limits<int>::min();
     for (int v = 0; v < nv; ++v) {
       if (removed[v] || held[v]) continue;
       double shortest = kInf;
       for (int f : star[v])
         for (int k = 0; k < 3; ++k)
           if (tris(f, k) != v) shortest = std::min(shortest, (point(chart, tris(f, k)) - point(chart, v)).squaredNorm());
-      order.emplace_back(shortest > 0 ? static_cast<int>(std::floor(2 * std::log2(shortest))) : std::numeric_limits<int>::min(), v);
+      bin_of[v] = shortest > 0 && std::isfinite(shortest) ? std::ilogb(shortest) : -1100;
+      lowest = std::min(lowest, bin_of[v]);
+      highest = std::max(highest, bin_of[v]);
     }
-    std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    if (lowest > highest) break;
+    bin_start.assign(highest - lowest + 2, 0);
+    for (int v = 0; v < nv; ++v)
+      if (!removed[v] && !held[v]) ++bin_start[bin_of[v] - lowest + 1];
+    for (size_t b = 1; b < bin_start.size(); ++b) bin_start[b] += bin_start[b - 1];
+    order.resize(bin_start.back());
+    for (int v = 0; v < nv; ++v)
+      if (!removed[v] && !held[v]) order[bin_start[bin_of[v] - lowest]++] = v;
     int collapsed = 0;
-    for (const auto& [bin, v] : order) {
+    for (int v : order) {
       if (remaining <= target) break;
       if (touched[v] == round) continue;
       neighbours(v, ring);
@@ -376,10 +410,14 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
     for (int f = 0; f < nf; ++f)
       for (int k = 0; k < 3; ++k) incident[fill[chart.triangles(f, k)]++] = f;
   }
+  std::vector<FaceFrame> frames;
+  if (sweeps > 0)
+    for (int f = 0; f < nf; ++f)
+      frames.push_back(face_frame(chart, chart.triangles(f, 0), chart.triangles(f, 1), chart.triangles(f, 2)));
   for (int s = 0; s < sweeps; ++s)
     for (int v = 0; v < nv; ++v) {
       if (keep[v]) continue;
-      star_terms(chart, chart.triangles, uv, v, &incident[offset[v]], offset[v + 1] - offset[v], terms);
+      star_terms(chart, chart.triangles, uv, v, &incident[offset[v]], offset[v + 1] - offset[v], terms, &frames);
       Eigen::Vector2d p = uv.row(v).transpose();
       optimize_vertex(terms, p, 1);
       uv.row(v) = p.transpose();

@@ -22,7 +22,7 @@ struct CoarsenOptions {
   // ... but keep at least this many times the vertices that are never collapsed (the kept ones
   // and their neighbours): a coarse chart that is mostly boundary has too few triangles inside
   // to give its boundary the right shape.
-  int held_multiple = 4;
+  int held_multiple = 3;
   // A collapse may not turn a triangle's 3D normal by more than this (cosine), nor leave a
   // triangle below this shape quality (4 sqrt(3) area / sum of squared edges; 1 is equilateral)
   // where it was above it.

@@ -42,7 +42,7 @@ struct ChartOptions {
   // third as many first, by collapsing interior vertices, and the collapsed vertices are then
   // put back and relaxed locally; the cut maps of cylinders and bodies that large are computed
   // on a coarse chart too. Far faster on large charts, at about the same stretch.
-  int coarse_chart_vertices = 60000;
+  int coarse_chart_vertices = 45000;
   // Cone and body charts and one-chart components with normalized L2 stretch above this (0:
   // never) are slit open. A cone first from its tip (the extremum of f) to its boundary, then,
   // while it helps, from the vertex the chart stretches most (at most 4 slits); a body, on top
