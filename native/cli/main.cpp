@@ -448,6 +448,8 @@ void unwrap_usage(std::ostream& os) {
         "                     auto keeps components within it whole (default 1.1; 0 with\n"
         "                     --fixed-boundary)\n"
         "  --max-splits N     at most N adaptive splits in all (default 16)\n"
+        "  --coarse-charts N  relaxed charts of at least N vertices are mapped as a coarse chart\n"
+        "                     first and refined (default 45000; 0: always at full size)\n"
         "  --margin X         gap between packed charts, fraction of the atlas side (default 0.005)\n"
         "\n"
         "outputs:\n"
@@ -503,6 +505,7 @@ paragraph::param::AtlasOptions parse_atlas_options(const ParsedArgs& a) {
                        " would split every chart; use 0 (off) or a value >= 1");
   }
   if (auto v = a.get("--max-splits")) o.max_splits = parse_int("--max-splits", *v, 0, 100000);
+  if (auto v = a.get("--coarse-charts")) o.chart.coarse_chart_vertices = parse_int("--coarse-charts", *v, 0, 1000000000);
   if (auto v = a.get("--margin")) o.pack.margin = parse_double("--margin", *v, 0.0, 0.2);
   return o;
 }
@@ -589,7 +592,7 @@ int run_unwrap(const std::vector<std::string>& args) {
   const ParsedArgs a = parse_args(args,
                                   concat(kSegmentValued, {"--out", "--svg", "--png", "--weights", "--disk",
                                                           "--cylinder", "--charts", "--stretch-threshold",
-                                                          "--max-splits", "--margin"}),
+                                                          "--max-splits", "--coarse-charts", "--margin"}),
                                   {"--reduce-stretch", "--fixed-boundary", "--quiet", "--help"});
   if (a.has("--help")) {
     unwrap_usage(std::cout);

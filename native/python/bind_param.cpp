@@ -159,7 +159,7 @@ void bind_param(py::module_& m) {
       [](SegmentationResult& result, const std::string& weights, const std::string& disk,
          const std::string& cylinder, bool center_critical_point, bool reduce_stretch, bool relax, const std::string& layout,
          int stretch_iterations, double stretch_threshold, int max_splits, double margin,
-         bool rotate) {
+         bool rotate, int coarse_chart_vertices) {
         param::AtlasOptions options;
         options.chart.weights = weights_from(weights);
         options.chart.disk = disk_from(disk);
@@ -171,6 +171,7 @@ void bind_param(py::module_& m) {
         options.chart.reduction.iterations = stretch_iterations;
         options.stretch_threshold = stretch_threshold;
         options.max_splits = max_splits;
+        options.chart.coarse_chart_vertices = coarse_chart_vertices;
         options.pack.margin = margin;
         options.pack.rotate = rotate;
         param::Atlas atlas;
@@ -205,6 +206,7 @@ void bind_param(py::module_& m) {
       py::arg("center_critical_point") = true, py::arg("reduce_stretch") = false, py::arg("relax") = true, py::arg("charts") = "auto",
       py::arg("stretch_iterations") = 8, py::arg("stretch_threshold") = 1.1,
       py::arg("max_splits") = 16, py::arg("margin") = 0.005, py::arg("rotate") = true,
+      py::arg("coarse_chart_vertices") = param::ChartOptions{}.coarse_chart_vertices,
       "Low-level build_atlas on a Segmentation (which adaptive splits modify); use "
       "paragraph.unwrap(). Returns a dict: corner_uv, seam_edges, charts, total, notes, timings.");
 

@@ -449,8 +449,10 @@ def test_unwrap_exact_mode_writes_segmented_triangles(tmp_path):
 
 
 def test_unwrap_chart_options_reach_the_report(tmp_path):
-    proc, paths = unwrap(tmp_path, "torus.off", "--weights", "mean-value", "--disk", "square", "--margin", "0.02", "--fixed-boundary")
+    proc, paths = unwrap(tmp_path, "torus.off", "--weights", "mean-value", "--disk", "square", "--margin", "0.02",
+                         "--fixed-boundary", "--coarse-charts", "0")
     rep = json.loads(paths["json"].read_text())
+    assert rep["atlas_options"]["coarse_chart_vertices"] == 0
     assert rep["atlas_options"]["weights"] == "mean-value"
     assert rep["atlas_options"]["disk"] == "square"
     assert rep["atlas_options"]["margin"] == pytest.approx(0.02)
@@ -467,6 +469,7 @@ def test_unwrap_chart_options_reach_the_report(tmp_path):
         (("unwrap", DATA / "torus.off", "--out", "x.obj", "--margin", "-1"), "--margin"),
         (("unwrap", DATA / "torus.off", "--out", "x.obj", "--stretch-threshold", "0.5"), "--stretch-threshold"),
         (("unwrap", DATA / "torus.off", "--out", "x.obj", "--charts", "islands"), "--charts"),
+        (("unwrap", DATA / "torus.off", "--out", "x.obj", "--coarse-charts", "-5"), "--coarse-charts"),
     ],
 )
 def test_unwrap_usage_errors_exit_2(args, fragment):

@@ -241,6 +241,21 @@ def test_relaxation_lowers_stretch_and_stays_valid():
     assert all(c["domain"] in ("circle", "square") for c in fixed.charts)
 
 
+def test_large_charts_go_through_a_coarse_chart_at_about_the_same_stretch():
+    # The threshold scaled down to this torus: its one chart (about 13,000 vertices) is mapped
+    # coarse, then refined; with 0 it is relaxed at full size.
+    pos, quads = torus_quads(nu=160, nv=80)
+    tris, ids = triangulate_quads(quads)
+    full = paragraph.unwrap(pos, tris, ids, axis="z", charts="components", coarse_chart_vertices=0)
+    coarse = paragraph.unwrap(pos, tris, ids, axis="z", charts="components", coarse_chart_vertices=6000)
+    assert_valid_atlas(coarse, pos, tris, ids)
+    notes = [n for c in coarse.charts for n in c["notes"]]
+    assert any(n.startswith("relaxed as a coarse chart") for n in notes)
+    assert not any(n.startswith("relaxed as a coarse chart") for c in full.charts for n in c["notes"])
+    assert coarse.total["l2_normalized"] < full.total["l2_normalized"] + 0.01
+    assert paragraph.DEFAULT_COARSE_CHART_VERTICES == 45000
+
+
 def test_square_disk_domain():
     pos, tris = uv_sphere()
     result = paragraph.unwrap(pos, tris, axis="z", disk="square", relax=False)
@@ -387,6 +402,7 @@ def test_packed_charts_from_unwrap_are_checked_for_overlap():
     ({"margin": 0.3}, "margin"),
     ({"margin": "wide"}, "margin"),
     ({"levels": 0}, "levels"),
+    ({"coarse_chart_vertices": -1}, "coarse_chart_vertices"),
 ])
 def test_bad_options(kwargs, name):
     pos, tris = uv_sphere(rings=4, segments=8)

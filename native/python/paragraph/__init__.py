@@ -50,6 +50,7 @@ __all__ = [
     "BOUNDARY_MODES",
     "CHART_LAYOUTS",
     "DEFAULT_STRETCH_THRESHOLD",
+    "DEFAULT_COARSE_CHART_VERTICES",
     "InvalidInputError",
     "ParagraphError",
     "Segmentation",
@@ -81,6 +82,8 @@ CYLINDER_DOMAINS = ("square", "rectangle", "annulus")
 CHART_LAYOUTS = ("auto", "primitives", "components")
 #: The normalized L2 stretch unwrap() aims at by default when it relaxes.
 DEFAULT_STRETCH_THRESHOLD = 1.1
+#: Relaxed charts from this many vertices on go through a coarse chart, unwrap(coarse_chart_vertices=...).
+DEFAULT_COARSE_CHART_VERTICES = 45000
 
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
@@ -368,6 +371,7 @@ def unwrap(
     charts: str = "auto",
     stretch_threshold: Optional[float] = None,
     margin: float = 0.005,
+    coarse_chart_vertices: int = DEFAULT_COARSE_CHART_VERTICES,
 ) -> Unwrap:
     """Segments a mesh and parameterizes it into one packed atlas (Sections 2-3).
 
@@ -401,6 +405,10 @@ def unwrap(
             keeps components within it whole; 0 = none of these. Default
             DEFAULT_STRETCH_THRESHOLD (1.1) when relax is on, 0 with the fixed domains.
         margin: gap between packed charts and to the border, in [0, 0.25).
+        coarse_chart_vertices: relaxed charts of at least this many vertices are mapped as a
+            coarse chart of a third as many first (interior vertices collapsed), then the
+            collapsed vertices are put back and relaxed locally: far faster on large charts at
+            about the same stretch. 0 relaxes every chart at full size.
 
     Returns:
         An Unwrap (corner_uv, seam_edges, charts, total, segmentation, notes, timings).
@@ -420,13 +428,15 @@ def unwrap(
         stretch_threshold = DEFAULT_STRETCH_THRESHOLD if relax else 0.0
     stretch_threshold = _float_option("stretch_threshold", stretch_threshold, 0.0)
     margin = _float_option("margin", margin, 0.0, 0.25)
+    coarse_chart_vertices = _int_option("coarse_chart_vertices", coarse_chart_vertices, 0)
     seg = segment(positions, triangles, polygon_ids, field=field, axis=axis, center=center,
                   sources=sources, base_points=base_points, custom_field=custom_field,
                   levels=levels, boundary=boundary, max_refinement_depth=max_refinement_depth)
     result = _core.build_atlas(seg, weights=weights, disk=disk, cylinder=cylinder,
                                reduce_stretch=bool(reduce_stretch), relax=bool(relax),
                                charts=charts,
-                               stretch_threshold=stretch_threshold, margin=margin)
+                               stretch_threshold=stretch_threshold, margin=margin,
+                               coarse_chart_vertices=coarse_chart_vertices)
     return Unwrap(corner_uv=result["corner_uv"], seam_edges=result["seam_edges"],
                   charts=result["charts"], total=result["total"], segmentation=seg,
                   notes=result["notes"], timings=result["timings"])

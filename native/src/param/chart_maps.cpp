@@ -165,7 +165,8 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
 // The relaxed map of a large chart through its coarse chart (coarsen.h): map_coarse(coarse
 // chart, its topology, its boundary loop) maps the coarse chart as any other (a Chart with the
 // same domain and its vertices' sources and cut copies), and the collapsed vertices are put
-// back. Empty if a stage refused: the caller then maps the chart at full size. No relaxation at
+// back. Empty if a stage refused (a note says which): the caller then maps the chart at full
+// size. No relaxation at
 // full size follows: on the 590k-face torus as one chart it took the normalized L2 stretch from
 // 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and putting the vertices back cost
 // 1.5 s together.
@@ -174,7 +175,13 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>
                                             MapCoarse&& map_coarse) {
   const std::vector<char> keep = on_loops(chart.mesh.num_vertices(), {loop});
   const CoarseChart coarse = coarsen_chart(chart.mesh, keep, coarsen_options(options));
-  if (2 * coarse.mesh.num_vertices() > chart.mesh.num_vertices()) return std::nullopt;
+  auto refuse = [&](const std::string& why) {
+    chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
+    return std::nullopt;
+  };
+  if (2 * coarse.mesh.num_vertices() > chart.mesh.num_vertices())
+    return refuse("collapses left " + std::to_string(coarse.mesh.num_vertices()) + " of its " +
+                  std::to_string(chart.mesh.num_vertices()) + " vertices (the boundary and the vertices next to it stay)");
   Chart small;
   small.domain = chart.domain;
   small.mesh = coarse.mesh;
@@ -185,7 +192,12 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>
   for (int v : loop) coarse_loop.push_back(coarse.to_coarse[v]);
   const UVs coarse_uv = map_coarse(small, build_topology(small.mesh), coarse_loop);
   std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, coarse_uv);
-  if (!uv || !check_injective(chart.mesh.triangles, *uv, loop).injective()) return std::nullopt;
+  if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
+  const InjectivityReport check = check_injective(chart.mesh.triangles, *uv, loop);
+  if (!check.injective())
+    return refuse("the refined map has " + std::to_string(check.flipped) + " flipped and " +
+                  std::to_string(check.degenerate) + " degenerate triangles" +
+                  (check.boundary_simple ? "" : " and a self-intersecting boundary"));
   // Putting the vertices back relaxes them, whether or not the coarse chart was.
   const bool relaxed = small.domain.size() >= 8 && small.domain.compare(small.domain.size() - 8, 8, "+relaxed") == 0;
   chart.domain = relaxed ? small.domain : small.domain + "+relaxed";
@@ -219,7 +231,6 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
         return map_disk(coarse, ct, coarse_loop, domain, options, -1);
       };
       if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, map_coarse)) return *uv;
-      chart.notes.push_back("the coarse chart's map could not be refined: mapped at full size");
     }
     FlattenResult start = flatten_boundary_first(chart.mesh, t, loop, flatten);
     if (start.uv) {
@@ -304,7 +315,6 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
       return map_cylinder(coarse, ct, coarse_loop, corner_at, width, options);
     };
     if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, map_coarse)) return *uv;
-    chart.notes.push_back("the coarse chart's map could not be refined: mapped at full size");
   }
   const std::vector<int> bottom = segment(0, 1), right = segment(1, 2), top = segment(2, 3), left = segment(3, 0);
   Extension ext(chart.mesh);

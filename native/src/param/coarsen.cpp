@@ -1,8 +1,11 @@
 #include "coarsen.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <thread>
 
 #include <Eigen/Dense>
 
@@ -175,6 +178,34 @@ std::optional<Eigen::Vector2d> place_vertex(const std::vector<StarTerm>& terms, 
   return best;
 }
 
+// work(i, thread) for i in [begin, end), the halves on two threads (thread 0 and 1) when there
+// are enough items to pay for one; the items must not depend on each other.
+template <typename Work>
+void run_on_two_threads(int begin, int end, Work&& work) {
+  constexpr int kItemsPerThread = 2048;
+  if (end - begin < 2 * kItemsPerThread) {
+    for (int i = begin; i < end; ++i) work(i, 0);
+    return;
+  }
+  const int middle = begin + (end - begin) / 2;
+  std::exception_ptr failure[2];
+  std::thread second([&]() {
+    try {
+      for (int i = middle; i < end; ++i) work(i, 1);
+    } catch (...) {
+      failure[1] = std::current_exception();
+    }
+  });
+  try {
+    for (int i = begin; i < middle; ++i) work(i, 0);
+  } catch (...) {
+    failure[0] = std::current_exception();
+  }
+  second.join();
+  for (const std::exception_ptr& f : failure)
+    if (f) std::rethrow_exception(f);
+}
+
 }  // namespace
 
 CoarsenOptions coarsen_options(const ChartOptions& options) {
@@ -286,6 +317,7 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   // for little gain).
   std::vector<int> order, bin_of(nv), bin_start;
   std::vector<std::pair<double, int>> by_length;
+  out.rounds.push_back(0);
   for (int round = 0; remaining > target; ++round) {
     int lowest = std::numeric_limits<int>::max(), highest = std::numeric_limits<int>::min();
     for (int v = 0; v < nv; ++v) {
@@ -322,6 +354,7 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
         break;
       }
     }
+    if (collapsed > 0) out.rounds.push_back(static_cast<int>(out.collapses.size()));
     // A round that collapses almost nothing means the shape checks hold the rest.
     if (collapsed == 0 || collapsed * 100 < static_cast<int>(order.size())) break;
   }
@@ -368,39 +401,54 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
   UVs uv = UVs::Zero(nv, 2);
   for (size_t i = 0; i < coarse.to_fine.size(); ++i) uv.row(coarse.to_fine[i]) = coarse_uv.row(static_cast<Eigen::Index>(i));
   Triangles tris = coarse.triangles;
-  std::vector<int> faces;
-  std::vector<char> shares_u;
-  std::vector<StarTerm> terms;
-  for (auto c = coarse.collapses.rbegin(); c != coarse.collapses.rend(); ++c) {
-    faces.clear();
-    shares_u.clear();
+  struct Scratch {
+    std::vector<int> faces;
+    std::vector<char> shares_u;
+    std::vector<StarTerm> terms;
+  };
+  Scratch scratch[2];
+  std::atomic<bool> failed{false};
+  auto split = [&](int index, int thread) {
+    const CoarseChart::Collapse& c = coarse.collapses[index];
+    Scratch& mine = scratch[thread];
+    mine.faces.clear();
+    mine.shares_u.clear();
     Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
     double reach = kInf;
-    for (int i = c->begin; i < c->end; ++i) {
+    for (int i = c.begin; i < c.end; ++i) {
       const int f = coarse.corners[i] / 3, k = coarse.corners[i] % 3;
-      tris(f, k) = c->v;
-      faces.push_back(f);
+      tris(f, k) = c.v;
+      mine.faces.push_back(f);
       bool with_u = false;
       for (int j = 0; j < 3; ++j) {
         const int w = tris(f, j);
-        if (w == c->v) continue;
-        with_u |= w == c->u;
+        if (w == c.v) continue;
+        with_u |= w == c.u;
         centroid += uv.row(w).transpose();
-        if (w != c->u) reach = std::min(reach, (uv.row(w) - uv.row(c->u)).norm());
+        if (w != c.u) reach = std::min(reach, (uv.row(w) - uv.row(c.u)).norm());
       }
-      shares_u.push_back(with_u);
+      mine.shares_u.push_back(with_u);
     }
-    centroid /= 2.0 * static_cast<double>(faces.size());
-    star_terms(chart, tris, uv, c->v, faces.data(), static_cast<int>(faces.size()), terms);
+    centroid /= 2.0 * static_cast<double>(mine.faces.size());
+    star_terms(chart, tris, uv, c.v, mine.faces.data(), static_cast<int>(mine.faces.size()), mine.terms);
     const std::optional<Eigen::Vector2d> p =
-        place_vertex(terms, shares_u, uv.row(c->u).transpose(), centroid, std::isfinite(reach) ? reach : 0);
-    if (!p) return std::nullopt;
+        place_vertex(mine.terms, mine.shares_u, uv.row(c.u).transpose(), centroid, std::isfinite(reach) ? reach : 0);
+    if (!p) {
+      failed = true;
+      return;
+    }
     Eigen::Vector2d q = *p;
-    optimize_vertex(terms, q, 4);
-    uv.row(c->v) = q.transpose();
-  }
+    optimize_vertex(mine.terms, q, 4);
+    uv.row(c.v) = q.transpose();
+  };
+  // A round's collapses have disjoint stars (coarsen_chart), so each round is undone on two
+  // threads, the rounds in reverse.
+  for (size_t r = coarse.rounds.size(); r > 1 && !failed; --r) run_on_two_threads(coarse.rounds[r - 2], coarse.rounds[r - 1], split);
+  if (failed) return std::nullopt;
 
-  // Sweeps over the whole chart, each vertex within its full star.
+  // Sweeps over the whole chart, each vertex within its full star (in index order: moving the
+  // vertices of a round on two threads, as they are not adjacent either, was no faster for
+  // the memory it scatters).
   std::vector<int> offset(nv + 1, 0), incident(3 * static_cast<size_t>(nf));
   for (int f = 0; f < nf; ++f)
     for (int k = 0; k < 3; ++k) ++offset[chart.triangles(f, k) + 1];
@@ -414,14 +462,16 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
   if (sweeps > 0)
     for (int f = 0; f < nf; ++f)
       frames.push_back(face_frame(chart, chart.triangles(f, 0), chart.triangles(f, 1), chart.triangles(f, 2)));
+  auto move = [&](int v, int thread) {
+    std::vector<StarTerm>& terms = scratch[thread].terms;
+    star_terms(chart, chart.triangles, uv, v, &incident[offset[v]], offset[v + 1] - offset[v], terms, &frames);
+    Eigen::Vector2d p = uv.row(v).transpose();
+    optimize_vertex(terms, p, 1);
+    uv.row(v) = p.transpose();
+  };
   for (int s = 0; s < sweeps; ++s)
-    for (int v = 0; v < nv; ++v) {
-      if (keep[v]) continue;
-      star_terms(chart, chart.triangles, uv, v, &incident[offset[v]], offset[v + 1] - offset[v], terms, &frames);
-      Eigen::Vector2d p = uv.row(v).transpose();
-      optimize_vertex(terms, p, 1);
-      uv.row(v) = p.transpose();
-    }
+    for (int v = 0; v < nv; ++v)
+      if (!keep[v]) move(v, 0);
   return uv;
 }
 

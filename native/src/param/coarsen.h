@@ -49,6 +49,9 @@ struct CoarseChart {
   };
   std::vector<Collapse> collapses;
   std::vector<int> corners;
+  // Round r's collapses are collapses[rounds[r] .. rounds[r + 1]): within a round no collapsed
+  // vertex is in another's star, so a round can be undone in any order, or in parallel.
+  std::vector<int> rounds;
 };
 
 // Collapses interior vertices (keep[v] == 0) of a manifold chart into a neighbour, shortest

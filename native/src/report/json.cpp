@@ -588,6 +588,7 @@ std::string unwrap_report_json(const Segmentation& seg, const TriMesh& input, co
     w.key("reduction_iterations").value(o.chart.reduction.iterations);
     w.key("stretch_threshold").value(o.stretch_threshold);
     w.key("max_splits").value(o.max_splits);
+    w.key("coarse_chart_vertices").value(o.chart.coarse_chart_vertices);
     w.key("margin").value(o.pack.margin);
     w.key("rotate").value(o.pack.rotate);
     w.end_object();
