@@ -166,10 +166,9 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
 // chart, its topology, its boundary loop) maps the coarse chart as any other (a Chart with the
 // same domain and its vertices' sources and cut copies), and the collapsed vertices are put
 // back. Empty if a stage refused (a note says which): the caller then maps the chart at full
-// size. No relaxation at
-// full size follows: on the 590k-face torus as one chart it took the normalized L2 stretch from
-// 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and putting the vertices back cost
-// 1.5 s together.
+// size. No relaxation at full size follows: on the 590k-face torus as one chart it took the
+// normalized L2 stretch from 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and
+// putting the vertices back cost about 0.7 s together.
 template <typename MapCoarse>
 std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
                                             MapCoarse&& map_coarse) {

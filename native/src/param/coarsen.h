@@ -2,7 +2,7 @@
 // Coarse-to-fine relaxation of large charts (in the manner of Sander, Snyder, Gortler and Hoppe's
 // texture mapping of progressive meshes, 2001). Every step of the relaxation (relax.h) solves a
 // system over the whole chart, and a 300k-vertex chart needs a dozen of them: most of what those
-// steps even out is distortion at the scale of the chart, which a chart of 20k vertices shows as
+// steps even out is distortion at the scale of the chart, which a chart of 15k vertices shows as
 // well. So a large chart is coarsened by half-edge collapses of its interior vertices, the coarse
 // chart is flattened and relaxed, and the collapses are undone one by one, each vertex put back
 // inside its star where its triangles keep their orientation and then moved to lower its star's
