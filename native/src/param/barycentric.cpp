@@ -277,17 +277,9 @@ class BarycentricSystem {
   // magnitude smaller than the domain); false if it did not get there, and the LU solves.
   static bool solve_iteratively(const Eigen::SparseMatrix<double>& a, const Eigen::Matrix<double, Eigen::Dynamic, 2>& rhs,
                                 Eigen::Matrix<double, Eigen::Dynamic, 2>& x) {
-    try {
-      const detail::RowMatrix rows = a;
-      const detail::Multigrid multigrid(rows);
-      detail::Block solution;
-      const detail::KrylovResult result = detail::solve_bicgstab(rows, multigrid, rhs, solution, 1e-13, 300);
-      if (!result.converged || !solution.allFinite()) return false;
-      x = solution;
-      return true;
-    } catch (const SolverError&) {
-      return false;  // a matrix the multigrid cannot coarsen
-    }
+    const std::optional<detail::Block> solution = detail::solve_multigrid(a, rhs, detail::Krylov::BiCGSTAB, 1e-13, 300);
+    if (solution) x = *solution;
+    return solution.has_value();
   }
 
   void check_residual(const Eigen::SparseMatrix<double>& a, const Eigen::Matrix<double, Eigen::Dynamic, 2>& rhs,

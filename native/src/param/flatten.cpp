@@ -18,18 +18,10 @@ namespace {
 // multigrid-preconditioned conjugate gradients when large. False if neither got there.
 bool solve_dirichlet(const Eigen::SparseMatrix<double>& a, const Eigen::VectorXd& b, Eigen::VectorXd& x) {
   if (a.rows() >= kMultigridUnknowns) {
-    try {
-      const RowMatrix rows = a;
-      const Multigrid multigrid(rows);
-      Block solution = Block::Zero(b.size(), 1);
-      // The scale factor only shapes the boundary polygon: a few digits are plenty.
-      const KrylovResult result = solve_cg(rows, multigrid, b, solution, 1e-8, 200);
-      if (result.converged && solution.allFinite()) {
-        x = solution.col(0);
-        return true;
-      }
-    } catch (const SolverError&) {
-      // a matrix the multigrid cannot coarsen: factorize it instead
+    // The scale factor only shapes the boundary polygon: a few digits are plenty.
+    if (const std::optional<Block> solution = solve_multigrid(a, b, Krylov::ConjugateGradients, 1e-8, 200)) {
+      x = solution->col(0);
+      return true;
     }
   }
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(a);

@@ -331,4 +331,20 @@ KrylovResult solve_bicgstab(const RowMatrix& a, const Multigrid& m, const Block&
   return result;
 }
 
+std::optional<Block> solve_multigrid(const Eigen::SparseMatrix<double>& a, const Block& b, Krylov method,
+                                     double tolerance, int max_iterations) {
+  try {
+    const RowMatrix rows = a;
+    const Multigrid multigrid(rows);
+    Block x = Block::Zero(b.rows(), b.cols());
+    const KrylovResult result = method == Krylov::ConjugateGradients
+                                    ? solve_cg(rows, multigrid, b, x, tolerance, max_iterations)
+                                    : solve_bicgstab(rows, multigrid, b, x, tolerance, max_iterations);
+    if (result.converged && x.allFinite()) return x;
+  } catch (const SolverError&) {
+    // a matrix the multigrid cannot coarsen
+  }
+  return std::nullopt;
+}
+
 }  // namespace paragraph::param::detail

@@ -10,6 +10,7 @@
 // forward before the coarse correction and backward after it, so that the cycle is a symmetric
 // preconditioner for a symmetric matrix. Mesh Laplacians (symmetric or not, as Floater's weights
 // are) are M-matrices, on which this coarsening is robust.
+#include <optional>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -64,5 +65,13 @@ KrylovResult solve_cg(const RowMatrix& a, const Multigrid& m, const Block& b, Bl
 // Preconditioned BiCGSTAB (van der Vorst 1992) for a non-symmetric matrix, column by column.
 KrylovResult solve_bicgstab(const RowMatrix& a, const Multigrid& m, const Block& b, Block& x, double tolerance,
                             int max_iterations);
+
+enum class Krylov { ConjugateGradients, BiCGSTAB };
+
+// b solved for x by the method, preconditioned by a multigrid of a, from zero; empty if the
+// multigrid cannot coarsen a, or the method stopped short of the tolerance, or the result is
+// not finite (the caller then factorizes).
+std::optional<Block> solve_multigrid(const Eigen::SparseMatrix<double>& a, const Block& b, Krylov method,
+                                     double tolerance, int max_iterations);
 
 }  // namespace paragraph::param::detail
