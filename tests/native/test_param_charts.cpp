@@ -812,6 +812,9 @@ TEST(Charts, LargeChartsMapThroughACoarseChartAboutAsWellAsAtFullSize) {
         return note.rfind("relaxed as a coarse chart", 0) == 0;
       });
       EXPECT_LT(c.distortion.l2_normalized, reference.charts[i].distortion.l2_normalized + 0.01) << chart;
+      // The band along the boundary is relaxed at full size: without it the torus's worst
+      // triangle, on the boundary, was twice as stretched as at full size.
+      EXPECT_LT(c.distortion.linf_normalized, 1.25 * reference.charts[i].distortion.linf_normalized) << chart;
       if (c.type != PrimitiveType::Cylinder || c.primitive < 0) continue;
       // The strip still closes: the cut copies kept the coarse chart's one translation.
       ASSERT_FALSE(c.cut_copies.empty()) << chart;

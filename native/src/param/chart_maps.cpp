@@ -169,6 +169,69 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
 // size. No relaxation at full size follows: on the 590k-face torus as one chart it took the
 // normalized L2 stretch from 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and
 // putting the vertices back cost about 0.7 s together.
+// Refinement moves interior vertices only, so the triangles along the boundary keep what the
+// coarse relaxation gave them, where the boundary was stiffer than it is at full size (on the
+// 590k-face torus: normalized L-infinity stretch 2.17 against 1.73 at full size). A band of
+// `rings` rings along the boundary is therefore relaxed at full size (relax.h, boundary barrier
+// on), its inner edge held: 1.78 there, for a fraction of a full-size step. The cut copies of a
+// cylinder stay tied at the offsets they have.
+void relax_boundary_band(const TriMesh& mesh, UVs& uv, const std::vector<int>& loop,
+                         const std::vector<std::pair<int, int>>& cut_copies, const RelaxOptions& options,
+                         int rings = 3) {
+  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
+  std::vector<int> ring(nv, rings);  // rings from the boundary, capped
+  std::vector<int> frontier = loop, next;
+  for (int v : loop) ring[v] = 0;
+  const Topology t = build_topology(mesh);
+  for (int r = 1; r < rings && !frontier.empty(); ++r, frontier.swap(next)) {
+    next.clear();
+    for (int v : frontier)
+      for (int h : outgoing(t, v))
+        for (int w : {he_head(t, h), t.tail[he_prev(h)]})
+          if (ring[w] > r) {
+            ring[w] = r;
+            next.push_back(w);
+          }
+  }
+  // The band: every triangle with a corner inside it; a vertex inside it has its whole star in
+  // the band, the others (its inner edge) stay.
+  std::vector<int> local(nv, -1), global;
+  std::vector<Eigen::Vector3i> faces;
+  for (int f = 0; f < nf; ++f) {
+    if (std::min({ring[mesh.triangles(f, 0)], ring[mesh.triangles(f, 1)], ring[mesh.triangles(f, 2)]}) >= rings) continue;
+    Eigen::Vector3i face;
+    for (int k = 0; k < 3; ++k) {
+      int& l = local[mesh.triangles(f, k)];
+      if (l < 0) {
+        l = static_cast<int>(global.size());
+        global.push_back(mesh.triangles(f, k));
+      }
+      face[k] = l;
+    }
+    faces.push_back(face);
+  }
+  TriMesh band;
+  band.positions.resize(static_cast<Eigen::Index>(global.size()), 3);
+  UVs band_uv(static_cast<Eigen::Index>(global.size()), 2);
+  Scaffold held;
+  held.fixed.assign(global.size(), 0);
+  for (size_t i = 0; i < global.size(); ++i) {
+    band.positions.row(i) = mesh.positions.row(global[i]);
+    band_uv.row(i) = uv.row(global[i]);
+    held.fixed[i] = ring[global[i]] >= rings;
+  }
+  band.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) band.triangles.row(f) = faces[f].transpose();
+  std::vector<int> band_loop;
+  for (int v : loop) band_loop.push_back(local[v]);
+  std::vector<PeriodicPair> ties;
+  for (const auto& [original, copy] : cut_copies)
+    ties.push_back({local[original], local[copy], (uv.row(copy) - uv.row(original)).transpose()});
+  const RelaxResult relaxed = relax_chart(band, band_uv, band_loop, ties, options, held);
+  if (relaxed.kept_initial || relaxed.stopped_by_overlap) return;
+  for (size_t i = 0; i < global.size(); ++i) uv.row(global[i]) = relaxed.uv.row(i) / relaxed.scale;
+}
+
 template <typename MapCoarse>
 std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
                                             MapCoarse&& map_coarse) {
@@ -192,6 +255,11 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>
   const UVs coarse_uv = map_coarse(small, build_topology(small.mesh), coarse_loop);
   std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, coarse_uv);
   if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
+  {
+    UVs banded = *uv;
+    relax_boundary_band(chart.mesh, banded, loop, chart.cut_copies, options.relax_options);
+    if (check_injective(chart.mesh.triangles, banded, loop).injective()) uv = std::move(banded);
+  }
   const InjectivityReport check = check_injective(chart.mesh.triangles, *uv, loop);
   if (!check.injective())
     return refuse("the refined map has " + std::to_string(check.flipped) + " flipped and " +

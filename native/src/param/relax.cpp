@@ -347,10 +347,10 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
     x.segment<2>(2 * translation) = scale * mean / static_cast<double>(periodic.size());
   }
 
-  // Without a scaffold the boundary barrier keeps the boundary off itself. It acts within a
+  // Without virtual triangles the boundary barrier keeps the boundary off itself. It acts within a
   // tenth of an edge's 3D length, weighted like the energy of a triangle on a mean edge.
   std::unique_ptr<detail::BoundaryBarrier> barrier;
-  if (scaffold.fixed.empty() && boundary.size() >= 4) {
+  if (scaffold.face_weight.empty() && boundary.size() >= 4) {
     std::vector<double> reach(boundary.size());
     double mean_length = 0;
     for (size_t i = 0; i < boundary.size(); ++i) {
@@ -463,6 +463,7 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   result.iterations = it;
   if (!improved) return result;
   result.uv = problem.expand(checkpoint);
+  result.scale = scale;
   double real_after = 0;
   problem.evaluate(checkpoint, &real_after, nullptr);
   result.energy_after = real_after / area_3d;

@@ -38,6 +38,7 @@ struct RelaxResult {
   // isometric), before and after; the barrier and a scaffold's virtual triangles not counted.
   double energy_before = 0, energy_after = 0;
   bool kept_initial = false;        // no overlap-free improvement: the initial map is kept
+  double scale = 1;                 // uv is the input's frame scaled by this (1 if kept_initial)
   bool stopped_by_overlap = false;  // stopped early because the boundary ran into itself
 };
 
@@ -45,7 +46,8 @@ struct RelaxResult {
 // triangle (default 1). Relaxing a chart inside its virtual rings, with the outer ring fixed on
 // a convex curve and the virtual triangles weighted lightly, lets the real boundary move while
 // the map stays a flip-free map of a disk onto a convex domain, hence globally injective: the
-// boundary can never run into itself. With a scaffold the boundary barrier is off.
+// boundary can never run into itself. With face weights (virtual triangles) the boundary
+// barrier is off; fixed vertices alone keep it (a band along the boundary, its inner edge held).
 struct Scaffold {
   std::vector<char> fixed;
   std::vector<double> face_weight;
