@@ -4,11 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <string>
 #include <set>
 #include <vector>
 
 #include <Eigen/Geometry>
 
+#include "param/chart_detail.h"
 #include "param/coarsen.h"
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
@@ -113,6 +116,21 @@ TEST(Coarsen, UndoingTheCollapsesGivesAFlatChartBackIsometric) {
   }
 }
 
+TEST(Coarsen, BoundaryVerticesAreNeverCollapsedEvenWhenNotKept) {
+  // Collapsing a boundary vertex could pinch the chart (an edge across it onto another
+  // boundary vertex): interior vertices only.
+  const FlatChart fine = flat_disk(30, 40);
+  const std::vector<char> nothing(fine.mesh.num_vertices(), 0);
+  CoarsenOptions options;
+  options.target_vertices = 0;
+  const CoarseChart coarse = coarsen_chart(fine.mesh, nothing, options);
+  EXPECT_LT(coarse.mesh.num_vertices(), fine.mesh.num_vertices() / 2);
+  for (int v : fine.loop) EXPECT_GE(coarse.to_coarse[v], 0) << "boundary vertex " << v;
+  const Topology t = build_topology(coarse.mesh);
+  EXPECT_EQ(mesh_boundary_loops(t).size(), 1u);
+  EXPECT_EQ(euler_characteristic(t), 1);
+}
+
 TEST(Coarsen, KeptVerticesAreNeverCollapsedAndNothingElseStaysBehind) {
   // With nothing kept but the boundary and an unreachable target, the rounds stop when the
   // shape checks hold the rest: the chart stays valid however far it went.
@@ -126,6 +144,82 @@ TEST(Coarsen, KeptVerticesAreNeverCollapsedAndNothingElseStaysBehind) {
   const std::optional<UVs> uv = prolong_chart(fine.mesh, fine.keep, coarse, planar_uv(coarse.mesh), 1);
   ASSERT_TRUE(uv);
   EXPECT_TRUE(check_injective(fine.mesh.triangles, *uv, fine.loop).injective());
+}
+
+}  // namespace
+}  // namespace paragraph::param::detail
+
+namespace paragraph::param::detail {
+namespace {
+
+// A bumpy n x n plate with eight square holes (centre x, y and half side), as one body chart.
+Chart plate_with_holes(int n) {
+  TriMesh plate;
+  plate.positions.resize(static_cast<Eigen::Index>(n) * n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double x = static_cast<double>(j) / (n - 1), y = static_cast<double>(i) / (n - 1);
+      plate.positions.row(i * n + j) << x, y, 0.2 * std::sin(3 * x) * std::cos(2 * y);
+    }
+  const double holes[8][3] = {{0.840, 0.279, 0.022}, {0.401, 0.869, 0.024}, {0.582, 0.523, 0.038},
+                               {0.747, 0.694, 0.035}, {0.302, 0.238, 0.048}, {0.815, 0.479, 0.046},
+                               {0.232, 0.391, 0.043}, {0.456, 0.558, 0.023}};
+  auto in_hole = [&](double x, double y) {
+    for (const auto& h : holes)
+      if (std::abs(x - h[0]) < h[2] && std::abs(y - h[1]) < h[2]) return true;
+    return false;
+  };
+  std::vector<Eigen::Vector3i> faces;
+  for (int i = 0; i + 1 < n; ++i)
+    for (int j = 0; j + 1 < n; ++j) {
+      const int a = i * n + j, b = a + 1, c = a + n, d = c + 1;
+      const Eigen::Vector3i quad[2] = {(i + j) % 2 ? Eigen::Vector3i(a, b, d) : Eigen::Vector3i(a, b, c),
+                                       (i + j) % 2 ? Eigen::Vector3i(a, d, c) : Eigen::Vector3i(b, d, c)};
+      for (const Eigen::Vector3i& f : quad) {
+        const Eigen::Vector3d centre = (plate.positions.row(f[0]) + plate.positions.row(f[1]) + plate.positions.row(f[2])) / 3;
+        if (!in_hole(centre.x(), centre.y())) faces.push_back(f);
+      }
+    }
+  std::vector<int> local(plate.num_vertices(), -1);
+  Chart chart;
+  chart.type = PrimitiveType::Body;
+  chart.mesh.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      int& l = local[faces[f][k]];
+      if (l < 0) {
+        l = static_cast<int>(chart.vertex_source.size());
+        chart.vertex_source.push_back(faces[f][k]);
+      }
+      chart.mesh.triangles(static_cast<Eigen::Index>(f), k) = l;
+    }
+  chart.mesh.positions.resize(static_cast<Eigen::Index>(chart.vertex_source.size()), 3);
+  for (size_t v = 0; v < chart.vertex_source.size(); ++v) chart.mesh.positions.row(v) = plate.positions.row(chart.vertex_source[v]);
+  return chart;
+}
+
+TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMapsThroughACoarseChart) {
+  // Cut one loop at a time, later cuts start on the copies earlier ones made: copies of copies,
+  // which the coarse chart's boundary band must not hand the relaxation as ties.
+  Chart chart = plate_with_holes(160);
+  ChartOptions options;
+  options.relax = true;
+  options.coarse_chart_vertices = 3000;
+  cut_to_disk(chart, options);
+  std::set<int> copies;
+  for (const auto& [original, copy] : chart.cut_copies) copies.insert(copy);
+  int chained = 0;
+  for (const auto& [original, copy] : chart.cut_copies) chained += copies.count(original) > 0;
+  ASSERT_GT(chained, 0) << "the plate no longer makes cuts that start on earlier cuts";
+  const Topology t = build_topology(chart.mesh);
+  const std::vector<int> loop = mesh_boundary_loops(t).front();
+  chart.domain = "circle";
+  const UVs uv = map_disk(chart, t, loop, DiskDomain::Circle, options, -1);
+  EXPECT_TRUE(check_injective(chart.mesh.triangles, uv, loop).injective());
+  EXPECT_TRUE(std::any_of(chart.notes.begin(), chart.notes.end(), [](const std::string& n) {
+    return n.rfind("relaxed as a coarse chart", 0) == 0;
+  })) << "notes: " << [&] { std::string all; for (const auto& n : chart.notes) all += n + "; "; return all; }();
+  EXPECT_LT(measure_distortion(chart.mesh, uv, false).l2_normalized, 1.06);  // 1.10 at full size (from the circle)
 }
 
 }  // namespace

@@ -711,29 +711,58 @@ bool mark_boundary(const Topology& topology, const std::vector<int>& faces, cons
 // Shortest edge path (3D length) from tip to a reached vertex, over edges of in_faces that are
 // not polygon diagonals; its edges go into cut_edges and its vertices become reached. Returns
 // the path from the reached end to the tip, empty if no reached vertex can be reached.
-// Distances and predecessors of a Dijkstra search over seg.mesh, dense for speed and reset
-// only where a search went, so that many short searches cost what they explore.
-struct PathSearch {
-  std::vector<double> dist;
-  std::vector<int> from, touched;
-  explicit PathSearch(int nv) : dist(nv, std::numeric_limits<double>::infinity()), from(nv, -1) {}
-  void reset() {
-    for (int v : touched) {
-      dist[v] = std::numeric_limits<double>::infinity();
-      from[v] = -1;
+// Distances and predecessors of a Dijkstra search over seg.mesh: arrays when the searched
+// faces are a good part of the mesh (reset only where a search went, so that many short
+// searches cost what they explore), a hash map for a small face set (a mesh-sized array per
+// slit of every small chart adds up).
+class PathSearch {
+ public:
+  PathSearch(int num_vertices, bool dense) : dense_(dense) {
+    if (dense) {
+      dist_.assign(num_vertices, std::numeric_limits<double>::infinity());
+      from_.assign(num_vertices, -1);
     }
-    touched.clear();
   }
+  double dist(int v) const {
+    if (dense_) return dist_[v];
+    const auto it = sparse_.find(v);
+    return it == sparse_.end() ? std::numeric_limits<double>::infinity() : it->second.first;
+  }
+  int from(int v) const { return dense_ ? from_[v] : sparse_.at(v).second; }
+  void set(int v, double d, int from) {
+    if (!dense_) {
+      sparse_[v] = {d, from};
+      return;
+    }
+    if (dist_[v] == std::numeric_limits<double>::infinity()) touched_.push_back(v);
+    dist_[v] = d;
+    from_[v] = from;
+  }
+  void reset() {
+    sparse_.clear();
+    for (int v : touched_) {
+      dist_[v] = std::numeric_limits<double>::infinity();
+      from_[v] = -1;
+    }
+    touched_.clear();
+  }
+
+ private:
+  bool dense_;
+  std::vector<double> dist_;
+  std::vector<int> from_, touched_;
+  std::unordered_map<int, std::pair<double, int>> sparse_;
 };
+
+bool dense_search(const Segmentation& seg, const std::vector<int>& faces) {
+  return 16 * faces.size() >= static_cast<size_t>(seg.mesh.num_faces());
+}
 
 std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology, const std::vector<char>& in_faces,
                               int tip, std::vector<char>& reached, std::unordered_set<long long>& cut_edges,
                               PathSearch& search) {
   search.reset();
-  std::vector<double>& dist = search.dist;
-  std::vector<int>& from = search.from;
-  dist[tip] = 0;
-  search.touched.push_back(tip);
+  search.set(tip, 0.0, -1);
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
   heap.push({0.0, tip});
@@ -741,7 +770,7 @@ std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology,
   while (!heap.empty()) {
     const auto [d, u] = heap.top();
     heap.pop();
-    if (d > dist[u]) continue;
+    if (d > search.dist(u)) continue;
     if (reached[u]) {
       end = u;
       break;
@@ -751,10 +780,8 @@ std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology,
       const int w = he_head(topology, h);
       if (in_faces[he_face(h)] && !is_polygon_diagonal(seg.mesh, topology, h)) {
         const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
-        if (nd < dist[w]) {
-          if (from[w] < 0 && w != tip) search.touched.push_back(w);
-          dist[w] = nd;
-          from[w] = u;
+        if (nd < search.dist(w)) {
+          search.set(w, nd, u);
           heap.push({nd, w});
         }
       }
@@ -764,9 +791,9 @@ std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology,
   }
   std::vector<int> path;
   if (end < 0) return path;
-  for (int v = end; v != tip; v = from[v]) {
+  for (int v = end; v != tip; v = search.from(v)) {
     path.push_back(v);
-    cut_edges.insert(edge_key(v, from[v]));
+    cut_edges.insert(edge_key(v, search.from(v)));
     reached[v] = 1;
   }
   path.push_back(tip);
@@ -793,7 +820,7 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
   size_t first = 0;
   if (!mark_boundary(topology, faces, in_faces, cut_edges, reached)) reached[tips[first++]] = 1;  // closed genus-0: grow the tree from one tip
   int joined = 0;
-  PathSearch search(seg.mesh.num_vertices());
+  PathSearch search(seg.mesh.num_vertices(), dense_search(seg, faces));
   for (size_t i = first; i < tips.size(); ++i)
     if (!reached[tips[i]] && !cut_from_tip(seg, topology, in_faces, tips[i], reached, cut_edges, search).empty()) ++joined;
   return joined;
@@ -806,7 +833,7 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
   std::vector<char> reached(seg.mesh.num_vertices(), 0);
   mark_boundary(topology, faces, in_faces, cut_edges, reached);
   if (target < 0 || reached[target]) return {};
-  PathSearch search(seg.mesh.num_vertices());
+  PathSearch search(seg.mesh.num_vertices(), dense_search(seg, faces));
   return cut_from_tip(seg, topology, in_faces, target, reached, cut_edges, search);
 }
 

@@ -173,11 +173,10 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
 // coarse relaxation gave them, where the boundary was stiffer than it is at full size (on the
 // 590k-face torus: normalized L-infinity stretch 2.17 against 1.73 at full size). A band of
 // `rings` rings along the boundary is therefore relaxed at full size (relax.h, boundary barrier
-// on), its inner edge held: 1.78 there, for a fraction of a full-size step. The cut copies of a
-// cylinder stay tied at the offsets they have.
+// on), its inner edge held: 1.78 there, for a fraction of a full-size step. `ties` (a cylinder's
+// cut copies) stay at the offsets they have.
 void relax_boundary_band(const TriMesh& mesh, UVs& uv, const std::vector<int>& loop,
-                         const std::vector<std::pair<int, int>>& cut_copies, const RelaxOptions& options,
-                         int rings = 3) {
+                         const std::vector<std::pair<int, int>>& ties, const RelaxOptions& options, int rings = 3) {
   const int nv = mesh.num_vertices(), nf = mesh.num_faces();
   std::vector<int> ring(nv, rings);  // rings from the boundary, capped
   std::vector<int> frontier = loop, next;
@@ -224,54 +223,71 @@ void relax_boundary_band(const TriMesh& mesh, UVs& uv, const std::vector<int>& l
   for (size_t f = 0; f < faces.size(); ++f) band.triangles.row(f) = faces[f].transpose();
   std::vector<int> band_loop;
   for (int v : loop) band_loop.push_back(local[v]);
-  std::vector<PeriodicPair> ties;
-  for (const auto& [original, copy] : cut_copies)
-    ties.push_back({local[original], local[copy], (uv.row(copy) - uv.row(original)).transpose()});
-  const RelaxResult relaxed = relax_chart(band, band_uv, band_loop, ties, options, held);
+  // A copy of a copy (a cut that starts on an earlier one) is tied to the first original, and
+  // a vertex is a copy once.
+  std::unordered_map<int, int> original_of;
+  for (const auto& [original, copy] : ties) original_of.emplace(copy, original);
+  std::vector<PeriodicPair> periodic;
+  for (const auto& [copy, first] : original_of) {
+    int root = first;
+    for (size_t steps = 0; original_of.count(root) && steps < original_of.size(); ++steps) root = original_of.at(root);
+    if (root == copy || original_of.count(root)) continue;  // a cycle: leave that vertex free
+    periodic.push_back({local[root], local[copy], (uv.row(copy) - uv.row(root)).transpose()});
+  }
+  const RelaxResult relaxed = relax_chart(band, band_uv, band_loop, periodic, options, held);
   if (relaxed.kept_initial || relaxed.stopped_by_overlap) return;
   for (size_t i = 0; i < global.size(); ++i) uv.row(global[i]) = relaxed.uv.row(i) / relaxed.scale;
 }
 
 template <typename MapCoarse>
 std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
-                                            MapCoarse&& map_coarse) {
-  const std::vector<char> keep = on_loops(chart.mesh.num_vertices(), {loop});
-  const CoarseChart coarse = coarsen_chart(chart.mesh, keep, coarsen_options(options));
+                                            const std::vector<std::pair<int, int>>& ties, MapCoarse&& map_coarse) {
   auto refuse = [&](const std::string& why) {
     chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
     return std::nullopt;
   };
-  if (2 * coarse.mesh.num_vertices() > chart.mesh.num_vertices())
-    return refuse("collapses left " + std::to_string(coarse.mesh.num_vertices()) + " of its " +
-                  std::to_string(chart.mesh.num_vertices()) + " vertices (the boundary and the vertices next to it stay)");
-  Chart small;
-  small.domain = chart.domain;
-  small.mesh = coarse.mesh;
-  for (int v : coarse.to_fine) small.vertex_source.push_back(chart.vertex_source[v]);
-  for (const auto& [original, copy] : chart.cut_copies)  // on the boundary, so never collapsed
-    small.cut_copies.emplace_back(coarse.to_coarse[original], coarse.to_coarse[copy]);
-  std::vector<int> coarse_loop;
-  for (int v : loop) coarse_loop.push_back(coarse.to_coarse[v]);
-  const UVs coarse_uv = map_coarse(small, build_topology(small.mesh), coarse_loop);
-  std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, coarse_uv);
-  if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
-  {
-    UVs banded = *uv;
-    relax_boundary_band(chart.mesh, banded, loop, chart.cut_copies, options.relax_options);
-    if (check_injective(chart.mesh.triangles, banded, loop).injective()) uv = std::move(banded);
+  // An optional speed-up: whatever goes wrong in it leaves the full-size map to do the work.
+  try {
+    const std::vector<char> keep = on_loops(chart.mesh.num_vertices(), {loop});
+    const CoarseChart coarse = coarsen_chart(chart.mesh, keep, coarsen_options(options));
+    if (2 * coarse.mesh.num_vertices() > chart.mesh.num_vertices())
+      return refuse("collapses left " + std::to_string(coarse.mesh.num_vertices()) + " of its " +
+                    std::to_string(chart.mesh.num_vertices()) + " vertices (the boundary and the vertices next to it stay)");
+    Chart small;
+    small.domain = chart.domain;
+    small.mesh = coarse.mesh;
+    for (int v : coarse.to_fine) small.vertex_source.push_back(chart.vertex_source[v]);
+    for (const auto& [original, copy] : chart.cut_copies)  // on the boundary, so never collapsed
+      small.cut_copies.emplace_back(coarse.to_coarse[original], coarse.to_coarse[copy]);
+    std::vector<int> coarse_loop;
+    for (int v : loop) coarse_loop.push_back(coarse.to_coarse[v]);
+    // The coarse chart is mapped at its own size, not through a coarser one yet (it can be as
+    // large as the threshold when the boundary holds many vertices).
+    ChartOptions at_own_size = options;
+    at_own_size.coarse_chart_vertices = 0;
+    const UVs coarse_uv = map_coarse(small, build_topology(small.mesh), coarse_loop, at_own_size);
+    std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, coarse_uv);
+    if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
+    {
+      UVs banded = *uv;
+      relax_boundary_band(chart.mesh, banded, loop, ties, options.relax_options);
+      if (check_injective(chart.mesh.triangles, banded, loop).injective()) uv = std::move(banded);
+    }
+    const InjectivityReport check = check_injective(chart.mesh.triangles, *uv, loop);
+    if (!check.injective())
+      return refuse("the refined map has " + std::to_string(check.flipped) + " flipped and " +
+                    std::to_string(check.degenerate) + " degenerate triangles" +
+                    (check.boundary_simple ? "" : " and a self-intersecting boundary"));
+    // Putting the vertices back relaxes them, whether or not the coarse chart was.
+    const bool relaxed = small.domain.size() >= 8 && small.domain.compare(small.domain.size() - 8, 8, "+relaxed") == 0;
+    chart.domain = relaxed ? small.domain : small.domain + "+relaxed";
+    for (const std::string& note : small.notes) chart.notes.push_back("coarse chart: " + note);
+    chart.notes.push_back("relaxed as a coarse chart of " + std::to_string(coarse.mesh.num_vertices()) +
+                          " vertices, then refined");
+    return uv;
+  } catch (const Error& e) {
+    return refuse(e.what());
   }
-  const InjectivityReport check = check_injective(chart.mesh.triangles, *uv, loop);
-  if (!check.injective())
-    return refuse("the refined map has " + std::to_string(check.flipped) + " flipped and " +
-                  std::to_string(check.degenerate) + " degenerate triangles" +
-                  (check.boundary_simple ? "" : " and a self-intersecting boundary"));
-  // Putting the vertices back relaxes them, whether or not the coarse chart was.
-  const bool relaxed = small.domain.size() >= 8 && small.domain.compare(small.domain.size() - 8, 8, "+relaxed") == 0;
-  chart.domain = relaxed ? small.domain : small.domain + "+relaxed";
-  for (const std::string& note : small.notes) chart.notes.push_back("coarse chart: " + note);
-  chart.notes.push_back("relaxed as a coarse chart of " + std::to_string(coarse.mesh.num_vertices()) +
-                        " vertices, then refined");
-  return uv;
 }
 
 bool map_through_coarse(const Chart& chart, const ChartOptions& options) {
@@ -294,10 +310,13 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
       if (before != after && chart.vertex_source[before] == chart.vertex_source[after]) flatten.tips.push_back(loop[i]);
     }
     if (map_through_coarse(chart, options)) {
-      auto map_coarse = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop) {
-        return map_disk(coarse, ct, coarse_loop, domain, options, -1);
+      // (The centre is left to the relaxation, as on the conformal start below.)
+      auto map_coarse = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop,
+                            const ChartOptions& coarse_options) {
+        return map_disk(coarse, ct, coarse_loop, domain, coarse_options, -1);
       };
-      if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, map_coarse)) return *uv;
+      // A disk's cut copies move apart freely, as at full size.
+      if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, map_coarse)) return *uv;
     }
     FlattenResult start = flatten_boundary_first(chart.mesh, t, loop, flatten);
     if (start.uv) {
@@ -378,10 +397,12 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
   };
   if (map_through_coarse(chart, options)) {
     // The coarse loop runs as the chart's, so the corners sit at the same places along it.
-    auto map_coarse = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop) {
-      return map_cylinder(coarse, ct, coarse_loop, corner_at, width, options);
+    auto map_coarse = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop,
+                          const ChartOptions& coarse_options) {
+      return map_cylinder(coarse, ct, coarse_loop, corner_at, width, coarse_options);
     };
-    if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, map_coarse)) return *uv;
+    // The strip's two sides stay one translation apart.
+    if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, chart.cut_copies, map_coarse)) return *uv;
   }
   const std::vector<int> bottom = segment(0, 1), right = segment(1, 2), top = segment(2, 3), left = segment(3, 0);
   Extension ext(chart.mesh);

@@ -252,21 +252,20 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
         }
       }
   };
-  // Topology: u and v may share only the two vertices across their edge (the link condition),
-  // and no new edge may join two kept vertices (a boundary vertex collapsing onto another
-  // would leave an edge across the chart and triangles with all corners on the boundary, on
-  // which a flattening has nothing to bend). Shape: no triangle of v's star turns over or
-  // degenerates in 3D.
+  // Topology: v is interior (its star a closed fan: as many neighbours as triangles), and u
+  // and v share only the two vertices across their edge (the link condition, sufficient for an
+  // interior edge). Since no neighbour of a kept vertex goes, u is never kept either, and no
+  // new edge can join two kept vertices (an edge across the chart, triangles with all corners
+  // on the boundary, on which a flattening has nothing to bend). Shape: no triangle of v's
+  // star turns over or degenerates in 3D.
   auto allowed = [&](int v, int u, const std::vector<int>& ring_v) {
+    if (ring_v.size() != star[v].size()) return false;
     ++stamp;
     for (int f : star[u])
       for (int k = 0; k < 3; ++k) mark[tris(f, k)] = stamp;
     int common = 0, shared_faces = 0;
-    for (int w : ring_v) {
-      if (w == u) continue;
-      if (mark[w] == stamp) ++common;
-      else if (keep[u] && keep[w]) return false;
-    }
+    for (int w : ring_v)
+      if (w != u && mark[w] == stamp) ++common;
     for (int f : star[v]) shared_faces += contains(f, u);
     if (common != 2 || shared_faces != 2) return false;
     for (int f : star[v]) {
@@ -356,7 +355,7 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
     }
     if (collapsed > 0) out.rounds.push_back(static_cast<int>(out.collapses.size()));
     // A round that collapses almost nothing means the shape checks hold the rest.
-    if (collapsed == 0 || collapsed * 100 < static_cast<int>(order.size())) break;
+    if (collapsed == 0 || 100LL * collapsed < static_cast<long long>(order.size())) break;
   }
 
   out.to_coarse.assign(nv, -1);

@@ -54,10 +54,11 @@ struct CoarseChart {
   std::vector<int> rounds;
 };
 
-// Collapses interior vertices (keep[v] == 0) of a manifold chart into a neighbour, shortest
-// edges first, in rounds of collapses with disjoint stars, until target_vertices remain or no
-// collapse is allowed. Collapses keep the chart's topology (the link condition) and its shape
-// (options); the kept vertices are never collapsed.
+// Collapses interior vertices of a manifold chart into a neighbour, shortest edges first, in
+// rounds of collapses with disjoint stars, until target_vertices remain or no collapse is
+// allowed. Collapses keep the chart's topology (the link condition) and its shape (options);
+// the kept vertices (keep[v] != 0: the boundary, for prolong_chart's guarantee) and their
+// neighbours are never collapsed, nor is any boundary vertex, kept or not.
 CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarsenOptions& options = {});
 
 // The chart's uv from an injective coarse_uv of coarse.mesh: the collapses undone in reverse,

@@ -38,10 +38,11 @@ struct ChartOptions {
   // longer the circle or square (the chart's domain gets the suffix "+relaxed").
   bool relax = false;
   RelaxOptions relax_options;
-  // Relaxed charts of at least this many vertices (0: none) are mapped as a coarse chart of a
-  // third as many first, by collapsing interior vertices, and the collapsed vertices are then
-  // put back and relaxed locally; the cut maps of cylinders and bodies that large are computed
-  // on a coarse chart too. Far faster on large charts, at about the same stretch.
+  // Relaxed charts of at least this many vertices (0: none; disks on the conformal start and
+  // cylinders) are mapped as a coarse chart of a third as many first, by collapsing interior
+  // vertices, and the collapsed vertices are then put back and relaxed locally; the cut maps
+  // of cylinders and bodies that large are computed on a coarse chart too, relaxed or not.
+  // Far faster on large charts, at about the same stretch.
   int coarse_chart_vertices = 45000;
   // Cone and body charts and one-chart components with normalized L2 stretch above this (0:
   // never) are slit open. A cone first from its tip (the extremum of f) to its boundary, then,
