@@ -198,9 +198,10 @@ Chart plate_with_holes(int n) {
   return chart;
 }
 
-TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMapsThroughACoarseChart) {
-  // Cut one loop at a time, later cuts start on the copies earlier ones made: copies of copies,
-  // which the coarse chart's boundary band must not hand the relaxation as ties.
+TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
+  // Cut one loop at a time, later cuts start on the copies earlier ones made: copies of copies.
+  // The coarse chart's conformal start and the chart's own are both refused here (the cut
+  // plate's flattened boundary is not simple), so it is relaxed at full size from the circle.
   Chart chart = plate_with_holes(160);
   ChartOptions options;
   options.relax = true;
@@ -216,10 +217,33 @@ TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMapsThroughACoarseChart) {
   chart.domain = "circle";
   const UVs uv = map_disk(chart, t, loop, DiskDomain::Circle, options, -1);
   EXPECT_TRUE(check_injective(chart.mesh.triangles, uv, loop).injective());
+  EXPECT_LT(measure_distortion(chart.mesh, uv, false).l2_normalized, 1.1);
+}
+
+TEST(Coarsen, ChainedCutCopiesDoNotStopADiskGoingThroughACoarseChart) {
+  // A disk's cut copies move apart freely (as at full size); the boundary band once handed
+  // them to the relaxation as ties, and a copy of a copy made the whole unwrap fail.
+  TriMesh cap = disk(120, 240);
+  for (int v = 0; v < cap.num_vertices(); ++v) {
+    const double x = cap.positions(v, 0), y = cap.positions(v, 1);
+    cap.positions(v, 2) = 0.3 * (x * x + y * y);
+  }
+  Chart chart;
+  chart.mesh = cap;
+  for (int v = 0; v < cap.num_vertices(); ++v) chart.vertex_source.push_back(v);
+  const Topology t = build_topology(chart.mesh);
+  const std::vector<int> loop = mesh_boundary_loops(t).front();
+  chart.cut_copies = {{loop[0], loop[40]}, {loop[40], loop[80]}};  // a chain, as cut_to_disk can leave
+  chart.domain = "circle";
+  ChartOptions options;
+  options.relax = true;
+  options.coarse_chart_vertices = 3000;
+  const UVs uv = map_disk(chart, t, loop, DiskDomain::Circle, options, -1);
+  EXPECT_TRUE(check_injective(chart.mesh.triangles, uv, loop).injective());
   EXPECT_TRUE(std::any_of(chart.notes.begin(), chart.notes.end(), [](const std::string& n) {
     return n.rfind("relaxed as a coarse chart", 0) == 0;
   })) << "notes: " << [&] { std::string all; for (const auto& n : chart.notes) all += n + "; "; return all; }();
-  EXPECT_LT(measure_distortion(chart.mesh, uv, false).l2_normalized, 1.06);  // 1.10 at full size (from the circle)
+  EXPECT_LT(measure_distortion(chart.mesh, uv, false).l2_normalized, 1.02);
 }
 
 }  // namespace

@@ -163,10 +163,11 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
 }
 
 // The relaxed map of a large chart through its coarse chart (coarsen.h): map_coarse(coarse
-// chart, its topology, its boundary loop) maps the coarse chart as any other (a Chart with the
-// same domain and its vertices' sources and cut copies), and the collapsed vertices are put
-// back. Empty if a stage refused (a note says which): the caller then maps the chart at full
-// size. No relaxation at full size follows: on the 590k-face torus as one chart it took the
+// chart, its topology, its boundary loop, options, its start or null) maps the coarse chart as
+// any other (a Chart with the same domain and its vertices' sources and cut copies), or
+// declines (empty); the collapsed vertices are then put back. start: an injective map of the
+// chart, which the coarsening keeps valid and whose rows map_coarse gets. Empty if map_coarse
+// declined, or a stage refused (a note says which): the caller then maps the chart otherwise. No relaxation at full size follows: on the 590k-face torus as one chart it took the
 // normalized L2 stretch from 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and
 // putting the vertices back cost about 0.7 s together.
 // Refinement moves interior vertices only, so the triangles along the boundary keep what the
@@ -241,7 +242,8 @@ void relax_boundary_band(const TriMesh& mesh, UVs& uv, const std::vector<int>& l
 
 template <typename MapCoarse>
 std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
-                                            const std::vector<std::pair<int, int>>& ties, MapCoarse&& map_coarse) {
+                                            const std::vector<std::pair<int, int>>& ties, const UVs* start,
+                                            MapCoarse&& map_coarse) {
   auto refuse = [&](const std::string& why) {
     chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
     return std::nullopt;
@@ -249,7 +251,7 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>
   // An optional speed-up: whatever goes wrong in it leaves the full-size map to do the work.
   try {
     const std::vector<char> keep = on_loops(chart.mesh.num_vertices(), {loop});
-    const CoarseChart coarse = coarsen_chart(chart.mesh, keep, coarsen_options(options));
+    const CoarseChart coarse = coarsen_chart(chart.mesh, keep, coarsen_options(options), start);
     if (2 * coarse.mesh.num_vertices() > chart.mesh.num_vertices())
       return refuse("collapses left " + std::to_string(coarse.mesh.num_vertices()) + " of its " +
                     std::to_string(chart.mesh.num_vertices()) + " vertices (the boundary and the vertices next to it stay)");
@@ -265,8 +267,15 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>
     // large as the threshold when the boundary holds many vertices).
     ChartOptions at_own_size = options;
     at_own_size.coarse_chart_vertices = 0;
-    const UVs coarse_uv = map_coarse(small, build_topology(small.mesh), coarse_loop, at_own_size);
-    std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, coarse_uv);
+    UVs coarse_start;
+    if (start) {
+      coarse_start.resize(coarse.mesh.num_vertices(), 2);
+      for (size_t i = 0; i < coarse.to_fine.size(); ++i) coarse_start.row(i) = start->row(coarse.to_fine[i]);
+    }
+    const std::optional<UVs> coarse_uv =
+        map_coarse(small, build_topology(small.mesh), coarse_loop, at_own_size, start ? &coarse_start : nullptr);
+    if (!coarse_uv) return std::nullopt;  // map_coarse declined: the caller tries another way
+    std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, *coarse_uv);
     if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
     {
       UVs banded = *uv;
@@ -295,6 +304,55 @@ bool map_through_coarse(const Chart& chart, const ChartOptions& options) {
          chart.mesh.num_vertices() >= options.coarse_chart_vertices;
 }
 
+// The conformal start's options for a disk chart: its weights, and its slit tips (the boundary's
+// two neighbours of a tip are copies of one vertex).
+FlattenOptions flatten_options(const Chart& chart, const std::vector<int>& loop, const ChartOptions& options) {
+  FlattenOptions flatten;
+  flatten.weights = options.weights;
+  for (size_t i = 0; i < loop.size(); ++i) {
+    const int before = loop[(i + loop.size() - 1) % loop.size()], after = loop[(i + 1) % loop.size()];
+    if (before != after && chart.vertex_source[before] == chart.vertex_source[after]) flatten.tips.push_back(loop[i]);
+  }
+  return flatten;
+}
+
+// A large relaxed disk chart through its coarse chart, from the coarse chart's own conformal
+// start. Where that is refused (a fold of its barycentric interior, likelier among large coarse
+// triangles) the chart's own conformal start is computed (into full_start) and, if it is not
+// refused, the chart is coarsened within it and the coarse chart relaxed from its rows.
+// Empty when neither worked: map_disk then maps the chart at full size, as it would have.
+std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
+                                                 const FlattenOptions& flatten, const ChartOptions& options,
+                                                 std::optional<FlattenResult>& full_start) {
+  auto relax_from = [](Chart& coarse, const std::vector<int>& coarse_loop, const ChartOptions& o,
+                       const UVs& start) -> std::optional<UVs> {
+    RelaxResult relaxed = relax_chart(coarse.mesh, start, coarse_loop, {}, o.relax_options);
+    if (relaxed.stopped_by_overlap) return std::nullopt;
+    coarse.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
+    return relaxed.kept_initial ? start : relaxed.uv;
+  };
+  bool own_start_refused = false;
+  auto own_start = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
+                       const UVs*) -> std::optional<UVs> {
+    const FlattenResult start = flatten_boundary_first(coarse.mesh, ct, coarse_loop, flatten_options(coarse, coarse_loop, o));
+    if (!start.uv) {
+      own_start_refused = true;
+      return std::nullopt;
+    }
+    return relax_from(coarse, coarse_loop, o, *start.uv);
+  };
+  // A disk's cut copies move apart freely, as at full size.
+  if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, nullptr, own_start)) return uv;
+  if (!own_start_refused) return std::nullopt;
+  full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
+  if (!full_start->uv) return std::nullopt;
+  auto given_start = [&](Chart& coarse, const Topology&, const std::vector<int>& coarse_loop, const ChartOptions& o,
+                         const UVs* start) { return relax_from(coarse, coarse_loop, o, *start); };
+  std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, &*full_start->uv, given_start);
+  if (uv) chart.notes.push_back("the coarse chart's own conformal start was refused: coarsened within the chart's");
+  return uv;
+}
+
 // Disk chart: the virtual ring pinned on the unit circle, or on the unit square with corners at
 // its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
@@ -303,22 +361,13 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
     // A conformal start (flatten.h) leaves the relaxation a fraction of the steps the circle
     // does, so it takes the default circle's place (a square asked for is kept). Should it be
     // refused, or the relaxation from it end in an overlap, the circle's way below follows.
-    FlattenOptions flatten;
-    flatten.weights = options.weights;
-    for (size_t i = 0; i < loop.size(); ++i) {
-      const int before = loop[(i + loop.size() - 1) % loop.size()], after = loop[(i + 1) % loop.size()];
-      if (before != after && chart.vertex_source[before] == chart.vertex_source[after]) flatten.tips.push_back(loop[i]);
-    }
+    const FlattenOptions flatten = flatten_options(chart, loop, options);
+    std::optional<FlattenResult> full_start;  // the chart's own conformal start, computed once
     if (map_through_coarse(chart, options)) {
-      // (The centre is left to the relaxation, as on the conformal start below.)
-      auto map_coarse = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop,
-                            const ChartOptions& coarse_options) {
-        return map_disk(coarse, ct, coarse_loop, domain, coarse_options, -1);
-      };
-      // A disk's cut copies move apart freely, as at full size.
-      if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, map_coarse)) return *uv;
+      if (std::optional<UVs> uv = map_disk_through_coarse_chart(chart, t, loop, flatten, options, full_start)) return *uv;
     }
-    FlattenResult start = flatten_boundary_first(chart.mesh, t, loop, flatten);
+    if (!full_start) full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
+    const FlattenResult& start = *full_start;
     if (start.uv) {
       RelaxResult relaxed = relax_chart(chart.mesh, *start.uv, loop, {}, options.relax_options);
       if (!relaxed.stopped_by_overlap) {
@@ -398,11 +447,12 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
   if (map_through_coarse(chart, options)) {
     // The coarse loop runs as the chart's, so the corners sit at the same places along it.
     auto map_coarse = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop,
-                          const ChartOptions& coarse_options) {
+                          const ChartOptions& coarse_options, const UVs*) -> std::optional<UVs> {
       return map_cylinder(coarse, ct, coarse_loop, corner_at, width, coarse_options);
     };
     // The strip's two sides stay one translation apart.
-    if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, chart.cut_copies, map_coarse)) return *uv;
+    if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, chart.cut_copies, nullptr, map_coarse))
+      return *uv;
   }
   const std::vector<int> bottom = segment(0, 1), right = segment(1, 2), top = segment(2, 3), left = segment(3, 0);
   Extension ext(chart.mesh);

@@ -214,7 +214,8 @@ CoarsenOptions coarsen_options(const ChartOptions& options) {
   return coarsen;
 }
 
-CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarsenOptions& options) {
+CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarsenOptions& options,
+                          const UVs* uv) {
   const int nv = chart.num_vertices(), nf = chart.num_faces();
   CoarseChart out;
   out.triangles = chart.triangles;
@@ -280,6 +281,13 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
       if (!(n0.dot(n1) > options.min_normal_cosine * n0.norm() * n1.norm())) return false;
       const double q = shape_quality(after[0], after[1], after[2]);
       if (q < options.min_quality && q < shape_quality(before[0], before[1], before[2])) return false;
+      if (uv) {
+        Eigen::Vector2d corner[3];
+        for (int k = 0; k < 3; ++k) corner[k] = uv->row(tris(f, k) == v ? u : tris(f, k)).transpose();
+        const Eigen::Vector2d e1 = corner[1] - corner[0], e2 = corner[2] - corner[0];
+        const double twice_area = e1.x() * e2.y() - e1.y() * e2.x();
+        if (!(twice_area > 1e-10 * (e1.squaredNorm() + e2.squaredNorm()))) return false;
+      }
     }
     return true;
   };

@@ -59,7 +59,10 @@ struct CoarseChart {
 // allowed. Collapses keep the chart's topology (the link condition) and its shape (options);
 // the kept vertices (keep[v] != 0: the boundary, for prolong_chart's guarantee) and their
 // neighbours are never collapsed, nor is any boundary vertex, kept or not.
-CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarsenOptions& options = {});
+// With uv (an injective map of the chart), a collapse must also keep every triangle's
+// orientation in it, so that the coarse chart's rows of uv are an injective map of it too.
+CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarsenOptions& options = {},
+                          const UVs* uv = nullptr);
 
 // The chart's uv from an injective coarse_uv of coarse.mesh: the collapses undone in reverse,
 // each vertex placed where its star keeps its orientation and then moved to lower its star's
