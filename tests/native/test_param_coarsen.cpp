@@ -199,9 +199,10 @@ Chart plate_with_holes(int n) {
 }
 
 TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
-  // Cut one loop at a time, later cuts start on the copies earlier ones made: copies of copies.
-  // The coarse chart's conformal start and the chart's own are both refused here (the cut
-  // plate's flattened boundary is not simple), so it is relaxed at full size from the circle.
+  // Cut one loop at a time, later cuts start on the copies earlier ones made: copies of copies,
+  // which the boundary band once handed the relaxation as ties (it threw, and the unwrap
+  // failed). The coarse chart's conformal start and the chart's own are both refused here (the
+  // cut plate's flattened boundary is not simple): the coarse chart goes the circle's way.
   Chart chart = plate_with_holes(160);
   ChartOptions options;
   options.relax = true;
@@ -217,7 +218,10 @@ TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
   chart.domain = "circle";
   const UVs uv = map_disk(chart, t, loop, DiskDomain::Circle, options, -1);
   EXPECT_TRUE(check_injective(chart.mesh.triangles, uv, loop).injective());
-  EXPECT_LT(measure_distortion(chart.mesh, uv, false).l2_normalized, 1.1);
+  EXPECT_TRUE(std::any_of(chart.notes.begin(), chart.notes.end(), [](const std::string& n) {
+    return n.rfind("relaxed as a coarse chart", 0) == 0;
+  })) << "notes: " << [&] { std::string all; for (const auto& n : chart.notes) all += n + "; "; return all; }();
+  EXPECT_LT(measure_distortion(chart.mesh, uv, false).l2_normalized, 1.06);  // 1.10 at full size
 }
 
 TEST(Coarsen, ChainedCutCopiesDoNotStopADiskGoingThroughACoarseChart) {

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <complex>
 #include <numeric>
+#include <sstream>
 #include <unordered_map>
 
 #include "chart_detail.h"
@@ -345,7 +346,31 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
   if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, nullptr, own_start)) return uv;
   if (!own_start_refused) return std::nullopt;
   full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
-  if (!full_start->uv) return std::nullopt;
+  if (!full_start->uv) {
+    // Neither has a conformal start: the coarse chart from the circle, kept only if its worst
+    // triangle is not far off (it was better than full size on a subdivided torus with holes,
+    // L-infinity 2.1 against 7.5, and far worse on a subdivided camel head, 72 against 3.6).
+    constexpr double kWorstStretch = 10;
+    auto circle = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
+                      const UVs*) -> std::optional<UVs> {
+      return map_disk(coarse, ct, coarse_loop, DiskDomain::Circle, o, -1);
+    };
+    const size_t notes = chart.notes.size();
+    const std::string domain = chart.domain;
+    std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, nullptr, circle);
+    if (uv) {
+      const double worst = measure_distortion(chart.mesh, *uv, false).linf_normalized;
+      if (worst <= kWorstStretch) return uv;
+      chart.notes.resize(notes);
+      chart.domain = domain;
+      std::ostringstream note;
+      note << "mapped at full size, not through a coarse chart: neither the coarse chart nor the chart has a "
+              "conformal start, and the coarse chart from the circle left normalized L-infinity stretch "
+           << worst;
+      chart.notes.push_back(note.str());
+    }
+    return std::nullopt;
+  }
   auto given_start = [&](Chart& coarse, const Topology&, const std::vector<int>& coarse_loop, const ChartOptions& o,
                          const UVs* start) { return relax_from(coarse, coarse_loop, o, *start); };
   std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, &*full_start->uv, given_start);
