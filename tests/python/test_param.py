@@ -228,7 +228,9 @@ def test_options_on_torus(weights, cylinder):
     result = paragraph.unwrap(pos, tris, ids, axis="z", weights=weights, cylinder=cylinder)
     assert_valid_atlas(result, pos, tris, ids)
     domains = {c["domain"] for c in result.charts if c["type"] == "cylinder"}
-    assert domains <= {cylinder, cylinder + "+relaxed"}
+    # Relaxed, a cut cylinder starts from the rectangle, whichever of the two was asked for.
+    start = "annulus" if cylinder == "annulus" else "rectangle"
+    assert domains <= {start, start + "+relaxed"}
 
 
 def test_relaxation_lowers_stretch_and_stays_valid():

@@ -204,8 +204,12 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     }
     std::vector<size_t> corner_at;
     for (size_t i = 0; i < 4; ++i) corner_at.push_back(corners[(first + i) % 4]);
-    const double width = options.cylinder == CylinderDomain::Rectangle && cut_length > 0 ? circumference / cut_length : 1.0;
-    chart.domain = to_string(options.cylinder);
+    // Relaxed, a cylinder starts from the rectangle whatever the domain: its free boundary ends
+    // where it will, and a long tube squeezed into the square starts far from it (a subdivided
+    // fertility, 576k faces: cylinders left at L2 1.26 to 1.58 after 300 steps, split six times).
+    const bool rectangle = options.cylinder == CylinderDomain::Rectangle || options.relax;
+    const double width = rectangle && cut_length > 0 ? circumference / cut_length : 1.0;
+    chart.domain = to_string(rectangle ? CylinderDomain::Rectangle : options.cylinder);
     chart.uv = map_cylinder(chart, t, boundary, corner_at, width, options);
   } else {
     cut_to_disk(chart, options);

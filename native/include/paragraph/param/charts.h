@@ -29,7 +29,7 @@ const char* to_string(CylinderDomain domain);
 struct ChartOptions {
   WeightKind weights = WeightKind::ShapePreserving;
   DiskDomain disk = DiskDomain::Circle;
-  CylinderDomain cylinder = CylinderDomain::Square;
+  CylinderDomain cylinder = CylinderDomain::Square;  // relaxed: Square starts from the Rectangle
   bool center_critical_point = true;  // cones: the extremum of f goes to the disk's centre
   bool reduce_stretch = false;        // iterative reweighting after the map (keeps injectivity)
   StretchReductionOptions reduction;
