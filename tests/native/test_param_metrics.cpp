@@ -125,6 +125,11 @@ TEST(Orient2d, ExtremeMagnitudes) {
   const V2 a(3 * 0x1p1022, 0x1p-1074 * double(int64_t(1) << 52)), b(0x1p1023, 0x1p-1074 * double((int64_t(1) << 52) + 1));
   EXPECT_EQ(orient2d(a, b, V2(0, 0)), reference_orient(a, b, V2(0, 0), 1022, -1074));
   EXPECT_THROW(orient2d(V2(std::nan(""), 0), V2(1, 0), V2(0, 1)), InvalidInputError);
+  // A shared corner is an exact zero without the expansion; an infinite coordinate shared by
+  // two corners still is no coordinate at all.
+  EXPECT_EQ(orient2d(V2(0.1, 0.7), V2(-3e300, 2e-300), V2(0.1, 0.7)), 0);
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(orient2d(V2(inf, 0), V2(1, 0), V2(inf, 1)), InvalidInputError);
 }
 
 // ------------------------------------------------------------------------------------------
