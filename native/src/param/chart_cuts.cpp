@@ -402,12 +402,13 @@ void cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<lo
 // of shortest 3D paths, cut at once.
 constexpr size_t kMappedCutLoops = 16;
 
-void cut_to_disk(Chart& chart, const ChartOptions& options) {
+void cut_to_disk(Chart& chart, const ChartOptions& options, bool tree_when_large) {
   for (;;) {
     const Topology t = build_topology(chart.mesh);
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
     if (loops.size() <= 1) return;
-    if (loops.size() > kMappedCutLoops) {
+    const bool large = options.coarse_chart_vertices > 0 && chart.mesh.num_vertices() >= options.coarse_chart_vertices;
+    if (loops.size() > kMappedCutLoops || (tree_when_large && large && loops.size() > 2)) {
       std::vector<std::vector<int>> paths;
       try {
         paths = loop_tree_paths(chart.mesh, t, loops, false);
@@ -425,12 +426,14 @@ void cut_to_disk(Chart& chart, const ChartOptions& options) {
         chart.cuts.push_back(std::move(cut));
       }
       cut_open_edges(chart, t, edges);
-      chart.notes.push_back(std::to_string(loops.size()) + " boundary loops joined by a tree of shortest paths (one map per cut from " +
-                            std::to_string(kMappedCutLoops) + " loops down)");
+      chart.notes.push_back(std::to_string(loops.size()) + " boundary loops joined by a tree of shortest paths (" +
+                            (loops.size() > kMappedCutLoops ? "one map per cut from " + std::to_string(kMappedCutLoops) + " loops down"
+                                                            : "on a chart of " + std::to_string(options.coarse_chart_vertices) +
+                                                                  " vertices or more, from 3 loops on") +
+                            ")");
       continue;
     }
-    const bool coarse = options.coarse_chart_vertices > 0 && chart.mesh.num_vertices() >= options.coarse_chart_vertices;
-    const UVs uv = coarse ? coarse_cut_map(chart.mesh, loops, options) : cut_map(chart.mesh, t, loops[0], options);
+    const UVs uv = large ? coarse_cut_map(chart.mesh, loops, options) : cut_map(chart.mesh, t, loops[0], options);
     const auto [best, nearest] = shortest_cut_segment(uv, loops);
     const std::vector<char> on_boundary = on_loops(chart.mesh.num_vertices(), loops);
     const std::vector<int> path = cut_path(chart.mesh, t, uv, loops[0], loops[nearest], best.first, best.second,

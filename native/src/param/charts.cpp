@@ -368,7 +368,9 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
     throw TopologyError(msg.str());
   }
   if (k > 1) {
-    cut_to_disk(chart, options);
+    // A large component's loops are joined by one tree of shortest paths: one coarse cut map
+    // per loop cost a subdivided fertility (576k faces, 8 loops) 7 coarsenings of the whole.
+    cut_to_disk(chart, options, true);
     t = build_topology(chart.mesh);
   }
   const std::vector<int> boundary = mesh_boundary_loops(t).front();
