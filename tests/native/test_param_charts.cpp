@@ -827,3 +827,21 @@ TEST(Charts, LargeChartsMapThroughACoarseChartAboutAsWellAsAtFullSize) {
     EXPECT_EQ(through_coarse, 1) << test.name;
   }
 }
+
+TEST(Charts, ComponentsJoinTheirLoopsByOneTree) {
+  // Fertility as one chart (genus 4) joins the 8 loops its contour and tip cuts leave by one
+  // tree of shortest paths, not a map per loop (which gave 1.061).
+  Segmentation seg = segment_mesh(load("fertility.off"), SegmentOptions{});
+  AtlasOptions o;
+  o.layout = ChartLayout::Components;
+  o.chart.relax = true;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "fertility, one chart");
+  ASSERT_EQ(atlas.charts.size(), 1u);
+  const Chart& chart = atlas.charts[0];
+  EXPECT_TRUE(std::any_of(chart.notes.begin(), chart.notes.end(), [](const std::string& n) {
+    return n.find("tree of shortest paths (a one-chart component's, from 3 loops on)") != std::string::npos;
+  }));
+  EXPECT_EQ(mesh_boundary_loops(build_topology(chart.mesh)).size(), 1u);
+  EXPECT_LT(chart.distortion.l2_normalized, 1.045);
+}

@@ -53,9 +53,9 @@ std::vector<int> outgoing(const Topology& t, int v);
 // Boundary loops of a chart mesh, longest (3D) first.
 std::vector<std::vector<int>> loops_by_length(const TriMesh& m, const Topology& t);
 // Cuts a cylinder or body open along edge paths until one boundary loop remains. With
-// tree_when_large, a chart of coarse_chart_vertices or more with more than two loops is cut
-// along one tree of shortest paths at once, as one with many loops always is.
-void cut_to_disk(Chart& chart, const ChartOptions& options, bool tree_when_large = false);
+// tree_from_three_loops, a chart with more than two loops is cut along one tree of shortest
+// paths at once, as one with many loops always is.
+void cut_to_disk(Chart& chart, const ChartOptions& options, bool tree_from_three_loops = false);
 // The edges of vertex paths, as edge keys.
 std::unordered_set<long long> path_edges(const std::vector<std::vector<int>>& paths);
 // Exact mode: the cuts of primitive prim inserted into seg.mesh, as vertex paths of it.

@@ -368,8 +368,10 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
     throw TopologyError(msg.str());
   }
   if (k > 1) {
-    // A large component's loops are joined by one tree of shortest paths: one coarse cut map
-    // per loop cost a subdivided fertility (576k faces, 8 loops) 7 coarsenings of the whole.
+    // A component's loops (beyond the paper: its own cuts are for primitives) are joined by one
+    // tree of shortest paths: lower stretch than one map per loop on every shared mesh with
+    // more than two (fertility as one chart 1.061 -> 1.034, the eight 1.037 -> 1.019), and on
+    // a subdivided fertility (576k faces) one map per loop cost 7 coarsenings of the whole.
     cut_to_disk(chart, options, true);
     t = build_topology(chart.mesh);
   }
