@@ -36,6 +36,12 @@ const Chart& most_stretched(const Atlas& atlas) {
   });
 }
 
+// True when one of the chart's notes contains `fragment`.
+bool has_note(const Chart& chart, const std::string& fragment) {
+  return std::any_of(chart.notes.begin(), chart.notes.end(),
+                     [&](const std::string& note) { return note.find(fragment) != std::string::npos; });
+}
+
 // The atlas's chart of primitive prim, or nullptr.
 const Chart* chart_of(const Atlas& atlas, int prim) {
   for (const Chart& c : atlas.charts)
@@ -622,8 +628,7 @@ TEST(Charts, ABodyWithManyLoopsEndsAsOneDisk) {
     EXPECT_EQ(chart.cuts.size(), loops - 1);
     EXPECT_EQ(mesh_boundary_loops(build_topology(chart.mesh)).size(), 1u);
     EXPECT_LT(chart.distortion.l2_normalized, 1.05) << rows << " rows of holes";
-    const bool tree = std::any_of(chart.notes.begin(), chart.notes.end(),
-                                  [](const std::string& n) { return n.find("tree of shortest paths") != std::string::npos; });
+    const bool tree = has_note(chart, "tree of shortest paths");
     EXPECT_EQ(tree, loops > 16) << rows << " rows of holes";
     if (!tree) continue;
     // Every cut joins a new loop to the tree by a shortest path: no longer than the hole
@@ -732,9 +737,7 @@ TEST(Charts, APrimitiveWithAHandleIsCutOpenAlongACycle) {
   const Chart& whole_chart = atlas.charts[0];
   EXPECT_LT(whole_chart.primitive, 0);
   EXPECT_EQ(euler_characteristic(build_topology(whole_chart.mesh)), 1) << "a disk";
-  EXPECT_TRUE(std::any_of(whole_chart.notes.begin(), whole_chart.notes.end(), [](const std::string& n) {
-    return n.find("component had genus 1: cut open along 1 handle cycle") != std::string::npos;
-  }));
+  EXPECT_TRUE(has_note(whole_chart, "component had genus 1: cut open along 1 handle cycle"));
 }
 
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {
@@ -808,9 +811,7 @@ TEST(Charts, LargeChartsMapThroughACoarseChartAboutAsWellAsAtFullSize) {
     for (size_t i = 0; i < atlas.charts.size(); ++i) {
       const Chart& c = atlas.charts[i];
       const std::string chart = std::string(test.name) + ", chart " + std::to_string(i) + " (" + chart_kind(c) + ")";
-      through_coarse += std::any_of(c.notes.begin(), c.notes.end(), [](const std::string& note) {
-        return note.rfind("relaxed as a coarse chart", 0) == 0;
-      });
+      through_coarse += has_note(c, "relaxed as a coarse chart");
       EXPECT_LT(c.distortion.l2_normalized, reference.charts[i].distortion.l2_normalized + 0.01) << chart;
       // The band along the boundary is relaxed at full size: without it the torus's worst
       // triangle, on the boundary, was twice as stretched as at full size.
@@ -839,9 +840,7 @@ TEST(Charts, ComponentsJoinTheirLoopsByOneTree) {
   expect_atlas_valid(seg, atlas, "fertility, one chart");
   ASSERT_EQ(atlas.charts.size(), 1u);
   const Chart& chart = atlas.charts[0];
-  EXPECT_TRUE(std::any_of(chart.notes.begin(), chart.notes.end(), [](const std::string& n) {
-    return n.find("tree of shortest paths (a one-chart component's, from 3 loops on)") != std::string::npos;
-  }));
+  EXPECT_TRUE(has_note(chart, "tree of shortest paths (a one-chart component's, from 3 loops on)"));
   EXPECT_EQ(mesh_boundary_loops(build_topology(chart.mesh)).size(), 1u);
   EXPECT_LT(chart.distortion.l2_normalized, 1.045);
 }
