@@ -81,6 +81,18 @@ void expect_atlas_valid(const Segmentation& seg, const Atlas& atlas, const std::
   }
 }
 
+// The relaxed one-chart-per-component atlas of a segmentation with one component, checked
+// valid and of one chart.
+Atlas one_relaxed_chart(Segmentation& seg, const std::string& what) {
+  AtlasOptions o;
+  o.layout = ChartLayout::Components;
+  o.chart.relax = true;
+  Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, what);
+  EXPECT_EQ(atlas.charts.size(), 1u) << what;
+  return atlas;
+}
+
 }  // namespace
 
 TEST(Charts, FlatDiskIsNearlyIsometric) {
@@ -728,11 +740,7 @@ TEST(Charts, APrimitiveWithAHandleIsCutOpenAlongACycle) {
   EXPECT_LT(tube.distortion.l2_normalized, 1.2);
 
   // The single-chart layout cuts such a handle too, rather than refusing the component.
-  AtlasOptions components;
-  components.layout = ChartLayout::Components;
-  components.chart.relax = true;
-  const Atlas atlas = build_atlas(seg, components);
-  expect_atlas_valid(seg, atlas, "component with a handle");
+  const Atlas atlas = one_relaxed_chart(seg, "component with a handle");
   ASSERT_EQ(atlas.charts.size(), 1u);
   const Chart& whole_chart = atlas.charts[0];
   EXPECT_LT(whole_chart.primitive, 0);
@@ -833,11 +841,7 @@ TEST(Charts, ComponentsJoinTheirLoopsByOneTree) {
   // Fertility as one chart (genus 4) joins the 8 loops its contour and tip cuts leave by one
   // tree of shortest paths, not a map per loop (which gave 1.061).
   Segmentation seg = segment_mesh(load("fertility.off"), SegmentOptions{});
-  AtlasOptions o;
-  o.layout = ChartLayout::Components;
-  o.chart.relax = true;
-  const Atlas atlas = build_atlas(seg, o);
-  expect_atlas_valid(seg, atlas, "fertility, one chart");
+  const Atlas atlas = one_relaxed_chart(seg, "fertility, one chart");
   ASSERT_EQ(atlas.charts.size(), 1u);
   const Chart& chart = atlas.charts[0];
   EXPECT_TRUE(has_note(chart, "tree of shortest paths (a one-chart component's, from 3 loops on)"));

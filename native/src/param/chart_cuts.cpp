@@ -18,11 +18,17 @@ namespace paragraph::param::detail {
 // the cut edges. A vertex where the set touches itself (two fans of its faces meeting at one
 // point) becomes one chart vertex per fan, so the chart is a manifold surface with simple
 // boundary loops.
+// Per-face or per-vertex work arrays over seg.mesh for a chart of `faces`: mesh-sized arrays
+// when the chart is a good part of the mesh, hash maps for a small one (a mesh-sized array
+// per small primitive, or per slit of one, adds up).
+bool dense_search(const Segmentation& seg, const std::vector<int>& faces) {
+  return 16 * faces.size() >= static_cast<size_t>(seg.mesh.num_faces());
+}
+
 void extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
                    const std::unordered_set<long long>& cut_edges, Chart& chart) {
-  // Face -> index in `faces` (-1 if not one of them): an array for a chart that is a good part
-  // of the mesh, a hash map for a small one (a mesh-sized array per small primitive adds up).
-  const bool dense = 16 * faces.size() >= static_cast<size_t>(seg.mesh.num_faces());
+  // Face -> index in `faces` (-1 if not one of them).
+  const bool dense = dense_search(seg, faces);
   std::vector<int> dense_index(dense ? seg.mesh.num_faces() : 0, -1);
   std::unordered_map<int, int> sparse_index;
   for (size_t i = 0; i < faces.size(); ++i) {
@@ -83,12 +89,7 @@ void extract_faces(const Segmentation& seg, const Topology& t, const std::vector
 
 std::vector<int> outgoing(const Topology& t, int v) {
   std::vector<int> out;
-  int h = t.vertex_halfedge[v];
-  const int start = h;
-  do {
-    out.push_back(h);
-    h = he_rotate_cw(t, h);
-  } while (h >= 0 && h != start);
+  for_each_outgoing(t, v, [&](int h) { out.push_back(h); });
   return out;
 }
 
@@ -407,7 +408,6 @@ void cut_to_disk(Chart& chart, const ChartOptions& options, bool tree_from_three
     const Topology t = build_topology(chart.mesh);
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
     if (loops.size() <= 1) return;
-    const bool large = options.coarse_chart_vertices > 0 && chart.mesh.num_vertices() >= options.coarse_chart_vertices;
     if (loops.size() > kMappedCutLoops || (tree_from_three_loops && loops.size() > 2)) {
       std::vector<std::vector<int>> paths;
       try {
@@ -432,7 +432,7 @@ void cut_to_disk(Chart& chart, const ChartOptions& options, bool tree_from_three
                             ")");
       continue;
     }
-    const UVs uv = large ? coarse_cut_map(chart.mesh, loops, options) : cut_map(chart.mesh, t, loops[0], options);
+    const UVs uv = has_coarse_chart(chart.mesh, options) ? coarse_cut_map(chart.mesh, loops, options) : cut_map(chart.mesh, t, loops[0], options);
     const auto [best, nearest] = shortest_cut_segment(uv, loops);
     const std::vector<char> on_boundary = on_loops(chart.mesh.num_vertices(), loops);
     const std::vector<int> path = cut_path(chart.mesh, t, uv, loops[0], loops[nearest], best.first, best.second,
@@ -713,10 +713,9 @@ bool mark_boundary(const Topology& topology, const std::vector<int>& faces, cons
 // Shortest edge path (3D length) from tip to a reached vertex, over edges of in_faces that are
 // not polygon diagonals; its edges go into cut_edges and its vertices become reached. Returns
 // the path from the reached end to the tip, empty if no reached vertex can be reached.
-// Distances and predecessors of a Dijkstra search over seg.mesh: arrays when the searched
-// faces are a good part of the mesh (reset only where a search went, so that many short
-// searches cost what they explore), a hash map for a small face set (a mesh-sized array per
-// slit of every small chart adds up).
+// Distances and predecessors of a Dijkstra search over seg.mesh, dense or hashed as
+// dense_search says (dense ones are reset only where a search went, so that many short searches
+// cost what they explore).
 class PathSearch {
  public:
   PathSearch(int num_vertices, bool dense) : dense_(dense) {
@@ -756,10 +755,6 @@ class PathSearch {
   std::unordered_map<int, std::pair<double, int>> sparse_;
 };
 
-bool dense_search(const Segmentation& seg, const std::vector<int>& faces) {
-  return 16 * faces.size() >= static_cast<size_t>(seg.mesh.num_faces());
-}
-
 std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology, const std::vector<char>& in_faces,
                               int tip, std::vector<char>& reached, std::unordered_set<long long>& cut_edges,
                               PathSearch& search) {
@@ -777,19 +772,15 @@ std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology,
       end = u;
       break;
     }
-    const int start = topology.vertex_halfedge[u];
-    for (int h = start; h >= 0;) {
+    for_each_outgoing(topology, u, [&](int h) {
+      if (!in_faces[he_face(h)] || is_polygon_diagonal(seg.mesh, topology, h)) return;
       const int w = he_head(topology, h);
-      if (in_faces[he_face(h)] && !is_polygon_diagonal(seg.mesh, topology, h)) {
-        const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
-        if (nd < search.dist(w)) {
-          search.set(w, nd, u);
-          heap.push({nd, w});
-        }
+      const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
+      if (nd < search.dist(w)) {
+        search.set(w, nd, u);
+        heap.push({nd, w});
       }
-      h = he_rotate_cw(topology, h);
-      if (h == start) break;
-    }
+    });
   }
   std::vector<int> path;
   if (end < 0) return path;

@@ -42,6 +42,12 @@ inline std::vector<char> on_loops(int n, const std::vector<std::vector<int>>& lo
   return mask;
 }
 
+// A chart large enough to be mapped, or to have its cut maps computed, through a coarse chart
+// (coarsen.h, ChartOptions::coarse_chart_vertices).
+inline bool has_coarse_chart(const TriMesh& m, const ChartOptions& options) {
+  return options.coarse_chart_vertices > 0 && m.num_vertices() >= options.coarse_chart_vertices;
+}
+
 // --- chart_cuts.cpp ---------------------------------------------------------------------------
 
 // `faces` of seg.mesh as chart.mesh, glued across every edge between two of them except the
@@ -50,6 +56,17 @@ void extract_faces(const Segmentation& seg, const Topology& t, const std::vector
                    const std::unordered_set<long long>& cut_edges, Chart& chart);
 // Half-edges out of v (v's star, clockwise).
 std::vector<int> outgoing(const Topology& t, int v);
+// visit(h) for each of them, without the vector (for searches that visit many vertices).
+template <typename Visit>
+void for_each_outgoing(const Topology& t, int v, Visit&& visit) {
+  const int start = t.vertex_halfedge[v];
+  if (start < 0) return;  // an isolated vertex
+  int h = start;
+  do {
+    visit(h);
+    h = he_rotate_cw(t, h);
+  } while (h >= 0 && h != start);
+}
 // Boundary loops of a chart mesh, longest (3D) first.
 std::vector<std::vector<int>> loops_by_length(const TriMesh& m, const Topology& t);
 // Cuts a cylinder or body open along edge paths until one boundary loop remains. With

@@ -163,27 +163,18 @@ std::vector<double> chain_parameters(const std::vector<Eigen::Vector3d>& pts, co
   return s;
 }
 
-// The relaxed map of a large chart through its coarse chart (coarsen.h): map_coarse(coarse
-// chart, its topology, its boundary loop, options, its start or null) maps the coarse chart as
-// any other (a Chart with the same domain and its vertices' sources and cut copies), or
-// declines (empty); the collapsed vertices are then put back. start: an injective map of the
-// chart, which the coarsening keeps valid and whose rows map_coarse gets. Empty if map_coarse
-// declined, or a stage refused (a note says which): the caller then maps the chart otherwise. No relaxation at full size follows: on the 590k-face torus as one chart it took the
-// normalized L2 stretch from 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and
-// putting the vertices back cost about 0.7 s together.
 // Refinement moves interior vertices only, so the triangles along the boundary keep what the
 // coarse relaxation gave them, where the boundary was stiffer than it is at full size (on the
 // 590k-face torus: normalized L-infinity stretch 2.17 against 1.73 at full size). A band of
 // `rings` rings along the boundary is therefore relaxed at full size (relax.h, boundary barrier
 // on), its inner edge held: 1.78 there, for a fraction of a full-size step. `ties` (a cylinder's
 // cut copies) stay at the offsets they have.
-void relax_boundary_band(const TriMesh& mesh, UVs& uv, const std::vector<int>& loop,
+void relax_boundary_band(const TriMesh& mesh, const Topology& t, UVs& uv, const std::vector<int>& loop,
                          const std::vector<std::pair<int, int>>& ties, const RelaxOptions& options, int rings = 3) {
   const int nv = mesh.num_vertices(), nf = mesh.num_faces();
   std::vector<int> ring(nv, rings);  // rings from the boundary, capped
   std::vector<int> frontier = loop, next;
   for (int v : loop) ring[v] = 0;
-  const Topology t = build_topology(mesh);
   for (int r = 1; r < rings && !frontier.empty(); ++r, frontier.swap(next)) {
     next.clear();
     for (int v : frontier)
@@ -241,10 +232,19 @@ void relax_boundary_band(const TriMesh& mesh, UVs& uv, const std::vector<int>& l
   for (size_t i = 0; i < global.size(); ++i) uv.row(global[i]) = relaxed.uv.row(i) / relaxed.scale;
 }
 
+// The relaxed map of a large chart through its coarse chart (coarsen.h): map_coarse(coarse
+// chart, its topology, its boundary loop, options, its start or null) maps the coarse chart as
+// any other (a Chart with the same domain and its vertices' sources and cut copies), or
+// declines (empty); the collapsed vertices are then put back. start: an injective map of the
+// chart, which the coarsening keeps valid and whose rows map_coarse gets. Empty if map_coarse
+// declined, or a stage refused (a note says which): the caller then maps the chart otherwise.
+// No relaxation at full size follows: on the 590k-face torus as one chart it took the
+// normalized L2 stretch from 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and
+// putting the vertices back cost about 0.7 s together.
 template <typename MapCoarse>
-std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
-                                            const std::vector<std::pair<int, int>>& ties, const UVs* start,
-                                            MapCoarse&& map_coarse) {
+std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
+                                            const ChartOptions& options, const std::vector<std::pair<int, int>>& ties,
+                                            const UVs* start, MapCoarse&& map_coarse) {
   auto refuse = [&](const std::string& why) {
     chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
     return std::nullopt;
@@ -278,12 +278,11 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>
     if (!coarse_uv) return std::nullopt;  // map_coarse declined: the caller tries another way
     std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, *coarse_uv);
     if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
-    {
-      UVs banded = *uv;
-      relax_boundary_band(chart.mesh, banded, loop, ties, options.relax_options);
-      if (check_injective(chart.mesh.triangles, banded, loop).injective()) uv = std::move(banded);
-    }
-    const InjectivityReport check = check_injective(chart.mesh.triangles, *uv, loop);
+    UVs banded = *uv;
+    relax_boundary_band(chart.mesh, t, banded, loop, ties, options.relax_options);
+    InjectivityReport check = check_injective(chart.mesh.triangles, banded, loop);
+    if (check.injective()) uv = std::move(banded);
+    else check = check_injective(chart.mesh.triangles, *uv, loop);
     if (!check.injective())
       return refuse("the refined map has " + std::to_string(check.flipped) + " flipped and " +
                     std::to_string(check.degenerate) + " degenerate triangles" +
@@ -301,8 +300,7 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const std::vector<int>
 }
 
 bool map_through_coarse(const Chart& chart, const ChartOptions& options) {
-  return options.relax && options.relax_options.max_iterations > 0 && options.coarse_chart_vertices > 0 &&
-         chart.mesh.num_vertices() >= options.coarse_chart_vertices;
+  return options.relax && options.relax_options.max_iterations > 0 && has_coarse_chart(chart.mesh, options);
 }
 
 // The conformal start's options for a disk chart: its weights, and its slit tips (the boundary's
@@ -317,6 +315,16 @@ FlattenOptions flatten_options(const Chart& chart, const std::vector<int>& loop,
   return flatten;
 }
 
+// The chart relaxed from a conformal start (its domain then `conformal`, or `conformal+relaxed`
+// if the relaxation moved it); empty if the relaxation ran into an overlap.
+std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
+                                         const UVs& start) {
+  RelaxResult relaxed = relax_chart(chart.mesh, start, loop, {}, options.relax_options);
+  if (relaxed.stopped_by_overlap) return std::nullopt;
+  chart.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
+  return relaxed.kept_initial ? start : relaxed.uv;
+}
+
 // A large relaxed disk chart through its coarse chart, from the coarse chart's own conformal
 // start. Where that is refused (a fold of its barycentric interior, likelier among large coarse
 // triangles) the chart's own conformal start is computed (into full_start) and, if it is not
@@ -325,13 +333,6 @@ FlattenOptions flatten_options(const Chart& chart, const std::vector<int>& loop,
 std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
                                                  const FlattenOptions& flatten, const ChartOptions& options,
                                                  std::optional<FlattenResult>& full_start) {
-  auto relax_from = [](Chart& coarse, const std::vector<int>& coarse_loop, const ChartOptions& o,
-                       const UVs& start) -> std::optional<UVs> {
-    RelaxResult relaxed = relax_chart(coarse.mesh, start, coarse_loop, {}, o.relax_options);
-    if (relaxed.stopped_by_overlap) return std::nullopt;
-    coarse.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
-    return relaxed.kept_initial ? start : relaxed.uv;
-  };
   bool own_start_refused = false;
   auto own_start = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
                        const UVs*) -> std::optional<UVs> {
@@ -340,10 +341,10 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
       own_start_refused = true;
       return std::nullopt;
     }
-    return relax_from(coarse, coarse_loop, o, *start.uv);
+    return relax_conformal_start(coarse, coarse_loop, o, *start.uv);
   };
   // A disk's cut copies move apart freely, as at full size.
-  if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, nullptr, own_start)) return uv;
+  if (std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start)) return uv;
   if (!own_start_refused) return std::nullopt;
   full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
   if (!full_start->uv) {
@@ -357,7 +358,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
     };
     const size_t notes = chart.notes.size();
     const std::string domain = chart.domain;
-    std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, nullptr, circle);
+    std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle);
     if (uv) {
       const double worst = measure_distortion(chart.mesh, *uv, false).linf_normalized;
       if (worst <= kWorstStretch) return uv;
@@ -372,8 +373,8 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
     return std::nullopt;
   }
   auto given_start = [&](Chart& coarse, const Topology&, const std::vector<int>& coarse_loop, const ChartOptions& o,
-                         const UVs* start) { return relax_from(coarse, coarse_loop, o, *start); };
-  std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, {}, &*full_start->uv, given_start);
+                         const UVs* start) { return relax_conformal_start(coarse, coarse_loop, o, *start); };
+  std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, &*full_start->uv, given_start);
   if (uv) chart.notes.push_back("the coarse chart's own conformal start was refused: coarsened within the chart's");
   return uv;
 }
@@ -394,11 +395,7 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
     if (!full_start) full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
     const FlattenResult& start = *full_start;
     if (start.uv) {
-      RelaxResult relaxed = relax_chart(chart.mesh, *start.uv, loop, {}, options.relax_options);
-      if (!relaxed.stopped_by_overlap) {
-        chart.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
-        return relaxed.kept_initial ? *start.uv : relaxed.uv;
-      }
+      if (std::optional<UVs> uv = relax_conformal_start(chart, loop, options, *start.uv)) return *uv;
       chart.notes.push_back("the relaxation from the conformal start ran into an overlap: relaxed from the circle");
     } else {
       chart.notes.push_back("no conformal start (" + start.refused + "): relaxed from the circle");
@@ -476,7 +473,7 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
       return map_cylinder(coarse, ct, coarse_loop, corner_at, width, coarse_options);
     };
     // The strip's two sides stay one translation apart.
-    if (std::optional<UVs> uv = map_through_coarse_chart(chart, loop, options, chart.cut_copies, nullptr, map_coarse))
+    if (std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, chart.cut_copies, nullptr, map_coarse))
       return *uv;
   }
   const std::vector<int> bottom = segment(0, 1), right = segment(1, 2), top = segment(2, 3), left = segment(3, 0);

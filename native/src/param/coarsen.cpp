@@ -9,12 +9,14 @@
 
 #include <Eigen/Dense>
 
+#include "chart_detail.h"
+#include "symmetric_dirichlet.h"
+
 namespace paragraph::param::detail {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-Eigen::Vector3d point(const TriMesh& m, int v) { return m.positions.row(v).transpose(); }
 
 // 4 sqrt(3) area / sum of squared edge lengths: 1 for an equilateral triangle, 0 for a flat one.
 double shape_quality(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
@@ -42,20 +44,10 @@ struct FaceFrame {
 };
 
 FaceFrame face_frame(const TriMesh& chart, int a, int b, int c) {
-  const Eigen::Vector3d e1 = point(chart, b) - point(chart, a), e2 = point(chart, c) - point(chart, a);
-  const double l1 = e1.norm(), twice_area = e1.cross(e2).norm();
-  Eigen::Matrix2d inverse_rest = Eigen::Matrix2d::Identity();
-  FaceFrame frame;
-  if (l1 > 0 && twice_area > 0) {  // else no shape to keep, only the orientation
-    Eigen::Matrix2d rest;
-    rest << l1, e1.dot(e2) / l1, 0, twice_area / l1;
-    inverse_rest = rest.inverse();
-    frame.area = 0.5 * twice_area;
-  }
+  const RestFrame rest = rest_frame(point(chart, a), point(chart, b), point(chart, c));
   Eigen::Matrix<double, 3, 2> corner_gradient;
   corner_gradient << -1, -1, 1, 0, 0, 1;
-  frame.g = corner_gradient * inverse_rest;
-  return frame;
+  return {rest.area, corner_gradient * rest.inverse};
 }
 
 // The term of face f (corners v, `vertex` at corner k) at the current uv of its other corners.
@@ -98,19 +90,8 @@ double star_energy(const std::vector<StarTerm>& terms, const Eigen::Vector2d& p,
     const double n2 = j.squaredNorm(), inv_d2 = 1 / (d * d);
     e += t.area * n2 * (1 + inv_d2);
     if (!gradient) continue;
-    Eigen::Matrix2d cofactor;
-    cofactor << j(1, 1), -j(1, 0), -j(0, 1), j(0, 0);
-    *gradient += t.area * (2 * (1 + inv_d2) * j - 2 * n2 * inv_d2 / d * cofactor) * t.g;
-    // SLIM's weight at the singular values of J (as relax.cpp's proxy).
-    const double a = 0.5 * (j(0, 0) + j(1, 1)), b = 0.5 * (j(0, 0) - j(1, 1));
-    const double c = 0.5 * (j(1, 0) + j(0, 1)), s = 0.5 * (j(1, 0) - j(0, 1));
-    const double big = std::sqrt(a * a + s * s), small = std::sqrt(b * b + c * c);
-    double w = 0;
-    for (double sigma : {big + small, std::abs(big - small)}) {
-      const double sg = std::max(sigma, 1e-8);
-      w += 0.5 * (std::abs(sg - 1) < 1e-8 ? 4.0 : (sg - 1 / (sg * sg * sg)) / (sg - 1));
-    }
-    *proxy += 2 * t.area * std::min(w, 1e4) * t.g.squaredNorm();
+    *gradient += t.area * symmetric_dirichlet_gradient(j, d) * t.g;
+    *proxy += 2 * t.area * slim_weight(j) * t.g.squaredNorm();  // as relax.cpp's proxy
   }
   return e;
 }

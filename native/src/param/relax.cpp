@@ -12,6 +12,7 @@
 
 #include "boundary_barrier.h"
 #include "multigrid.h"
+#include "symmetric_dirichlet.h"
 #include "paragraph/errors.h"
 
 namespace paragraph::param {
@@ -81,10 +82,7 @@ struct Problem {
       e += et;
       if (t.real) real += et;
       if (!gradient) continue;
-      // d|J|^2 = 2J, d det = cofactor(J): dE/dJ = A (2 J (1 + 1/d^2) - 2 |J|^2 / d^3 cof(J)).
-      Eigen::Matrix2d cofactor;
-      cofactor << j(1, 1), -j(1, 0), -j(0, 1), j(0, 0);
-      const Eigen::Matrix2d de_dj = t.area * (2 * (1 + inv_d2) * j - 2 * n2 * inv_d2 / d * cofactor);
+      const Eigen::Matrix2d de_dj = t.area * detail::symmetric_dirichlet_gradient(j, d);
       const Eigen::Matrix2d de_ds = de_dj * t.inverse_rest.transpose();  // columns: corners 1 and 2
       add_vertex_gradient(t.v[0], -(de_ds.col(0) + de_ds.col(1)), *gradient);
       add_vertex_gradient(t.v[1], de_ds.col(0), *gradient);
@@ -187,18 +185,7 @@ class Proxy {
       cursor += kEntries;
       if (!(t.area > 0)) continue;
       const Eigen::Matrix2d j = edge_matrix(uv, t) * t.inverse_rest;
-      // Singular values of a 2x2 matrix in closed form.
-      const double p = 0.5 * (j(0, 0) + j(1, 1)), q = 0.5 * (j(0, 0) - j(1, 1));
-      const double r = 0.5 * (j(1, 0) + j(0, 1)), s = 0.5 * (j(1, 0) - j(0, 1));
-      const double big = std::hypot(p, s), small = std::hypot(q, r);
-      double w = 0;
-      for (double sigma : {big + small, std::abs(big - small)}) {
-        const double sg = std::max(sigma, 1e-8);
-        w += 0.5 * (std::abs(sg - 1) < 1e-8 ? 4.0 : (sg - 1 / (sg * sg * sg)) / (sg - 1));
-      }
-      // Clamped: triangles crushed by orders of magnitude would leave P too ill-conditioned
-      // to factorize, and any positive weights still give a descent direction.
-      w = std::min(w, 1e4);
+      const double w = detail::slim_weight(j);
       const Eigen::Matrix<double, 3, 2> g = corner_gradient * t.inverse_rest;  // J = X^T G
       const Eigen::Matrix3d ggt = t.area * w * g * g.transpose();
       for (int k = 0; k < kEntries; ++k)
@@ -294,18 +281,10 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   for (int f = 0; f < mesh.num_faces(); ++f) {
     Triangle t;
     for (int k = 0; k < 3; ++k) t.v[k] = mesh.triangles(f, k);
-    const Eigen::Vector3d q0 = mesh.positions.row(t.v[0]), q1 = mesh.positions.row(t.v[1]), q2 = mesh.positions.row(t.v[2]);
-    const Eigen::Vector3d e1 = q1 - q0, e2 = q2 - q0;
-    const double l1 = e1.norm(), twice_area = e1.cross(e2).norm();
-    if (l1 > 0 && twice_area > 0) {
-      Eigen::Matrix2d rest;
-      rest << l1, e1.dot(e2) / l1, 0, twice_area / l1;
-      t.area = 0.5 * twice_area;
-      t.inverse_rest = rest.inverse();
-    } else {  // no 3D shape to preserve, but it must not flip either
-      t.area = 0;
-      t.inverse_rest.setIdentity();
-    }
+    const detail::RestFrame frame = detail::rest_frame(mesh.positions.row(t.v[0]), mesh.positions.row(t.v[1]),
+                                                       mesh.positions.row(t.v[2]));
+    t.area = frame.area;  // 0 for a flat triangle: no shape to preserve, but it must not flip
+    t.inverse_rest = frame.inverse;
     const double weight = scaffold.face_weight.empty() ? 1.0 : scaffold.face_weight[f];
     t.real = weight >= 0.5;
     if (t.real) {  // the chart's own triangles set the scale
