@@ -445,7 +445,11 @@ TEST(Charts, ComponentChartsOpenTheirConesAtTheTips) {
     const Atlas atlas = build_atlas(seg, o);
     expect_atlas_valid(seg, atlas, k.name);
     ASSERT_EQ(atlas.charts.size(), 1u);
-    const std::string& note = atlas.charts[0].notes.front();
+    const auto& notes = atlas.charts[0].notes;
+    const auto summary = std::find_if(notes.begin(), notes.end(),
+                                      [](const std::string& n) { return n.rfind("one chart for component", 0) == 0; });
+    ASSERT_NE(summary, notes.end()) << k.name;
+    const std::string& note = *summary;
     EXPECT_NE(note.find("path(s) to cone tips"), std::string::npos) << note;
     EXPECT_EQ(note.find(" 0 path(s) to cone tips"), std::string::npos) << note;
     EXPECT_EQ(note.find("slit"), std::string::npos) << note;
@@ -838,13 +842,22 @@ TEST(Charts, LargeChartsMapThroughACoarseChartAboutAsWellAsAtFullSize) {
 }
 
 TEST(Charts, ComponentsJoinTheirLoopsByOneTree) {
-  // Fertility as one chart (genus 4) joins the 8 loops its contour and tip cuts leave by one
-  // tree of shortest paths, not a map per loop (which gave 1.061).
-  Segmentation seg = segment_mesh(load("fertility.off"), SegmentOptions{});
-  const Atlas atlas = one_relaxed_chart(seg, "fertility, one chart");
-  ASSERT_EQ(atlas.charts.size(), 1u);
-  const Chart& chart = atlas.charts[0];
-  EXPECT_TRUE(has_note(chart, "tree of shortest paths (a one-chart component's, from 3 loops on)"));
-  EXPECT_EQ(mesh_boundary_loops(build_topology(chart.mesh)).size(), 1u);
-  EXPECT_LT(chart.distortion.l2_normalized, 1.045);
+  // A component's loops are joined by one tree of shortest paths, not a map per loop: fertility
+  // as one chart (genus 4, 8 loops after its contour and tip cuts) had 1.061 that way, bob
+  // (genus 1, 2 loops: the cylinder cut of Section 3.1.1) 1.036.
+  struct Case {
+    const char* name;
+    size_t loops;
+    double max_l2;
+  };
+  for (const Case& k : {Case{"fertility.off", 8, 1.045}, Case{"bob_tri.obj", 2, 1.032}}) {
+    Segmentation seg = segment_mesh(load(k.name), SegmentOptions{});
+    const Atlas atlas = one_relaxed_chart(seg, k.name);
+    ASSERT_EQ(atlas.charts.size(), 1u);
+    const Chart& chart = atlas.charts[0];
+    EXPECT_TRUE(has_note(chart, std::to_string(k.loops) + " boundary loops joined by a tree of shortest paths (as for every one-chart component)"))
+        << k.name;
+    EXPECT_EQ(mesh_boundary_loops(build_topology(chart.mesh)).size(), 1u) << k.name;
+    EXPECT_LT(chart.distortion.l2_normalized, k.max_l2) << k.name;
+  }
 }

@@ -207,13 +207,12 @@ TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
   ChartOptions options;
   options.relax = true;
   options.coarse_chart_vertices = 3000;
-  cut_to_disk(chart, options);
+  const Topology t = cut_to_disk(chart, build_topology(chart.mesh), options);
   std::set<int> copies;
   for (const auto& [original, copy] : chart.cut_copies) copies.insert(copy);
   int chained = 0;
   for (const auto& [original, copy] : chart.cut_copies) chained += copies.count(original) > 0;
   ASSERT_GT(chained, 0) << "the plate no longer makes cuts that start on earlier cuts";
-  const Topology t = build_topology(chart.mesh);
   const std::vector<int> loop = mesh_boundary_loops(t).front();
   chart.domain = "circle";
   const UVs uv = map_disk(chart, t, loop, DiskDomain::Circle, options, -1);

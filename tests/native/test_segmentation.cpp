@@ -112,6 +112,36 @@ TEST(Segmentation, ComponentsAreSegmentedApart) {
   for (const auto& comp : seg.components) EXPECT_EQ(comp.primitives.size(), 2u);
 }
 
+TEST(Segmentation, InterleavedComponentsKeepTheirTopology) {
+  // A torus and an open cylinder in one mesh, their faces interleaved and their vertices
+  // numbered backwards: each component's half-edges (taken from the whole mesh's, renumbered)
+  // must still give the torus one cycle and the tube its two boundary loops.
+  const TriMesh a = paragraph::torus(1.0, 0.35, 24, 12), b = paragraph::open_cylinder(6, 16);
+  TriMesh mesh;
+  const int na = a.num_vertices(), nb = b.num_vertices(), n = na + nb;
+  mesh.positions.resize(n, 3);
+  for (int v = 0; v < na; ++v) mesh.positions.row(n - 1 - v) = a.positions.row(v);
+  for (int v = 0; v < nb; ++v) mesh.positions.row(n - 1 - (na + v)) = b.positions.row(v) + Eigen::RowVector3d(4, 0, 0);
+  std::vector<Eigen::RowVector3i> faces;
+  for (int f = 0; f < std::max(a.num_faces(), b.num_faces()); ++f) {
+    if (f < a.num_faces()) faces.push_back((n - 1) - a.triangles.row(f).array());
+    if (f < b.num_faces()) faces.push_back((n - 1 - na) - b.triangles.row(f).array());
+  }
+  mesh.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) mesh.triangles.row(static_cast<Eigen::Index>(f)) = faces[f];
+  const Segmentation seg = segment_mesh(mesh, height_along({0, 0, 1}, 8));
+  expect_guarantees(seg, "torus and tube");
+  ASSERT_EQ(seg.components.size(), 2u);
+  int genus = 0, loops = 0;
+  for (const auto& comp : seg.components) {
+    genus += comp.genus;
+    loops += comp.boundary_loops;
+  }
+  EXPECT_EQ(genus, 1);
+  EXPECT_EQ(loops, 2);
+  EXPECT_EQ(total_cycles(seg), 1);
+}
+
 TEST(Segmentation, ExactModeInsertsContours) {
   const TriMesh mesh = paragraph::torus(1.0, 0.4, 32, 16);
   SegmentOptions o = height_along({0, 0, 1}, 10);

@@ -403,12 +403,11 @@ void cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<lo
 // of shortest 3D paths, cut at once.
 constexpr size_t kMappedCutLoops = 16;
 
-void cut_to_disk(Chart& chart, const ChartOptions& options, bool tree_from_three_loops) {
-  for (;;) {
-    const Topology t = build_topology(chart.mesh);
+Topology cut_to_disk(Chart& chart, Topology t, const ChartOptions& options, bool tree_for_components) {
+  for (;; t = build_topology(chart.mesh)) {
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
-    if (loops.size() <= 1) return;
-    if (loops.size() > kMappedCutLoops || (tree_from_three_loops && loops.size() > 2)) {
+    if (loops.size() <= 1) return t;
+    if (loops.size() > kMappedCutLoops || (tree_for_components && loops.size() > 1)) {
       std::vector<std::vector<int>> paths;
       try {
         paths = loop_tree_paths(chart.mesh, t, loops, false);
@@ -428,7 +427,7 @@ void cut_to_disk(Chart& chart, const ChartOptions& options, bool tree_from_three
       cut_open_edges(chart, t, edges);
       chart.notes.push_back(std::to_string(loops.size()) + " boundary loops joined by a tree of shortest paths (" +
                             (loops.size() > kMappedCutLoops ? "one map per cut from " + std::to_string(kMappedCutLoops) + " loops down"
-                                                            : std::string("a one-chart component's, from 3 loops on")) +
+                                                            : std::string("as for every one-chart component")) +
                             ")");
       continue;
     }

@@ -69,10 +69,11 @@ void for_each_outgoing(const Topology& t, int v, Visit&& visit) {
 }
 // Boundary loops of a chart mesh, longest (3D) first.
 std::vector<std::vector<int>> loops_by_length(const TriMesh& m, const Topology& t);
-// Cuts a cylinder or body open along edge paths until one boundary loop remains. With
-// tree_from_three_loops, a chart with more than two loops is cut along one tree of shortest
-// paths at once, as one with many loops always is.
-void cut_to_disk(Chart& chart, const ChartOptions& options, bool tree_from_three_loops = false);
+// Cuts a cylinder or body open along edge paths until one boundary loop remains; t is the
+// chart's topology, and the cut chart's is returned. With tree_for_components, a chart with
+// more than one loop is cut along one tree of shortest paths at once, as one with many loops
+// always is.
+Topology cut_to_disk(Chart& chart, Topology t, const ChartOptions& options, bool tree_for_components = false);
 // The edges of vertex paths, as edge keys.
 std::unordered_set<long long> path_edges(const std::vector<std::vector<int>>& paths);
 // Exact mode: the cuts of primitive prim inserted into seg.mesh, as vertex paths of it.

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <unordered_map>
@@ -182,8 +183,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     chart.uv = map_annulus(chart, t, loops, options);
     if (options.relax) chart.notes.push_back("not relaxed: the annulus is the paper's fixed domain, kept for comparison");
   } else if (k == 2 && !handles_cut) {
-    cut_to_disk(chart, options);
-    t = build_topology(chart.mesh);
+    t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
     const std::vector<int>& cut = chart.cuts.front();
     const int p_src = cut.front(), q_src = cut.back();
@@ -212,8 +212,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     chart.domain = to_string(rectangle ? CylinderDomain::Rectangle : options.cylinder);
     chart.uv = map_cylinder(chart, t, boundary, corner_at, width, options);
   } else {
-    cut_to_disk(chart, options);
-    t = build_topology(chart.mesh);
+    t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
     chart.domain = to_string(options.disk);
     chart.uv = map_disk(chart, t, boundary, options.disk, options, -1);
@@ -369,11 +368,11 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
   }
   if (k > 1) {
     // A component's loops (beyond the paper: its own cuts are for primitives) are joined by one
-    // tree of shortest paths: lower stretch than one map per loop on every shared mesh with
-    // more than two (fertility as one chart 1.061 -> 1.034, the eight 1.037 -> 1.019), and on
-    // a subdivided fertility (576k faces) one map per loop cost 7 coarsenings of the whole.
-    cut_to_disk(chart, options, true);
-    t = build_topology(chart.mesh);
+    // tree of shortest paths: lower stretch than one map per loop on every shared mesh
+    // (fertility as one chart 1.061 -> 1.034, the eight 1.037 -> 1.019; with two loops, bob
+    // 1.036 -> 1.028, the kitten 1.047 -> 1.043), and on a subdivided fertility (576k faces)
+    // one map per loop cost 7 coarsenings of the whole.
+    t = cut_to_disk(chart, std::move(t), options, true);
   }
   const std::vector<int> boundary = mesh_boundary_loops(t).front();
   chart.domain = to_string(options.disk);
@@ -432,6 +431,7 @@ std::vector<Chart> chart_all(size_t count, Make make, std::vector<std::string>* 
 // then made in parallel on the refined mesh.
 std::vector<Chart> chart_primitives(Segmentation& seg, const std::vector<int>& prims, const ChartOptions& options,
                                     std::vector<std::string>& notes) {
+  if (prims.empty()) return {};
   std::unordered_map<int, std::vector<std::vector<int>>> exact;
   if (seg.boundary == BoundaryMode::Exact)
     for (int prim : prims) {
@@ -580,8 +580,12 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         atlas.corner_uv.row(3 * c.face_source[lf] + k) =
             atlas.placements[i].apply(c.uv.row(c.mesh.triangles(lf, k)).transpose()).transpose();
   }
-  // Exact cuts and adaptive splits may have refined the mesh since the start.
-  const Topology final_topology = build_topology(seg.mesh);
+  // Exact cuts and adaptive splits may have refined the mesh since the start (a refinement
+  // only ever adds vertices and triangles).
+  const bool refined = seg.mesh.num_vertices() != topology.num_vertices || seg.mesh.num_faces() != topology.num_faces;
+  std::optional<Topology> rebuilt;
+  if (refined) rebuilt = build_topology(seg.mesh);
+  const Topology& final_topology = rebuilt ? *rebuilt : topology;
   for (int h = 0; h < 3 * seg.mesh.num_faces(); ++h) {
     const int o = final_topology.twin[h];
     if (o < h) continue;  // boundary (o < 0) or seen from the other side

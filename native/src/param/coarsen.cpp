@@ -5,11 +5,11 @@
 #include <cmath>
 #include <exception>
 #include <limits>
-#include <thread>
 
 #include <Eigen/Dense>
 
 #include "chart_detail.h"
+#include "paragraph/parallel.h"
 #include "symmetric_dirichlet.h"
 
 namespace paragraph::param::detail {
@@ -159,32 +159,24 @@ std::optional<Eigen::Vector2d> place_vertex(const std::vector<StarTerm>& terms, 
   return best;
 }
 
-// work(i, thread) for i in [begin, end), the halves on two threads (thread 0 and 1) when there
-// are enough items to pay for one; the items must not depend on each other.
-template <typename Work>
-void run_on_two_threads(int begin, int end, Work&& work) {
-  constexpr int kItemsPerThread = 2048;
-  if (end - begin < 2 * kItemsPerThread) {
-    for (int i = begin; i < end; ++i) work(i, 0);
-    return;
-  }
-  const int middle = begin + (end - begin) / 2;
-  std::exception_ptr failure[2];
-  std::thread second([&]() {
-    try {
-      for (int i = middle; i < end; ++i) work(i, 1);
-    } catch (...) {
-      failure[1] = std::current_exception();
-    }
-  });
-  try {
-    for (int i = begin; i < middle; ++i) work(i, 0);
-  } catch (...) {
-    failure[0] = std::current_exception();
-  }
-  second.join();
-  for (const std::exception_ptr& f : failure)
-    if (f) std::rethrow_exception(f);
+// The side (0 or 1) of every vertex of the chart against the median, along the chart's longest
+// extent, of the vertices that are not `fixed`: two halves of equal work, whatever the order
+// of the vertices.
+std::vector<char> halves(const TriMesh& chart, const std::vector<char>& fixed) {
+  const int nv = chart.num_vertices();
+  std::vector<char> side(nv, 0);
+  if (nv == 0) return side;
+  const Eigen::Vector3d extent = chart.positions.colwise().maxCoeff() - chart.positions.colwise().minCoeff();
+  Eigen::Index axis = 0;
+  extent.maxCoeff(&axis);
+  std::vector<double> coordinate;
+  for (int v = 0; v < nv; ++v)
+    if (!fixed[v]) coordinate.push_back(chart.positions(v, axis));
+  if (coordinate.empty()) return side;
+  const auto middle = coordinate.begin() + static_cast<std::ptrdiff_t>(coordinate.size() / 2);
+  std::nth_element(coordinate.begin(), middle, coordinate.end());
+  for (int v = 0; v < nv; ++v) side[v] = chart.positions(v, axis) >= *middle;
+  return side;
 }
 
 }  // namespace
@@ -215,22 +207,31 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   const int target = std::max<long long>(options.target_vertices,
                                          static_cast<long long>(options.held_multiple) * std::count(held.begin(), held.end(), 1));
   std::vector<char> removed(nv, 0);
-  std::vector<int> mark(nv, -1), touched(nv, -1);
-  int stamp = 0, remaining = nv;
-  std::vector<int> ring;
+  std::vector<int> touched(nv, -1);
+  int remaining = nv;
+  // Per-thread scratch: a candidate's ring and its neighbours by edge length, and stamps for
+  // marking vertices without clearing.
+  struct Scratch {
+    std::vector<int> mark, seen, ring;
+    int stamp = 0, seen_stamp = 0;
+    std::vector<std::pair<double, int>> by_length;
+  };
+  Scratch scratch[2];
+  for (Scratch& s : scratch) {
+    s.mark.assign(nv, -1);
+    s.seen.assign(nv, -1);
+  }
 
   auto contains = [&](int f, int v) { return tris(f, 0) == v || tris(f, 1) == v || tris(f, 2) == v; };
-  std::vector<int> seen(nv, -1);
-  int seen_stamp = 0;
-  auto neighbours = [&](int v, std::vector<int>& out_ring) {
-    out_ring.clear();
-    ++seen_stamp;
+  auto neighbours = [&](int v, Scratch& s) {
+    s.ring.clear();
+    ++s.seen_stamp;
     for (int f : star[v])
       for (int k = 0; k < 3; ++k) {
         const int w = tris(f, k);
-        if (w != v && seen[w] != seen_stamp) {
-          seen[w] = seen_stamp;
-          out_ring.push_back(w);
+        if (w != v && s.seen[w] != s.seen_stamp) {
+          s.seen[w] = s.seen_stamp;
+          s.ring.push_back(w);
         }
       }
   };
@@ -239,15 +240,15 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   // interior edge). Since no neighbour of a kept vertex goes, u is never kept either, and no
   // new edge can join two kept vertices (an edge across the chart, triangles with all corners
   // on the boundary, on which a flattening has nothing to bend). Shape: no triangle of v's
-  // star turns over or degenerates in 3D.
-  auto allowed = [&](int v, int u, const std::vector<int>& ring_v) {
-    if (ring_v.size() != star[v].size()) return false;
-    ++stamp;
+  // star turns over or degenerates in 3D. s.ring holds v's neighbours.
+  auto allowed = [&](int v, int u, Scratch& s) {
+    if (s.ring.size() != star[v].size()) return false;
+    ++s.stamp;
     for (int f : star[u])
-      for (int k = 0; k < 3; ++k) mark[tris(f, k)] = stamp;
+      for (int k = 0; k < 3; ++k) s.mark[tris(f, k)] = s.stamp;
     int common = 0, shared_faces = 0;
-    for (int w : ring_v)
-      if (w != u && mark[w] == stamp) ++common;
+    for (int w : s.ring)
+      if (w != u && s.mark[w] == s.stamp) ++common;
     for (int f : star[v]) shared_faces += contains(f, u);
     if (common != 2 || shared_faces != 2) return false;
     for (int f : star[v]) {
@@ -272,14 +273,29 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
     }
     return true;
   };
-  auto collapse = [&](int v, int u) {
+  // The nearest neighbour v may collapse into, or -1; reads the chart, writes only s.
+  auto nearest_allowed = [&](int v, Scratch& s) {
+    neighbours(v, s);
+    s.by_length.clear();
+    for (int u : s.ring) s.by_length.emplace_back((point(chart, u) - point(chart, v)).squaredNorm(), u);
+    std::sort(s.by_length.begin(), s.by_length.end());
+    for (const auto& [l, u] : s.by_length)
+      if (allowed(v, u, s)) return u;
+    return -1;
+  };
+  // A round's collapses, on one thread: corners are numbered within the record until merged.
+  struct Record {
+    std::vector<CoarseChart::Collapse> collapses;
+    std::vector<int> corners;
+  };
+  auto collapse = [&](int v, int u, Record& record) {
     CoarseChart::Collapse c;
     c.v = v;
     c.u = u;
-    c.begin = static_cast<int>(out.corners.size());
+    c.begin = static_cast<int>(record.corners.size());
     for (int f : star[v]) {
       const int k = tris(f, 0) == v ? 0 : tris(f, 1) == v ? 1 : 2;
-      out.corners.push_back(3 * f + k);
+      record.corners.push_back(3 * f + k);
       if (contains(f, u)) {
         out.alive[f] = 0;
         for (int j = 0; j < 3; ++j) {
@@ -293,55 +309,105 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
         star[u].push_back(f);
       }
     }
-    c.end = static_cast<int>(out.corners.size());
-    out.collapses.push_back(c);
+    c.end = static_cast<int>(record.corners.size());
+    record.collapses.push_back(c);
     star[v].clear();
     removed[v] = 1;
-    --remaining;
+  };
+  // Greedy collapses over candidates (in their order), at most `limit`: a candidate next to a
+  // vertex collapsed in this round waits for the next one, so the round's stars are disjoint.
+  auto collapse_greedily = [&](const std::vector<int>& candidates, int round, long long limit, Scratch& s,
+                               Record& record) {
+    for (int v : candidates) {
+      if (static_cast<long long>(record.collapses.size()) >= limit) break;
+      if (touched[v] == round) continue;
+      const int u = nearest_allowed(v, s);
+      if (u < 0) continue;
+      for (int w : s.ring) touched[w] = round;
+      collapse(v, u, record);
+    }
+  };
+  auto merge = [&](Record& record) {
+    const int base = static_cast<int>(out.corners.size());
+    for (CoarseChart::Collapse c : record.collapses) {
+      c.begin += base;
+      c.end += base;
+      out.collapses.push_back(c);
+    }
+    out.corners.insert(out.corners.end(), record.corners.begin(), record.corners.end());
+    remaining -= static_cast<int>(record.collapses.size());
+    record.collapses.clear();
+    record.corners.clear();
+  };
+
+  // The two threads take the two halves of the chart on either side of the median of its
+  // longest extent. A collapse reads the stars of its vertex's neighbours and writes the stars
+  // of its vertex's neighbours, so a candidate whose two rings lie in its half never meets the
+  // other thread; the few within two rings of the other half are collapsed after, on one.
+  const std::vector<char> side = halves(chart, held);
+  std::vector<char> near_seam(nv), within_two(nv);
+  // Per vertex from its own star, so that both threads can mark.
+  auto mark_seam = [&]() {
+    for_each_in_halves(0, nv, [&](int v, int) {
+      char near = 0;
+      for (size_t i = 0; i < star[v].size() && !near; ++i)
+        for (int k = 0; k < 3; ++k) near |= side[tris(star[v][i], k)] != side[v];
+      near_seam[v] = near;
+    });
+    for_each_in_halves(0, nv, [&](int v, int) {
+      char near = 0;
+      for (size_t i = 0; i < star[v].size() && !near; ++i)
+        for (int k = 0; k < 3; ++k) near |= near_seam[tris(star[v][i], k)];
+      within_two[v] = near;
+    });
   };
 
   // Each round visits the candidates shortest edge first, by octaves of squared length and in
   // index order within one (a counting sort: a full sort would scatter the visits over memory
   // for little gain).
+  constexpr int kNoBin = std::numeric_limits<int>::min();
   std::vector<int> order, bin_of(nv), bin_start;
-  std::vector<std::pair<double, int>> by_length;
+  std::vector<int> candidates[3];  // each half's, then those within two rings of the seam
+  Record records[3];
   out.rounds.push_back(0);
   for (int round = 0; remaining > target; ++round) {
-    int lowest = std::numeric_limits<int>::max(), highest = std::numeric_limits<int>::min();
-    for (int v = 0; v < nv; ++v) {
-      if (removed[v] || held[v]) continue;
+    // Only a star that changed in the last round can have a new shortest edge.
+    for_each_in_halves(0, nv, [&](int v, int) {
+      if (removed[v] || held[v]) {
+        bin_of[v] = kNoBin;
+        return;
+      }
+      if (round > 0 && touched[v] != round - 1) return;
       double shortest = kInf;
       for (int f : star[v])
         for (int k = 0; k < 3; ++k)
           if (tris(f, k) != v) shortest = std::min(shortest, (point(chart, tris(f, k)) - point(chart, v)).squaredNorm());
       bin_of[v] = shortest > 0 && std::isfinite(shortest) ? std::ilogb(shortest) : -1100;
-      lowest = std::min(lowest, bin_of[v]);
-      highest = std::max(highest, bin_of[v]);
-    }
+    });
+    int lowest = std::numeric_limits<int>::max(), highest = kNoBin;
+    for (int v = 0; v < nv; ++v)
+      if (bin_of[v] != kNoBin) {
+        lowest = std::min(lowest, bin_of[v]);
+        highest = std::max(highest, bin_of[v]);
+      }
     if (lowest > highest) break;
     bin_start.assign(highest - lowest + 2, 0);
     for (int v = 0; v < nv; ++v)
-      if (!removed[v] && !held[v]) ++bin_start[bin_of[v] - lowest + 1];
+      if (bin_of[v] != kNoBin) ++bin_start[bin_of[v] - lowest + 1];
     for (size_t b = 1; b < bin_start.size(); ++b) bin_start[b] += bin_start[b - 1];
     order.resize(bin_start.back());
     for (int v = 0; v < nv; ++v)
-      if (!removed[v] && !held[v]) order[bin_start[bin_of[v] - lowest]++] = v;
-    int collapsed = 0;
-    for (int v : order) {
-      if (remaining <= target) break;
-      if (touched[v] == round) continue;
-      neighbours(v, ring);
-      by_length.clear();
-      for (int u : ring) by_length.emplace_back((point(chart, u) - point(chart, v)).squaredNorm(), u);
-      std::sort(by_length.begin(), by_length.end());
-      for (const auto& [l, u] : by_length) {
-        if (!allowed(v, u, ring)) continue;
-        for (int w : ring) touched[w] = round;
-        collapse(v, u);
-        ++collapsed;
-        break;
-      }
-    }
+      if (bin_of[v] != kNoBin) order[bin_start[bin_of[v] - lowest]++] = v;
+    mark_seam();
+    for (auto& c : candidates) c.clear();
+    for (int v : order) candidates[within_two[v] ? 2 : side[v]].push_back(v);
+    const long long budget = remaining - target;
+    run_both([&]() { collapse_greedily(candidates[0], round, (budget + 1) / 2, scratch[0], records[0]); },
+             [&]() { collapse_greedily(candidates[1], round, budget / 2, scratch[1], records[1]); });
+    const long long left = budget - static_cast<long long>(records[0].collapses.size() + records[1].collapses.size());
+    collapse_greedily(candidates[2], round, left, scratch[0], records[2]);
+    const int collapsed = static_cast<int>(records[0].collapses.size() + records[1].collapses.size() + records[2].collapses.size());
+    for (Record& record : records) merge(record);
     if (collapsed > 0) out.rounds.push_back(static_cast<int>(out.collapses.size()));
     // A round that collapses almost nothing means the shape checks hold the rest.
     if (collapsed == 0 || 100LL * collapsed < static_cast<long long>(order.size())) break;
@@ -431,12 +497,14 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
   };
   // A round's collapses have disjoint stars (coarsen_chart), so each round is undone on two
   // threads, the rounds in reverse.
-  for (size_t r = coarse.rounds.size(); r > 1 && !failed; --r) run_on_two_threads(coarse.rounds[r - 2], coarse.rounds[r - 1], split);
+  for (size_t r = coarse.rounds.size(); r > 1 && !failed; --r) for_each_in_halves(coarse.rounds[r - 2], coarse.rounds[r - 1], split);
   if (failed) return std::nullopt;
 
-  // Sweeps over the whole chart, each vertex within its full star (in index order: moving the
-  // vertices of a round on two threads, as they are not adjacent either, was no faster for
-  // the memory it scatters).
+  // Sweeps over the whole chart, each vertex within its full star. The chart is split in two
+  // halves (as for coarsening): a vertex with no neighbour in the other half moves on its
+  // half's thread, in index order; the few on the seam between them move after, on one thread.
+  // No vertex moves while a neighbour does.
+  if (sweeps <= 0) return uv;
   std::vector<int> offset(nv + 1, 0), incident(3 * static_cast<size_t>(nf));
   for (int f = 0; f < nf; ++f)
     for (int k = 0; k < 3; ++k) ++offset[chart.triangles(f, k) + 1];
@@ -446,10 +514,19 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
     for (int f = 0; f < nf; ++f)
       for (int k = 0; k < 3; ++k) incident[fill[chart.triangles(f, k)]++] = f;
   }
-  std::vector<FaceFrame> frames;
-  if (sweeps > 0)
-    for (int f = 0; f < nf; ++f)
-      frames.push_back(face_frame(chart, chart.triangles(f, 0), chart.triangles(f, 1), chart.triangles(f, 2)));
+  std::vector<FaceFrame> frames(nf);
+  for_each_in_halves(0, nf, [&](int f, int) {
+    frames[f] = face_frame(chart, chart.triangles(f, 0), chart.triangles(f, 1), chart.triangles(f, 2));
+  });
+  const std::vector<char> side = halves(chart, keep);
+  std::vector<int> own[2], seam;
+  std::vector<char> on_seam(nv, 0);
+  for (int f = 0; f < nf; ++f) {
+    const int a = chart.triangles(f, 0), b = chart.triangles(f, 1), c = chart.triangles(f, 2);
+    if (side[a] != side[b] || side[b] != side[c]) on_seam[a] = on_seam[b] = on_seam[c] = 1;
+  }
+  for (int v = 0; v < nv; ++v)
+    if (!keep[v]) (on_seam[v] ? seam : own[side[v]]).push_back(v);
   auto move = [&](int v, int thread) {
     std::vector<StarTerm>& terms = scratch[thread].terms;
     star_terms(chart, chart.triangles, uv, v, &incident[offset[v]], offset[v + 1] - offset[v], terms, &frames);
@@ -457,9 +534,10 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
     optimize_vertex(terms, p, 1);
     uv.row(v) = p.transpose();
   };
-  for (int s = 0; s < sweeps; ++s)
-    for (int v = 0; v < nv; ++v)
-      if (!keep[v]) move(v, 0);
+  for (int s = 0; s < sweeps; ++s) {
+    run_both([&]() { for (int v : own[0]) move(v, 0); }, [&]() { for (int v : own[1]) move(v, 1); });
+    for (int v : seam) move(v, 0);
+  }
   return uv;
 }
 

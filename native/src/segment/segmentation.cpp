@@ -65,6 +65,29 @@ std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceCompo
   return out;
 }
 
+// The topology of a component from the whole mesh's: split_components keeps the faces in order
+// and their corners as they were, so only the indices are renumbered (no half-edges matched).
+Topology component_topology(const Topology& whole, const ComponentMesh& cm) {
+  Topology t;
+  t.num_vertices = cm.mesh.num_vertices();
+  t.num_faces = cm.mesh.num_faces();
+  std::vector<int> local_face(whole.num_faces, -1), local_vertex(whole.num_vertices, -1);
+  for (int f = 0; f < t.num_faces; ++f) local_face[cm.face_to_input[f]] = f;
+  for (int v = 0; v < t.num_vertices; ++v) local_vertex[cm.vertex_to_input[v]] = v;
+  auto local_halfedge = [&](int h) { return h < 0 ? -1 : 3 * local_face[he_face(h)] + h % 3; };
+  t.tail.resize(3 * static_cast<size_t>(t.num_faces));
+  t.twin.resize(3 * static_cast<size_t>(t.num_faces));
+  for (int f = 0; f < t.num_faces; ++f)
+    for (int c = 0; c < 3; ++c) {
+      const int h = 3 * cm.face_to_input[f] + c;
+      t.tail[3 * f + c] = local_vertex[whole.tail[h]];
+      t.twin[3 * f + c] = local_halfedge(whole.twin[h]);
+    }
+  t.vertex_halfedge.resize(t.num_vertices);
+  for (int v = 0; v < t.num_vertices; ++v) t.vertex_halfedge[v] = local_halfedge(whole.vertex_halfedge[cm.vertex_to_input[v]]);
+  return t;
+}
+
 Eigen::VectorXd restrict_to(const Eigen::VectorXd& f, const std::vector<int>& vertex_to_input) {
   Eigen::VectorXd out(static_cast<Eigen::Index>(vertex_to_input.size()));
   for (size_t i = 0; i < vertex_to_input.size(); ++i) out[i] = f[vertex_to_input[i]];
@@ -243,7 +266,7 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
   std::vector<Topology> topologies;
   std::vector<Eigen::VectorXd> part_fields;
   for (auto& cm : parts) {
-    topologies.push_back(build_topology(cm.mesh));
+    topologies.push_back(component_topology(valid.topology, cm));
     part_fields.push_back(fields::break_ties(component_field(cm, topologies.back(), options.field, global_field)));
   }
   seg.timings.field_ms = ms_since(t0);
