@@ -2,12 +2,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numeric>
+#include <utility>
 #include <sstream>
 #include <vector>
 
 #include "paragraph/errors.h"
 #include "paragraph/fields/fields.h"
+#include "paragraph/parallel.h"
 
 namespace paragraph::fields {
 
@@ -23,15 +24,22 @@ Eigen::VectorXd break_ties(const Eigen::VectorXd& f) {
       msg << "break_ties: value " << f[i] << " at vertex " << i << " is not finite";
       throw InvalidInputError(msg.str());
     }
-  std::vector<Eigen::Index> order(n);
-  std::iota(order.begin(), order.end(), Eigen::Index(0));
-  std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
-    return f[a] < f[b] || (f[a] == f[b] && a < b);
-  });
+  // (value, index) pairs sort faster than indices compared through f; (value, index) is a
+  // strict order, so sorting the two halves on two threads and merging them gives the same.
+  std::vector<std::pair<double, Eigen::Index>> order(n);
+  for (Eigen::Index i = 0; i < n; ++i) order[i] = {f[i], i};
+  const auto middle = order.begin() + n / 2;
+  constexpr Eigen::Index kParallelSort = 50000;
+  if (n >= kParallelSort) {
+    run_both([&]() { std::sort(order.begin(), middle); }, [&]() { std::sort(middle, order.end()); });
+    std::inplace_merge(order.begin(), middle, order.end());
+  } else {
+    std::sort(order.begin(), order.end());
+  }
   Eigen::VectorXd out = f;
   for (Eigen::Index k = 1; k < n; ++k) {
-    const double prev = out[order[k - 1]];
-    double& cur = out[order[k]];
+    const double prev = out[order[k - 1].second];
+    double& cur = out[order[k].second];
     if (!(cur > prev)) cur = std::nextafter(prev, std::numeric_limits<double>::infinity());
     if (!std::isfinite(cur))
       throw InvalidInputError("break_ties: values too close to the largest double to separate");

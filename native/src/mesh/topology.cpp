@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "paragraph/errors.h"
+#include "paragraph/parallel.h"
 
 namespace paragraph {
 
@@ -30,7 +31,7 @@ Topology build_topology(const TriMesh& mesh) {
     std::vector<int> fill(start.begin(), start.end() - 1);
     for (int h = 0; h < nh; ++h) by_tail[fill[t.tail[h]]++] = {t.tail[he_next(h)], h};
   }
-  for (int h = 0; h < nh; ++h) {
+  for_each_in_halves(0, nh, [&](int h, int) {
     const int u = t.tail[h], v = t.tail[he_next(h)];
     int match = -1;
     for (int k = start[v]; k < start[v + 1]; ++k) {
@@ -43,7 +44,7 @@ Topology build_topology(const TriMesh& mesh) {
       match = by_tail[k].second;
     }
     t.twin[h] = match;
-  }
+  });
   for (int h = 0; h < nh; ++h) {
     const int o = t.twin[h];
     if (o >= 0 && t.twin[o] != h) {

@@ -40,11 +40,12 @@ inline Eigen::Matrix2d symmetric_dirichlet_gradient(const Eigen::Matrix2d& j, do
 
 // The mean of SLIM's squared weights (Rabinovich et al. 2017) at the singular values of J, in
 // closed form. Clamped: triangles crushed by orders of magnitude would leave the proxy too
-// ill-conditioned, and any positive weights still give a descent direction.
+// ill-conditioned, and any positive weights still give a descent direction. (Plain square
+// roots, not std::hypot, which guards against overflow at 1e154 and cost 5% of an unwrap.)
 inline double slim_weight(const Eigen::Matrix2d& j) {
   const double p = 0.5 * (j(0, 0) + j(1, 1)), q = 0.5 * (j(0, 0) - j(1, 1));
   const double r = 0.5 * (j(1, 0) + j(0, 1)), s = 0.5 * (j(1, 0) - j(0, 1));
-  const double big = std::hypot(p, s), small = std::hypot(q, r);
+  const double big = std::sqrt(p * p + s * s), small = std::sqrt(q * q + r * r);
   double w = 0;
   for (double sigma : {big + small, std::abs(big - small)}) {
     const double sg = std::max(sigma, 1e-8);

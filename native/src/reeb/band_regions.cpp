@@ -31,17 +31,18 @@ Partition partition_faces(const Topology& t, const std::vector<int>& label,
   Partition p;
   const int nf = t.num_faces;
   p.region_of_face.assign(nf, -1);
-  std::vector<int> stack;
+  std::vector<int> stack, region_size;
   for (int seed = 0; seed < nf; ++seed) {
     if (p.region_of_face[seed] >= 0) continue;
     const int r = static_cast<int>(p.regions.size());
     p.regions.emplace_back();
+    region_size.push_back(0);
     p.region_of_face[seed] = r;
     stack.push_back(seed);
     while (!stack.empty()) {
       const int f = stack.back();
       stack.pop_back();
-      p.regions[r].faces.push_back(f);
+      ++region_size[r];
       for (int c = 0; c < 3; ++c) {
         const int o = t.twin[3 * f + c];
         if (o < 0) continue;
@@ -53,7 +54,9 @@ Partition partition_faces(const Topology& t, const std::vector<int>& label,
       }
     }
   }
-  for (auto& region : p.regions) std::sort(region.faces.begin(), region.faces.end());
+  // Each region's faces in increasing order, as one pass over the faces lists them.
+  for (size_t r = 0; r < p.regions.size(); ++r) p.regions[r].faces.reserve(region_size[r]);
+  for (int f = 0; f < nf; ++f) p.regions[p.region_of_face[f]].faces.push_back(f);
 
   const auto& rof = p.region_of_face;
   auto is_region_boundary = [&](int h) {

@@ -29,38 +29,36 @@ struct ComponentMesh {
   std::vector<int> vertex_to_input;  // local vertex -> input vertex
 };
 
+// Faces keep their order and corners; vertices keep their order too (a vertex-manifold mesh
+// has each vertex in one component), so a mesh of one component comes out as it went in.
 std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceComponents& comps) {
   std::vector<ComponentMesh> out(comps.count);
-  std::vector<int> local(mesh.num_vertices(), -1), owner(mesh.num_vertices(), -1);
-  std::vector<std::vector<std::array<int, 3>>> tris(comps.count);
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    const int c = comps.component_of_face[f];
-    auto& cm = out[c];
-    std::array<int, 3> tri;
-    for (int k = 0; k < 3; ++k) {
-      const int v = mesh.triangles(f, k);
-      if (owner[v] != c) {
-        owner[v] = c;
-        local[v] = static_cast<int>(cm.vertex_to_input.size());
-        cm.vertex_to_input.push_back(v);
-      }
-      tri[k] = local[v];
-    }
-    tris[c].push_back(tri);
-    cm.face_to_input.push_back(f);
+  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
+  std::vector<int> component_of_vertex(nv, -1), local(nv, -1), faces(comps.count, 0);
+  for (int f = 0; f < nf; ++f) {
+    ++faces[comps.component_of_face[f]];
+    for (int k = 0; k < 3; ++k) component_of_vertex[mesh.triangles(f, k)] = comps.component_of_face[f];
+  }
+  for (int v = 0; v < nv; ++v) {
+    const int c = component_of_vertex[v];
+    if (c < 0) continue;  // unreferenced
+    local[v] = static_cast<int>(out[c].vertex_to_input.size());
+    out[c].vertex_to_input.push_back(v);
   }
   for (int c = 0; c < comps.count; ++c) {
-    auto& cm = out[c];
+    ComponentMesh& cm = out[c];
     cm.mesh.positions.resize(static_cast<Eigen::Index>(cm.vertex_to_input.size()), 3);
-    for (size_t i = 0; i < cm.vertex_to_input.size(); ++i)
-      cm.mesh.positions.row(i) = mesh.positions.row(cm.vertex_to_input[i]);
-    cm.mesh.triangles.resize(static_cast<Eigen::Index>(tris[c].size()), 3);
-    for (size_t i = 0; i < tris[c].size(); ++i)
-      for (int k = 0; k < 3; ++k) cm.mesh.triangles(i, k) = tris[c][i][k];
-    if (mesh.polygon_ids.size()) {
-      cm.mesh.polygon_ids.resize(static_cast<Eigen::Index>(cm.face_to_input.size()));
-      for (size_t i = 0; i < cm.face_to_input.size(); ++i) cm.mesh.polygon_ids[i] = mesh.polygon_ids[cm.face_to_input[i]];
-    }
+    for (size_t i = 0; i < cm.vertex_to_input.size(); ++i) cm.mesh.positions.row(i) = mesh.positions.row(cm.vertex_to_input[i]);
+    cm.mesh.triangles.resize(faces[c], 3);
+    cm.face_to_input.reserve(faces[c]);
+    if (mesh.polygon_ids.size()) cm.mesh.polygon_ids.resize(faces[c]);
+  }
+  for (int f = 0; f < nf; ++f) {
+    ComponentMesh& cm = out[comps.component_of_face[f]];
+    const int i = static_cast<int>(cm.face_to_input.size());
+    for (int k = 0; k < 3; ++k) cm.mesh.triangles(i, k) = local[mesh.triangles(f, k)];
+    if (mesh.polygon_ids.size()) cm.mesh.polygon_ids[i] = mesh.polygon_ids[f];
+    cm.face_to_input.push_back(f);
   }
   return out;
 }
@@ -275,17 +273,18 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
   const bool exact = options.boundary == BoundaryMode::Exact;
   // The output mesh: the validated input (along edges), or its split (exact: input vertices
   // keep their indices, inserted ones are appended, faces are regrouped per component).
-  seg.mesh = valid.mesh;
-  seg.field = Eigen::VectorXd::Zero(valid.mesh.num_vertices());
-  seg.source_vertex.resize(valid.mesh.num_vertices());
-  for (int v = 0; v < valid.mesh.num_vertices(); ++v) seg.source_vertex[v] = v;
+  const int input_vertices = valid.mesh.num_vertices(), input_faces = valid.mesh.num_faces();
+  seg.mesh = std::move(valid.mesh);  // valid.mesh is not read again
+  seg.field = Eigen::VectorXd::Zero(input_vertices);
+  seg.source_vertex.resize(input_vertices);
+  for (int v = 0; v < input_vertices; ++v) seg.source_vertex[v] = v;
   std::vector<std::array<double, 3>> extra_points;
   std::vector<double> extra_values;
   std::vector<std::array<int, 3>> exact_faces;
-  seg.primitive_of_face.assign(valid.mesh.num_faces(), -1);
+  seg.primitive_of_face.assign(input_faces, -1);
   if (!exact) {
-    seg.source_face.resize(valid.mesh.num_faces());
-    for (int f = 0; f < valid.mesh.num_faces(); ++f) seg.source_face[f] = f;
+    seg.source_face.resize(input_faces);
+    for (int f = 0; f < input_faces; ++f) seg.source_face[f] = f;
   }
   std::vector<int> component_of_primitive;
   std::vector<segment_detail::ComponentResult> results;
@@ -308,7 +307,7 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
       reeb::insert_isocontours(cm.mesh, f, summary.levels, parent);
       topologies[c] = build_topology(cm.mesh);
       for (int v = nv_before; v < cm.mesh.num_vertices(); ++v) {
-        cm.vertex_to_input.push_back(valid.mesh.num_vertices() + static_cast<int>(extra_points.size()));
+        cm.vertex_to_input.push_back(input_vertices + static_cast<int>(extra_points.size()));
         extra_points.push_back({cm.mesh.positions(v, 0), cm.mesh.positions(v, 1), cm.mesh.positions(v, 2)});
         extra_values.push_back(f[v]);
       }
@@ -319,7 +318,7 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
       polygon_of_face.assign(cm.mesh.polygon_ids.data(), cm.mesh.polygon_ids.data() + cm.mesh.polygon_ids.size());
     }
     for (size_t v = 0; v < cm.vertex_to_input.size(); ++v)
-      if (cm.vertex_to_input[v] < valid.mesh.num_vertices()) seg.field[cm.vertex_to_input[v]] = f[v];
+      if (cm.vertex_to_input[v] < input_vertices) seg.field[cm.vertex_to_input[v]] = f[v];
     const std::vector<double> value = segment_detail::polygon_values(cm.mesh, f, polygon_of_face);
     auto result = segment_detail::segment_component(cm.mesh, topologies[c], value, polygon_of_face, summary.levels,
                                                     options.max_refinement_depth);
@@ -356,7 +355,7 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
     seg.components.push_back(std::move(summary));
   }
   if (exact) {
-    const int nv0 = valid.mesh.num_vertices();
+    const int nv0 = input_vertices;
     seg.mesh.positions.conservativeResize(nv0 + static_cast<Eigen::Index>(extra_points.size()), 3);
     seg.field.conservativeResize(seg.mesh.positions.rows());
     for (size_t i = 0; i < extra_points.size(); ++i) {
