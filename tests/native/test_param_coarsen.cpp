@@ -7,6 +7,7 @@
 #include <cmath>
 #include <string>
 #include <set>
+#include <unordered_set>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -251,3 +252,17 @@ TEST(Coarsen, ChainedCutCopiesDoNotStopADiskGoingThroughACoarseChart) {
 
 }  // namespace
 }  // namespace paragraph::param::detail
+
+TEST(EdgeLookup, AgreesWithTheSetWithAndWithoutItsVertexFilter) {
+  // The filter only skips hashing edges with an end on no edge of the set: every answer must
+  // be the set's own, for edges in it, edges sharing one end with it, and edges off it.
+  using paragraph::param::detail::edge_key;
+  const std::unordered_set<long long> edges = {edge_key(0, 1), edge_key(1, 2), edge_key(7, 3), edge_key(9, 8)};
+  const paragraph::param::detail::EdgeLookup filtered(edges, 10), plain(edges, 10, false);
+  for (int u = 0; u < 10; ++u)
+    for (int v = 0; v < 10; ++v) {
+      const bool in_set = edges.count(edge_key(u, v)) > 0;
+      EXPECT_EQ(filtered.contains(u, v), in_set) << u << " " << v;
+      EXPECT_EQ(plain.contains(u, v), in_set) << u << " " << v;
+    }
+}

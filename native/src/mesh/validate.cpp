@@ -9,7 +9,6 @@
 #include <vector>
 
 #include "paragraph/errors.h"
-#include "paragraph/parallel.h"
 
 namespace paragraph {
 namespace {
@@ -130,19 +129,21 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
       std::vector<int> fill(start.begin(), start.end() - 1);
       for (int h = 0; h < nh; ++h) by_tail[fill[t[h]]++] = {head_of(h), h};
     }
-    std::vector<std::pair<int, int>> bad_edges[2];  // per half of the half-edges
-    for_each_in_halves(0, nh, [&](int h, int half) {
+    std::vector<std::pair<int, int>> bad_edges;
+    for (int h = 0; h < nh; ++h) {
       const int u = t[h], v = head_of(h);
       int count = 0, other = -1;
       for (int k = start[u]; k < start[u + 1]; ++k)
         if (by_tail[k].first == v && by_tail[k].second != h) ++count, other = by_tail[k].second;
       for (int k = start[v]; k < start[v + 1]; ++k)
         if (by_tail[k].first == u) ++count, other = by_tail[k].second;
-      if (count == 1) mate[h] = other;
-      else if (count > 1) bad_edges[half].emplace_back(std::min(u, v), std::max(u, v));
-    });
-    bad_edges[0].insert(bad_edges[0].end(), bad_edges[1].begin(), bad_edges[1].end());
-    edges_ok = bad_edges[0].empty();
+      if (count == 1) {
+        mate[h] = other;
+      } else if (count > 1) {
+        edges_ok = false;
+        bad_edges.emplace_back(std::min(u, v), std::max(u, v));
+      }
+    }
     if (!edges_ok) {
       // A repeated face is the more basic defect; look for one before blaming the edges.
       std::vector<std::array<int, 3>> sorted(static_cast<size_t>(nf));
@@ -164,11 +165,10 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
         for (int f : repeated) bad.add(f);
         reject("repeated face", bad.count, "face", bad.first, "with the same vertices as an earlier face");
       }
-      std::vector<std::pair<int, int>>& bad_list = bad_edges[0];
-      std::sort(bad_list.begin(), bad_list.end());
-      bad_list.erase(std::unique(bad_list.begin(), bad_list.end()), bad_list.end());
+      std::sort(bad_edges.begin(), bad_edges.end());
+      bad_edges.erase(std::unique(bad_edges.begin(), bad_edges.end()), bad_edges.end());
       Findings bad;
-      for (const auto& [a, c] : bad_list) bad.add("(" + std::to_string(a) + ", " + std::to_string(c) + ")");
+      for (const auto& [a, c] : bad_edges) bad.add("(" + std::to_string(a) + ", " + std::to_string(c) + ")");
       reject("non-manifold edge", bad.count, "edge", bad.first, "shared by more than two faces");
     }
   }

@@ -55,12 +55,13 @@ void extract_faces(const Segmentation& seg, const Topology& t, const std::vector
       if (seg.mesh.triangles(face, c) == vertex) return 3 * lf + c;
     return -1;
   };
+  const EdgeLookup cut(cut_edges, seg.mesh.num_vertices(), dense);
   for (int f : faces)
     for (int c = 0; c < 3; ++c) {
       const int h = 3 * f + c, o = t.twin[h];
       if (o < 0 || local_face(he_face(o)) < 0) continue;
       const int u = t.tail[h], v = he_head(t, h);
-      if (cut_edges.count(edge_key(u, v))) continue;
+      if (cut.contains(u, v)) continue;
       const int a1 = find(corner_of(f, u)), a2 = find(corner_of(he_face(o), u));
       if (a1 != a2) parent[a1] = a2;
       const int b1 = find(corner_of(f, v)), b2 = find(corner_of(he_face(o), v));
@@ -326,7 +327,7 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
       paths.push_back(std::move(path));
       continue;
     }
-    for (int h : outgoing(t, v)) {
+    for_each_outgoing(t, v, [&](int h) {
       // Both edges of v in the face of h: the one h runs along, and the previous one (at a
       // boundary vertex the last face's is no other face's).
       for (int e : {h, he_prev(h)}) {
@@ -341,7 +342,7 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
           heap.emplace(nd, w);
         }
       }
-    }
+    });
   }
   if (remaining > 0)
     throw TopologyError("a chart's " + std::to_string(remaining) + " of " + std::to_string(loops.size()) +
@@ -364,11 +365,12 @@ void cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<lo
       if (chart.mesh.triangles(f, c) == v) return 3 * f + c;
     return -1;
   };
+  const EdgeLookup cut(cut_edges, nv);
   for (int h = 0; h < 3 * nf; ++h) {
     const int o = t.twin[h];
     if (o < h) continue;  // each interior edge once; boundary edges have no twin
     const int u = t.tail[h], v = he_head(t, h);
-    if (cut_edges.count(edge_key(u, v))) continue;
+    if (cut.contains(u, v)) continue;
     for (int w : {u, v}) {
       const int a = find(corner_of(he_face(h), w)), b = find(corner_of(he_face(o), w));
       if (a != b) parent[a] = b;
@@ -700,11 +702,12 @@ namespace {
 bool mark_boundary(const Topology& topology, const std::vector<int>& faces, const std::vector<char>& in_faces,
                    const std::unordered_set<long long>& cut_edges, std::vector<char>& reached) {
   bool any = false;
+  const EdgeLookup cut(cut_edges, static_cast<int>(reached.size()));
   for (int f : faces)
     for (int c = 0; c < 3; ++c) {
       const int h = 3 * f + c, u = topology.tail[h], w = he_head(topology, h);
       const int o = topology.twin[h];
-      if (o < 0 || !in_faces[he_face(o)] || cut_edges.count(edge_key(u, w))) reached[u] = reached[w] = any = 1;
+      if (o < 0 || !in_faces[he_face(o)] || cut.contains(u, w)) reached[u] = reached[w] = any = 1;
     }
   return any;
 }

@@ -22,6 +22,29 @@ inline long long edge_key(int u, int v) {
 
 inline Eigen::Vector3d point(const TriMesh& m, int v) { return m.positions.row(v).transpose(); }
 
+// Membership in a set of edges (edge_key) of vertices [0, num_vertices). With `filter`, an
+// edge is hashed only when both its ends are on some edge of the set: most of the millions of
+// half-edges a large chart asks about then cost no hash (the filter costs num_vertices bytes,
+// so it is for searches over much of the mesh).
+class EdgeLookup {
+ public:
+  EdgeLookup(const std::unordered_set<long long>& edges, int num_vertices, bool filter = true) : edges_(edges) {
+    if (!filter) return;
+    on_edge_.assign(num_vertices, 0);
+    for (long long key : edges) {
+      on_edge_[static_cast<size_t>(key >> 32)] = 1;
+      on_edge_[static_cast<size_t>(key & 0xffffffffLL)] = 1;
+    }
+  }
+  bool contains(int u, int v) const {
+    return (on_edge_.empty() || (on_edge_[u] && on_edge_[v])) && edges_.count(edge_key(u, v));
+  }
+
+ private:
+  const std::unordered_set<long long>& edges_;
+  std::vector<char> on_edge_;
+};
+
 // True when half-edge h runs inside a polygon (two triangles of one input face): cuts keep
 // off such edges so that no polygon is split between two sides of a seam.
 inline bool is_polygon_diagonal(const TriMesh& m, const Topology& t, int h) {

@@ -29,9 +29,37 @@ namespace {
 using V2 = Eigen::Vector2d;
 
 // Counter-clockwise convex hull without collinear points (Andrew's monotone chain, exact turns).
+// Points strictly inside the polygon of the extreme points in eight directions cannot be hull
+// vertices and are dropped first (Akl and Toussaint), so that a large chart sorts only the few
+// near its outline.
 std::vector<V2> convex_hull(const UVs& uv) {
-  std::vector<V2> p(uv.rows());
-  for (Eigen::Index i = 0; i < uv.rows(); ++i) p[i] = V2(uv(i, 0), uv(i, 1));
+  const Eigen::Index n = uv.rows();
+  std::vector<V2> p;
+  if (n > 0) {
+    // Extremes of x, x + y, y, y - x, -x, -x - y, -y, x - y: counter-clockwise around the chart.
+    const V2 directions[8] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}, {-1, 0}, {-1, -1}, {0, -1}, {1, -1}};
+    Eigen::Index extreme[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (Eigen::Index i = 1; i < n; ++i)
+      for (int d = 0; d < 8; ++d)
+        if (directions[d].x() * uv(i, 0) + directions[d].y() * uv(i, 1) >
+            directions[d].x() * uv(extreme[d], 0) + directions[d].y() * uv(extreme[d], 1))
+          extreme[d] = i;
+    std::vector<V2> octagon;
+    for (Eigen::Index e : extreme) {
+      const V2 q(uv(e, 0), uv(e, 1));
+      if (octagon.empty() || (q != octagon.back() && q != octagon.front())) octagon.push_back(q);
+    }
+    auto strictly_inside = [&](const V2& q) {
+      if (octagon.size() < 3) return false;
+      for (size_t k = 0; k < octagon.size(); ++k)
+        if (orient2d(octagon[k], octagon[(k + 1) % octagon.size()], q) <= 0) return false;
+      return true;
+    };
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const V2 q(uv(i, 0), uv(i, 1));
+      if (!strictly_inside(q)) p.push_back(q);
+    }
+  }
   std::sort(p.begin(), p.end(), [](const V2& a, const V2& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
   p.erase(std::unique(p.begin(), p.end()), p.end());
   if (p.size() < 3) return p;
