@@ -329,10 +329,12 @@ std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& l
 // start. Where that is refused (a fold of its barycentric interior, likelier among large coarse
 // triangles) the chart's own conformal start is computed (into full_start) and, if it is not
 // refused, the chart is coarsened within it and the coarse chart relaxed from its rows.
-// Empty when neither worked: map_disk then maps the chart at full size, as it would have.
+// Where both are refused the coarse chart goes the circle's way, kept if its worst triangle is
+// not far off, or always for a trial (map_disk). Empty otherwise: map_disk then maps the chart
+// at full size, as it would have.
 std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
                                                  const FlattenOptions& flatten, const ChartOptions& options,
-                                                 std::optional<FlattenResult>& full_start) {
+                                                 std::optional<FlattenResult>& full_start, bool trial) {
   bool own_start_refused = false;
   auto own_start = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
                        const UVs*) -> std::optional<UVs> {
@@ -361,7 +363,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
     std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle);
     if (uv) {
       const double worst = measure_distortion(chart.mesh, *uv, false).linf_normalized;
-      if (worst <= kWorstStretch) return uv;
+      if (worst <= kWorstStretch || trial) return uv;
       chart.notes.resize(notes);
       chart.domain = domain;
       std::ostringstream note;
@@ -382,7 +384,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
 // Disk chart: the virtual ring pinned on the unit circle, or on the unit square with corners at
 // its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
-             const ChartOptions& options, int center) {
+             const ChartOptions& options, int center, bool trial) {
   if (options.relax && domain == DiskDomain::Circle) {
     // A conformal start (flatten.h) leaves the relaxation a fraction of the steps the circle
     // does, so it takes the default circle's place (a square asked for is kept). Should it be
@@ -390,7 +392,8 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
     const FlattenOptions flatten = flatten_options(chart, loop, options);
     std::optional<FlattenResult> full_start;  // the chart's own conformal start, computed once
     if (map_through_coarse(chart, options)) {
-      if (std::optional<UVs> uv = map_disk_through_coarse_chart(chart, t, loop, flatten, options, full_start)) return *uv;
+      if (std::optional<UVs> uv = map_disk_through_coarse_chart(chart, t, loop, flatten, options, full_start, trial))
+        return *uv;
     }
     if (!full_start) full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
     const FlattenResult& start = *full_start;

@@ -264,7 +264,7 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
     if (loops.size() != 1) break;
     cut.domain = to_string(options.disk);
-    cut.uv = map_disk(cut, t, loops.front(), options.disk, options, -1);
+    cut.uv = map_disk(cut, t, loops.front(), options.disk, options, -1, true);
     cut.distortion = measure_distortion(cut.mesh, cut.uv, false);
     cut.injectivity = check_injective(cut.mesh.triangles, cut.uv, loops.front());
     std::ostringstream note;
