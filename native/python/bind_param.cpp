@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <utility>
 
 #include <pybind11/stl.h>
@@ -59,10 +60,18 @@ param::CylinderDomain cylinder_from(const std::string& name) {
   return enum_from(names, name, "cylinder");
 }
 
-py::array_t<double> uv_array(const UVs& uv) {
-  py::array_t<double> a({static_cast<py::ssize_t>(uv.rows()), static_cast<py::ssize_t>(2)});
-  if (uv.size()) std::memcpy(a.mutable_data(), uv.data(), sizeof(double) * uv.size());
-  return a;
+// (rows, 2) float64 that takes the rows' memory over instead of copying it (a 600k-face
+// atlas's corner uvs are 28 MB).
+py::array_t<double> uv_array(UVs&& uv) {
+  if (uv.rows() == 0) return py::array_t<double>(std::vector<py::ssize_t>{0, 2});
+  auto owned = std::make_unique<UVs>(std::move(uv));
+  const double* data = owned->data();
+  const auto rows = static_cast<py::ssize_t>(owned->rows());
+  py::capsule owner(owned.get(), [](void* p) { delete static_cast<UVs*>(p); });
+  owned.release();  // the capsule deletes it now
+  return py::array_t<double>({rows, static_cast<py::ssize_t>(2)},
+                             {static_cast<py::ssize_t>(2 * sizeof(double)), static_cast<py::ssize_t>(sizeof(double))}, data,
+                             owner);
 }
 
 py::array_t<int> int_array(const std::vector<int>& v) {
@@ -193,7 +202,7 @@ void bind_param(py::module_& m) {
         timings["pack_ms"] = atlas.pack_ms;
         timings["total_ms"] = total_ms;
         py::dict d;
-        d["corner_uv"] = uv_array(atlas.corner_uv);
+        d["corner_uv"] = uv_array(std::move(atlas.corner_uv));
         d["seam_edges"] = pair_array(atlas.seam_edges);
         d["charts"] = charts;
         d["total"] = distortion_dict(atlas.total);
