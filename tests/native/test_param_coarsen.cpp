@@ -117,6 +117,48 @@ TEST(Coarsen, UndoingTheCollapsesGivesAFlatChartBackIsometric) {
   }
 }
 
+TEST(Coarsen, RoundsHaveDisjointStarsAndBothCoresGiveTheSameChart) {
+  // Each round runs on both cores (the chart split at a median, the vertices near the split
+  // after): a round's collapsed vertices must still never be in one another's stars, which is
+  // what undoing a round on both cores relies on, and the result must not depend on timing.
+  const FlatChart fine = flat_disk(100, 200);  // 20,001 vertices
+  CoarsenOptions options;
+  options.target_vertices = 2000;
+  const CoarseChart coarse = coarsen_chart(fine.mesh, fine.keep, options);
+  ASSERT_GT(coarse.rounds.size(), 3u);
+  Triangles tris = coarse.triangles;
+  for (size_t r = coarse.rounds.size(); r > 1; --r) {
+    std::set<int> collapsed;
+    for (int i = coarse.rounds[r - 2]; i < coarse.rounds[r - 1]; ++i) {
+      const CoarseChart::Collapse& c = coarse.collapses[i];
+      collapsed.insert(c.v);
+      for (int j = c.begin; j < c.end; ++j) tris(coarse.corners[j] / 3, coarse.corners[j] % 3) = c.v;
+    }
+    for (int i = coarse.rounds[r - 2]; i < coarse.rounds[r - 1]; ++i) {
+      const CoarseChart::Collapse& c = coarse.collapses[i];
+      for (int j = c.begin; j < c.end; ++j)
+        for (int k = 0; k < 3; ++k) {
+          const int w = tris(coarse.corners[j] / 3, k);
+          ASSERT_TRUE(w == c.v || !collapsed.count(w)) << "round " << r - 2 << ": " << w << " and " << c.v << " are neighbours";
+        }
+    }
+  }
+  EXPECT_EQ(tris, fine.mesh.triangles);  // every collapse undone gives the chart back
+
+  const UVs coarse_uv = planar_uv(coarse.mesh);
+  const std::optional<UVs> uv = prolong_chart(fine.mesh, fine.keep, coarse, coarse_uv, 2);
+  ASSERT_TRUE(uv);
+  for (int run = 0; run < 3; ++run) {
+    const CoarseChart again = coarsen_chart(fine.mesh, fine.keep, options);
+    ASSERT_EQ(again.to_fine, coarse.to_fine);
+    ASSERT_EQ(again.rounds, coarse.rounds);
+    ASSERT_EQ(again.corners, coarse.corners);
+    const std::optional<UVs> uv_again = prolong_chart(fine.mesh, fine.keep, again, coarse_uv, 2);
+    ASSERT_TRUE(uv_again);
+    EXPECT_EQ(*uv_again, *uv) << "run " << run;
+  }
+}
+
 TEST(Coarsen, BoundaryVerticesAreNeverCollapsedEvenWhenNotKept) {
   // Collapsing a boundary vertex could pinch the chart (an edge across it onto another
   // boundary vertex): interior vertices only.
