@@ -2,12 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
 #include <limits>
 #include <string>
-#include <thread>
 
 #include "paragraph/errors.h"
+#include "paragraph/parallel.h"
 
 namespace paragraph::param::detail {
 namespace {
@@ -302,22 +301,7 @@ KrylovResult solve_bicgstab(const RowMatrix& a, const Multigrid& m, const Block&
   };
   if (b.cols() == 2 && a.rows() >= kMultigridUnknowns) {
     // Out of memory on either thread is rethrown on this one, once both have stopped.
-    std::exception_ptr failure[2];
-    std::thread second([&]() {
-      try {
-        solve_column(1);
-      } catch (...) {
-        failure[1] = std::current_exception();
-      }
-    });
-    try {
-      solve_column(0);
-    } catch (...) {
-      failure[0] = std::current_exception();
-    }
-    second.join();
-    for (const std::exception_ptr& f : failure)
-      if (f) std::rethrow_exception(f);
+    run_both([&]() { solve_column(0); }, [&]() { solve_column(1); });
   } else {
     for (Eigen::Index c = 0; c < b.cols(); ++c) solve_column(c);
   }
