@@ -328,9 +328,10 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
       continue;
     }
     for_each_outgoing(t, v, [&](int h) {
-      // Both edges of v in the face of h: the one h runs along, and the previous one (at a
-      // boundary vertex the last face's is no other face's).
+      // The edge h runs along, and the face's previous edge into v where no outgoing
+      // half-edge runs back along it (at a boundary vertex, the last face's).
       for (int e : {h, he_prev(h)}) {
+        if (e != h && t.twin[e] >= 0) continue;  // its twin is one of v's outgoing half-edges
         const int w = e == h ? he_head(t, h) : t.tail[e];
         // As in cut_path, no polygon diagonal. (cut_path's rule against two path edges on
         // one triangle is for the straight sides of a square; a tree-cut body maps to a disk.)
