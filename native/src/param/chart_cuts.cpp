@@ -59,7 +59,8 @@ void extract_faces(const Segmentation& seg, const Topology& t, const std::vector
   for (int f : faces)
     for (int c = 0; c < 3; ++c) {
       const int h = 3 * f + c, o = t.twin[h];
-      if (o < 0 || local_face(he_face(o)) < 0) continue;
+      // Each edge between two of the faces once (from its lower half-edge).
+      if (o < h || local_face(he_face(o)) < 0) continue;
       const int u = t.tail[h], v = he_head(t, h);
       if (cut.contains(u, v)) continue;
       const int a1 = find(corner_of(f, u)), a2 = find(corner_of(he_face(o), u));
