@@ -132,7 +132,7 @@ TEST(Coarsen, RoundsHaveDisjointStarsAndBothCoresGiveTheSameChart) {
     for (int i = coarse.rounds[r - 2]; i < coarse.rounds[r - 1]; ++i) {
       const CoarseChart::Collapse& c = coarse.collapses[i];
       collapsed.insert(c.v);
-      for (int j = c.begin; j < c.end; ++j) tris(coarse.corners[j] / 3, coarse.corners[j] % 3) = c.v;
+      undo_collapse(coarse, c, tris);
     }
     for (int i = coarse.rounds[r - 2]; i < coarse.rounds[r - 1]; ++i) {
       const CoarseChart::Collapse& c = coarse.collapses[i];

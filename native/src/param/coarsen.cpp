@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <exception>
 #include <limits>
 
 #include <Eigen/Dense>
@@ -16,7 +15,6 @@ namespace paragraph::param::detail {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
 
 // 4 sqrt(3) area / sum of squared edge lengths: 1 for an equilateral triangle, 0 for a flat one.
 double shape_quality(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
@@ -177,6 +175,17 @@ std::vector<char> halves(const TriMesh& chart, const std::vector<char>& fixed) {
   std::nth_element(coordinate.begin(), middle, coordinate.end());
   for (int v = 0; v < nv; ++v) side[v] = chart.positions(v, axis) >= *middle;
   return side;
+}
+
+// marked[v] = 1 for the corners of every triangle (alive, if alive is given) whose corners
+// are not all on one side: the vertices with a neighbour in the other half.
+void mark_next_to_other_half(const Triangles& tris, const std::vector<char>& side, const std::vector<char>* alive,
+                             std::vector<char>& marked) {
+  std::fill(marked.begin(), marked.end(), 0);
+  for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+    const int a = tris(f, 0), b = tris(f, 1), c = tris(f, 2);
+    if ((!alive || (*alive)[f]) && (side[a] != side[b] || side[b] != side[c])) marked[a] = marked[b] = marked[c] = 1;
+  }
 }
 
 }  // namespace
@@ -346,20 +355,12 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   // other thread; the few within two rings of the other half are collapsed after, on one.
   const std::vector<char> side = halves(chart, held);
   std::vector<char> near_seam(nv), within_two(nv);
-  // Per vertex from its own star, so that both threads can mark.
   auto mark_seam = [&]() {
-    for_each_in_halves(0, nv, [&](int v, int) {
-      char near = 0;
-      for (size_t i = 0; i < star[v].size() && !near; ++i)
-        for (int k = 0; k < 3; ++k) near |= side[tris(star[v][i], k)] != side[v];
-      near_seam[v] = near;
-    });
-    for_each_in_halves(0, nv, [&](int v, int) {
-      char near = 0;
-      for (size_t i = 0; i < star[v].size() && !near; ++i)
-        for (int k = 0; k < 3; ++k) near |= near_seam[tris(star[v][i], k)];
-      within_two[v] = near;
-    });
+    mark_next_to_other_half(tris, side, &out.alive, near_seam);
+    std::fill(within_two.begin(), within_two.end(), 0);
+    for (int f = 0; f < nf; ++f)
+      if (out.alive[f] && (near_seam[tris(f, 0)] || near_seam[tris(f, 1)] || near_seam[tris(f, 2)]))
+        within_two[tris(f, 0)] = within_two[tris(f, 1)] = within_two[tris(f, 2)] = 1;
   };
 
   // Each round visits the candidates shortest edge first, by octaves of squared length and in
@@ -437,10 +438,10 @@ UVs interpolate_chart(const TriMesh& chart, const CoarseChart& coarse, const UVs
   for (size_t i = 0; i < coarse.to_fine.size(); ++i) uv.row(coarse.to_fine[i]) = coarse_uv.row(static_cast<Eigen::Index>(i));
   Triangles tris = coarse.triangles;
   for (auto c = coarse.collapses.rbegin(); c != coarse.collapses.rend(); ++c) {
+    undo_collapse(coarse, *c, tris);
     Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
     for (int i = c->begin; i < c->end; ++i) {
       const int f = coarse.corners[i] / 3;
-      tris(f, coarse.corners[i] % 3) = c->v;
       for (int j = 0; j < 3; ++j)
         if (tris(f, j) != c->v) centroid += uv.row(tris(f, j)).transpose();
     }
@@ -467,11 +468,11 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
     Scratch& mine = scratch[thread];
     mine.faces.clear();
     mine.shares_u.clear();
+    undo_collapse(coarse, c, tris);
     Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
     double reach = kInf;
     for (int i = c.begin; i < c.end; ++i) {
-      const int f = coarse.corners[i] / 3, k = coarse.corners[i] % 3;
-      tris(f, k) = c.v;
+      const int f = coarse.corners[i] / 3;
       mine.faces.push_back(f);
       bool with_u = false;
       for (int j = 0; j < 3; ++j) {
@@ -520,11 +521,8 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
   });
   const std::vector<char> side = halves(chart, keep);
   std::vector<int> own[2], seam;
-  std::vector<char> on_seam(nv, 0);
-  for (int f = 0; f < nf; ++f) {
-    const int a = chart.triangles(f, 0), b = chart.triangles(f, 1), c = chart.triangles(f, 2);
-    if (side[a] != side[b] || side[b] != side[c]) on_seam[a] = on_seam[b] = on_seam[c] = 1;
-  }
+  std::vector<char> on_seam(nv);
+  mark_next_to_other_half(chart.triangles, side, nullptr, on_seam);
   for (int v = 0; v < nv; ++v)
     if (!keep[v]) (on_seam[v] ? seam : own[side[v]]).push_back(v);
   auto move = [&](int v, int thread) {

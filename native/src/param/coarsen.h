@@ -64,6 +64,12 @@ struct CoarseChart {
 CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarsenOptions& options = {},
                           const UVs* uv = nullptr);
 
+// Puts v back into the corners of triangles that collapse c took from it (coarse.triangles
+// as replayed so far, every later collapse undone).
+inline void undo_collapse(const CoarseChart& coarse, const CoarseChart::Collapse& c, Triangles& tris) {
+  for (int i = c.begin; i < c.end; ++i) tris(coarse.corners[i] / 3, coarse.corners[i] % 3) = c.v;
+}
+
 // The chart's uv from an injective coarse_uv of coarse.mesh: the collapses undone in reverse,
 // each vertex placed where its star keeps its orientation and then moved to lower its star's
 // energy, followed by `sweeps` rounds of such moves over every vertex not kept. The kept
