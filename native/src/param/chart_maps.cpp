@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <functional>
 #include <numeric>
 #include <sstream>
 #include <unordered_map>
@@ -178,12 +179,13 @@ void relax_boundary_band(const TriMesh& mesh, const Topology& t, UVs& uv, const 
   for (int r = 1; r < rings && !frontier.empty(); ++r, frontier.swap(next)) {
     next.clear();
     for (int v : frontier)
-      for (int h : outgoing(t, v))
+      for_each_outgoing(t, v, [&](int h) {
         for (int w : {he_head(t, h), t.tail[he_prev(h)]})
           if (ring[w] > r) {
             ring[w] = r;
             next.push_back(w);
           }
+      });
   }
   // The band: every triangle with a corner inside it; a vertex inside it has its whole star in
   // the band, the others (its inner edge) stay.
@@ -236,15 +238,17 @@ void relax_boundary_band(const TriMesh& mesh, const Topology& t, UVs& uv, const 
 // chart, its topology, its boundary loop, options, its start or null) maps the coarse chart as
 // any other (a Chart with the same domain and its vertices' sources and cut copies), or
 // declines (empty); the collapsed vertices are then put back. start: an injective map of the
-// chart, which the coarsening keeps valid and whose rows map_coarse gets. Empty if map_coarse
-// declined, or a stage refused (a note says which): the caller then maps the chart otherwise.
+// chart, which the coarsening keeps valid and whose rows map_coarse gets. judge, if given, may
+// still refuse the refined map (it returns why, or nothing). Empty if map_coarse declined, or a
+// stage refused (a note says which): the caller then maps the chart otherwise.
 // No relaxation at full size follows: on the 590k-face torus as one chart it took the
 // normalized L2 stretch from 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and
 // putting the vertices back cost about 0.7 s together.
 template <typename MapCoarse>
 std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
                                             const ChartOptions& options, const std::vector<std::pair<int, int>>& ties,
-                                            const UVs* start, MapCoarse&& map_coarse) {
+                                            const UVs* start, MapCoarse&& map_coarse,
+                                            const std::function<std::string(const UVs&)>& judge = {}) {
   auto refuse = [&](const std::string& why) {
     chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
     return std::nullopt;
@@ -287,6 +291,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
       return refuse("the refined map has " + std::to_string(check.flipped) + " flipped and " +
                     std::to_string(check.degenerate) + " degenerate triangles" +
                     (check.boundary_simple ? "" : " and a self-intersecting boundary"));
+    if (judge)
+      if (const std::string why = judge(*uv); !why.empty()) return refuse(why);
     // Putting the vertices back relaxes them, whether or not the coarse chart was.
     const bool relaxed = small.domain.size() >= 8 && small.domain.compare(small.domain.size() - 8, 8, "+relaxed") == 0;
     chart.domain = relaxed ? small.domain : small.domain + "+relaxed";
@@ -358,21 +364,16 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
                       const UVs*) -> std::optional<UVs> {
       return map_disk(coarse, ct, coarse_loop, DiskDomain::Circle, o, -1);
     };
-    const size_t notes = chart.notes.size();
-    const std::string domain = chart.domain;
-    std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle);
-    if (uv) {
-      const double worst = measure_distortion(chart.mesh, *uv, false).linf_normalized;
-      if (worst <= kWorstStretch || trial) return uv;
-      chart.notes.resize(notes);
-      chart.domain = domain;
-      std::ostringstream note;
-      note << "mapped at full size, not through a coarse chart: neither the coarse chart nor the chart has a "
-              "conformal start, and the coarse chart from the circle left normalized L-infinity stretch "
-           << worst;
-      chart.notes.push_back(note.str());
-    }
-    return std::nullopt;
+    auto not_far_off = [&](const UVs& uv) {
+      const double worst = measure_distortion(chart.mesh, uv, false).linf_normalized;
+      if (worst <= kWorstStretch || trial) return std::string();
+      std::ostringstream why;
+      why << "neither the coarse chart nor the chart has a conformal start, and the coarse chart from the circle "
+             "left normalized L-infinity stretch "
+          << worst;
+      return why.str();
+    };
+    return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off);
   }
   auto given_start = [&](Chart& coarse, const Topology&, const std::vector<int>& coarse_loop, const ChartOptions& o,
                          const UVs* start) { return relax_conformal_start(coarse, coarse_loop, o, *start); };
