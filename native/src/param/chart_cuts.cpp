@@ -14,10 +14,6 @@
 
 namespace paragraph::param::detail {
 
-// A set of faces as a mesh of its own, glued across every edge between two of its faces except
-// the cut edges. A vertex where the set touches itself (two fans of its faces meeting at one
-// point) becomes one chart vertex per fan, so the chart is a manifold surface with simple
-// boundary loops.
 // Per-face or per-vertex work arrays over seg.mesh for a chart of `faces`: mesh-sized arrays
 // when the chart is a good part of the mesh, hash maps for a small one (a mesh-sized array
 // per small primitive, or per slit of one, adds up).
@@ -25,6 +21,10 @@ bool dense_search(const Segmentation& seg, const std::vector<int>& faces) {
   return 16 * faces.size() >= static_cast<size_t>(seg.mesh.num_faces());
 }
 
+// A set of faces as a mesh of its own, glued across every edge between two of its faces except
+// the cut edges. A vertex where the set touches itself (two fans of its faces meeting at one
+// point) becomes one chart vertex per fan, so the chart is a manifold surface with simple
+// boundary loops.
 void extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
                    const std::unordered_set<long long>& cut_edges, Chart& chart) {
   // Face -> index in `faces` (-1 if not one of them).
@@ -714,9 +714,6 @@ bool mark_boundary(const Topology& topology, const std::vector<int>& faces, cons
   return any;
 }
 
-// Shortest edge path (3D length) from tip to a reached vertex, over edges of in_faces that are
-// not polygon diagonals; its edges go into cut_edges and its vertices become reached. Returns
-// the path from the reached end to the tip, empty if no reached vertex can be reached.
 // Distances and predecessors of a Dijkstra search over seg.mesh, dense or hashed as
 // dense_search says (dense ones are reset only where a search went, so that many short searches
 // cost what they explore).
@@ -759,6 +756,9 @@ class PathSearch {
   std::unordered_map<int, std::pair<double, int>> sparse_;
 };
 
+// Shortest edge path (3D length) from tip to a reached vertex, over edges of in_faces that are
+// not polygon diagonals; its edges go into cut_edges and its vertices become reached. Returns
+// the path from the reached end to the tip, empty if no reached vertex can be reached.
 std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology, const std::vector<char>& in_faces,
                               int tip, std::vector<char>& reached, std::unordered_set<long long>& cut_edges,
                               PathSearch& search) {
