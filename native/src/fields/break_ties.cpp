@@ -2,8 +2,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <utility>
 #include <sstream>
+#include <utility>
 #include <vector>
 
 #include "paragraph/errors.h"

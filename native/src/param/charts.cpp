@@ -563,6 +563,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     }
   }
   atlas.param_ms = ms_since(t0);
+
   t0 = Clock::now();
   std::vector<UVs> chart_uvs;
   std::vector<double> areas, uv_areas;

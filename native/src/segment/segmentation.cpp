@@ -355,12 +355,11 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
     seg.components.push_back(std::move(summary));
   }
   if (exact) {
-    const int nv0 = input_vertices;
-    seg.mesh.positions.conservativeResize(nv0 + static_cast<Eigen::Index>(extra_points.size()), 3);
+    seg.mesh.positions.conservativeResize(input_vertices + static_cast<Eigen::Index>(extra_points.size()), 3);
     seg.field.conservativeResize(seg.mesh.positions.rows());
     for (size_t i = 0; i < extra_points.size(); ++i) {
-      for (int k = 0; k < 3; ++k) seg.mesh.positions(nv0 + i, k) = extra_points[i][k];
-      seg.field[nv0 + i] = extra_values[i];
+      for (int k = 0; k < 3; ++k) seg.mesh.positions(input_vertices + i, k) = extra_points[i][k];
+      seg.field[input_vertices + i] = extra_values[i];
       seg.source_vertex.push_back(-1);
     }
     seg.mesh.triangles.resize(static_cast<Eigen::Index>(exact_faces.size()), 3);
