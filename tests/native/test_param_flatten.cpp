@@ -1,14 +1,20 @@
 // Tests of the conformal start (boundary-first flattening): planar and developable charts come
 // out isometric (wrong turning angles or a wrong closure would bend them), a curved cap keeps
 // its boundary lengths (the Dirichlet-to-Neumann flux is right, on the factorized and on the
-// multigrid path), slit tips open flat, and what is not a disk is refused.
+// multigrid path), slit tips open flat, what is not a disk is refused, and the harmonic interior
+// is the conformal one, with the barycentric one where it folds.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "param/flatten.h"
+#include <string>
+#include "param/chart_detail.h"
+#include "paragraph/segment/segmentation.h"
+#include "paragraph/mesh/io.h"
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
 #include "paragraph/param/barycentric.h"
@@ -200,4 +206,56 @@ TEST(Flatten, WhatIsNotADiskIsRefused) {
 }
 
 }  // namespace
+TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
+  // On a curved cap the harmonic interior is the conformal map: closer to angle-preserving
+  // than the barycentric one in the same polygon.
+  {
+    const TriMesh m = cap(40, 40);
+    const std::vector<int> loop = boundary(m);
+    FlattenOptions options;
+    const FlattenResult harmonic = flatten_boundary_first(m, build_topology(m), loop, options);
+    options.harmonic = false;
+    const FlattenResult barycentric = flatten_boundary_first(m, build_topology(m), loop, options);
+    ASSERT_TRUE(harmonic.uv && barycentric.uv);
+    EXPECT_FALSE(harmonic.harmonic_folded);
+    EXPECT_LT(measure_distortion(m, *harmonic.uv, false).angle_distortion,
+              measure_distortion(m, *barycentric.uv, false).angle_distortion);
+  }
+  // The primitives of real meshes, cut to disks: where the harmonic interior folds the
+  // barycentric one is the start, and each can succeed where the other folds.
+  int folded_then_barycentric = 0, harmonic_only = 0, starts = 0;
+  for (const std::string file : {"decimated-knight.off", "camelhead.off", "horse_quad.holes.off", "fertility.off"}) {
+    const Segmentation seg = segment_mesh(read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/" + file));
+    for (const Primitive& prim : seg.primitives) {
+      Chart chart;
+      Topology t = extract_faces(seg, seg.topology, prim.faces, {}, chart);
+      if (genus_of(t, static_cast<int>(mesh_boundary_loops(t).size())) != 0) continue;
+      t = cut_to_disk(chart, t, ChartOptions{}, true);
+      const std::vector<int> loop = mesh_boundary_loops(t).front();
+      FlattenOptions options;
+      const FlattenResult first = flatten_boundary_first(chart.mesh, t, loop, options);
+      options.harmonic = false;
+      const FlattenResult barycentric = flatten_boundary_first(chart.mesh, t, loop, options);
+      const std::string what = file + " primitive " + std::to_string(prim.id);
+      EXPECT_FALSE(barycentric.harmonic_folded) << what;
+      if (first.uv) {
+        ++starts;
+        EXPECT_TRUE(check_injective(chart.mesh.triangles, *first.uv, loop).injective()) << what;
+      }
+      if (first.harmonic_folded) {
+        // The fallback is the barycentric start itself.
+        ASSERT_EQ(first.uv.has_value(), barycentric.uv.has_value()) << what;
+        if (first.uv) EXPECT_EQ(*first.uv, *barycentric.uv) << what;
+        folded_then_barycentric += barycentric.uv.has_value();
+      } else {
+        EXPECT_TRUE(first.uv) << what;
+        harmonic_only += !barycentric.uv;
+      }
+    }
+  }
+  EXPECT_GE(starts, 20);
+  EXPECT_GE(folded_then_barycentric, 1);
+  EXPECT_GE(harmonic_only, 1);
+}
+
 }  // namespace paragraph::param::detail

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -11,6 +12,7 @@
 #include "chart_detail.h"
 #include "coarsen.h"
 #include "paragraph/errors.h"
+#include "paragraph/parallel.h"
 
 namespace paragraph::param::detail {
 
@@ -25,8 +27,8 @@ bool dense_search(const Segmentation& seg, const std::vector<int>& faces) {
 // the cut edges. A vertex where the set touches itself (two fans of its faces meeting at one
 // point) becomes one chart vertex per fan, so the chart is a manifold surface with simple
 // boundary loops.
-void extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
-                   const std::unordered_set<long long>& cut_edges, Chart& chart) {
+Topology extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
+                       const std::unordered_set<long long>& cut_edges, Chart& chart) {
   // Face -> index in `faces` (-1 if not one of them).
   const bool dense = dense_search(seg, faces);
   std::vector<int> dense_index(dense ? seg.mesh.num_faces() : 0, -1);
@@ -87,6 +89,11 @@ void extract_faces(const Segmentation& seg, const Topology& t, const std::vector
     chart.mesh.polygon_ids.resize(static_cast<Eigen::Index>(faces.size()));
     for (size_t i = 0; i < faces.size(); ++i) chart.mesh.polygon_ids[i] = seg.mesh.polygon_ids[faces[i]];
   }
+  return derived_topology(chart.mesh, [&](int h) {
+    const int o = t.twin[3 * faces[h / 3] + h % 3];
+    const int lf = o < 0 ? -1 : local_face(he_face(o));
+    return lf < 0 ? -1 : 3 * lf + o % 3;
+  });
 }
 
 std::vector<int> outgoing(const Topology& t, int v) {
@@ -354,7 +361,7 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
 
 // Cuts the chart mesh open along a set of its edges at once (which may branch): corners of a
 // vertex stay together across uncut edges; every further group of corners gets a copy.
-void cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<long long>& cut_edges) {
+Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<long long>& cut_edges) {
   const int nf = chart.mesh.num_faces(), nv = chart.mesh.num_vertices();
   std::vector<int> parent(3 * nf);
   std::iota(parent.begin(), parent.end(), 0);
@@ -397,6 +404,7 @@ void cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<lo
     chart.vertex_source.push_back(chart.vertex_source[v]);
     chart.cut_copies.emplace_back(v, copy);
   }
+  return derived_topology(chart.mesh, [&](int h) { return t.twin[h]; });
 }
 
 // Cuts a cylinder or body open until one boundary loop remains (Sections 3.1.1 and 3.1.2):
@@ -408,7 +416,7 @@ void cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<lo
 constexpr size_t kMappedCutLoops = 16;
 
 Topology cut_to_disk(Chart& chart, Topology t, const ChartOptions& options, bool tree_for_components) {
-  for (;; t = build_topology(chart.mesh)) {
+  for (;;) {
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
     if (loops.size() <= 1) return t;
     if (loops.size() > kMappedCutLoops || (tree_for_components && loops.size() > 1)) {
@@ -428,7 +436,7 @@ Topology cut_to_disk(Chart& chart, Topology t, const ChartOptions& options, bool
         }
         chart.cuts.push_back(std::move(cut));
       }
-      cut_open_edges(chart, t, edges);
+      t = cut_open_edges(chart, t, edges);
       chart.notes.push_back(std::to_string(loops.size()) + " boundary loops joined by a tree of shortest paths (" +
                             (loops.size() > kMappedCutLoops ? "one map per cut from " + std::to_string(kMappedCutLoops) + " loops down"
                                                             : std::string("as for every one-chart component")) +
@@ -444,6 +452,7 @@ Topology cut_to_disk(Chart& chart, Topology t, const ChartOptions& options, bool
     for (int v : path) cut.push_back(chart.vertex_source[v]);
     chart.cuts.push_back(std::move(cut));
     cut_open(chart, t, path);
+    t = build_topology(chart.mesh);
   }
 }
 
@@ -631,6 +640,7 @@ std::vector<int> insert_segment(Segmentation& seg, int prim, const Chart& chart,
       seg.primitives[prim].faces.push_back(target);
     }
   }
+  seg.topology = build_topology(seg.mesh);
   return path;
 }
 
@@ -644,10 +654,8 @@ std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, con
   std::vector<std::vector<int>> cuts;
   size_t previous_loops = std::numeric_limits<size_t>::max();
   for (;;) {
-    const Topology topology = build_topology(seg.mesh);
     Chart chart;
-    extract_faces(seg, topology, seg.primitives[prim].faces, path_edges(cuts), chart);
-    const Topology t = build_topology(chart.mesh);
+    const Topology t = extract_faces(seg, seg.topology, seg.primitives[prim].faces, path_edges(cuts), chart);
     const std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
     if (loops.size() <= 1) break;
     if (loops.size() >= previous_loops) {
@@ -740,6 +748,18 @@ class PathSearch {
     dist_[v] = d;
     from_[v] = from;
   }
+  // The vertices the search reached at a distance of at most `limit`.
+  std::vector<int> within(double limit) const {
+    std::vector<int> out;
+    if (dense_) {
+      for (int v : touched_)
+        if (dist_[v] <= limit) out.push_back(v);
+    } else {
+      for (const auto& [v, entry] : sparse_)
+        if (entry.first <= limit) out.push_back(v);
+    }
+    return out;
+  }
   void reset() {
     sparse_.clear();
     for (int v : touched_) {
@@ -756,12 +776,18 @@ class PathSearch {
   std::unordered_map<int, std::pair<double, int>> sparse_;
 };
 
+// A shortest edge path from a tip to a reached vertex, as found (not yet cut).
+struct TipPath {
+  std::vector<int> path;  // from the reached end to the tip; empty if none can be reached
+  // With explored asked for: every vertex the search reached at most as far as the path's end
+  // (every vertex, where no path was found).
+  std::vector<int> explored;
+};
+
 // Shortest edge path (3D length) from tip to a reached vertex, over edges of in_faces that are
-// not polygon diagonals; its edges go into cut_edges and its vertices become reached. Returns
-// the path from the reached end to the tip, empty if no reached vertex can be reached.
-std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology, const std::vector<char>& in_faces,
-                              int tip, std::vector<char>& reached, std::unordered_set<long long>& cut_edges,
-                              PathSearch& search) {
+// not polygon diagonals.
+TipPath path_from_tip(const Segmentation& seg, const Topology& topology, const std::vector<char>& in_faces, int tip,
+                      const std::vector<char>& reached, PathSearch& search, bool explored) {
   search.reset();
   search.set(tip, 0.0, -1);
   using Item = std::pair<double, int>;
@@ -786,16 +812,20 @@ std::vector<int> cut_from_tip(const Segmentation& seg, const Topology& topology,
       }
     });
   }
-  std::vector<int> path;
-  if (end < 0) return path;
-  for (int v = end; v != tip; v = search.from(v)) {
-    path.push_back(v);
-    cut_edges.insert(edge_key(v, search.from(v)));
-    reached[v] = 1;
+  TipPath out;
+  if (explored) out.explored = search.within(end < 0 ? std::numeric_limits<double>::infinity() : search.dist(end));
+  if (end < 0) return out;
+  for (int v = end; v != tip; v = search.from(v)) out.path.push_back(v);
+  out.path.push_back(tip);
+  return out;
+}
+
+// Cuts a tip's path: its edges go into cut_edges, its vertices become reached.
+void cut_tip_path(const std::vector<int>& path, std::vector<char>& reached, std::unordered_set<long long>& cut_edges) {
+  for (size_t i = 0; i < path.size(); ++i) {
+    if (i > 0) cut_edges.insert(edge_key(path[i - 1], path[i]));
+    reached[path[i]] = 1;
   }
-  path.push_back(tip);
-  reached[tip] = 1;
-  return path;
 }
 
 }  // namespace
@@ -816,10 +846,38 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
   std::vector<char> reached(seg.mesh.num_vertices(), 0);  // on a cut, the boundary or a tip path
   size_t first = 0;
   if (!mark_boundary(topology, faces, in_faces, cut_edges, reached)) reached[tips[first++]] = 1;  // closed genus-0: grow the tree from one tip
+  const bool dense = dense_search(seg, faces);
+  // Each tip joins the nearest vertex reached so far, earlier tips' paths included. The
+  // searches run on both cores against what was reached before any tip; a tip's search stands
+  // unless it came as far as a vertex an earlier tip's path reached since (the path may then
+  // end there), and is run again where it did. The searches pop their vertices in one order
+  // either way, so the paths are those of searching one tip after the other.
+  const std::vector<char> reached_before = reached;
+  std::vector<TipPath> found(tips.size());
+  if (tips.size() - first >= 2) {
+    std::atomic<size_t> next{first};
+    auto work = [&]() {
+      PathSearch search(seg.mesh.num_vertices(), dense);
+      for (size_t i; (i = next++) < tips.size();)
+        if (!reached_before[tips[i]]) found[i] = path_from_tip(seg, topology, in_faces, tips[i], reached_before, search, true);
+    };
+    run_both(work, work);
+  }
   int joined = 0;
-  PathSearch search(seg.mesh.num_vertices(), dense_search(seg, faces));
-  for (size_t i = first; i < tips.size(); ++i)
-    if (!reached[tips[i]] && !cut_from_tip(seg, topology, in_faces, tips[i], reached, cut_edges, search).empty()) ++joined;
+  PathSearch search(seg.mesh.num_vertices(), dense);
+  for (size_t i = first; i < tips.size(); ++i) {
+    if (reached[tips[i]]) continue;
+    bool stands = tips.size() - first >= 2;
+    for (size_t k = 0; stands && k < found[i].explored.size(); ++k) {
+      const int v = found[i].explored[k];
+      stands = !(reached[v] && !reached_before[v]);
+    }
+    const std::vector<int> path =
+        stands ? std::move(found[i].path) : path_from_tip(seg, topology, in_faces, tips[i], reached, search, false).path;
+    if (path.empty()) continue;
+    cut_tip_path(path, reached, cut_edges);
+    ++joined;
+  }
   return joined;
 }
 
@@ -831,7 +889,9 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
   mark_boundary(topology, faces, in_faces, cut_edges, reached);
   if (target < 0 || reached[target]) return {};
   PathSearch search(seg.mesh.num_vertices(), dense_search(seg, faces));
-  return cut_from_tip(seg, topology, in_faces, target, reached, cut_edges, search);
+  const std::vector<int> path = path_from_tip(seg, topology, in_faces, target, reached, search, false).path;
+  cut_tip_path(path, reached, cut_edges);
+  return path;
 }
 
 std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {

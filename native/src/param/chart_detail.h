@@ -74,9 +74,10 @@ inline bool has_coarse_chart(const TriMesh& m, const ChartOptions& options) {
 // --- chart_cuts.cpp ---------------------------------------------------------------------------
 
 // `faces` of seg.mesh as chart.mesh, glued across every edge between two of them except the
-// cut edges (edge_key); fills chart.mesh, vertex_source and face_source.
-void extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
-                   const std::unordered_set<long long>& cut_edges, Chart& chart);
+// cut edges (edge_key); fills chart.mesh, vertex_source and face_source and returns the
+// topology of chart.mesh (t is seg.mesh's).
+Topology extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
+                       const std::unordered_set<long long>& cut_edges, Chart& chart);
 // Half-edges out of v (v's star, clockwise).
 std::vector<int> outgoing(const Topology& t, int v);
 // visit(h) for each of them, without the vector (for searches that visit many vertices).

@@ -341,10 +341,11 @@ std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& l
 std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
                                                  const FlattenOptions& flatten, const ChartOptions& options,
                                                  std::optional<FlattenResult>& full_start, bool trial) {
-  bool own_start_refused = false;
+  bool own_start_refused = false, harmonic_folded = false;
   auto own_start = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
                        const UVs*) -> std::optional<UVs> {
     const FlattenResult start = flatten_boundary_first(coarse.mesh, ct, coarse_loop, flatten_options(coarse, coarse_loop, o));
+    harmonic_folded = start.harmonic_folded;
     if (!start.uv) {
       own_start_refused = true;
       return std::nullopt;
@@ -354,7 +355,11 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
   // A disk's cut copies move apart freely, as at full size.
   if (std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start)) return uv;
   if (!own_start_refused) return std::nullopt;
-  full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
+  // Where the coarse chart's harmonic interior folded, the chart's (of the same polygon, and
+  // many times larger) is not worth its solve.
+  FlattenOptions full_size = flatten;
+  full_size.harmonic = !harmonic_folded;
+  full_start = flatten_boundary_first(chart.mesh, t, loop, full_size);
   if (!full_start->uv) {
     // Neither has a conformal start: the coarse chart from the circle, kept only if its worst
     // triangle is not far off (it was better than full size on a subdivided torus with holes,

@@ -62,8 +62,7 @@ void cut_handles(const Segmentation& seg, const Topology& topology, const std::v
     chart.cuts.push_back(std::move(path));
     chart.vertex_source.clear();
     chart.face_source.clear();
-    extract_faces(seg, topology, faces, cut_edges, chart);
-    t = build_topology(chart.mesh);
+    t = extract_faces(seg, topology, faces, cut_edges, chart);
     left = genus(t);
   }
   if (handles > 0)
@@ -116,8 +115,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   chart.primitive = prim;
   chart.type = seg.primitives[prim].type;
   chart.component = seg.primitives[prim].component;
-  extract_faces(seg, topology, seg.primitives[prim].faces, {}, chart);
-  Topology t = build_topology(chart.mesh);
+  Topology t = extract_faces(seg, topology, seg.primitives[prim].faces, {}, chart);
   std::vector<std::vector<int>> loops = loops_by_length(chart.mesh, t);
   int k = static_cast<int>(loops.size());
   int genus = genus_of(t, k);
@@ -259,8 +257,7 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     cut.primitive = chart.primitive;
     cut.type = chart.type;
     cut.component = chart.component;
-    extract_faces(seg, topology, faces, trial_edges, cut);
-    const Topology t = build_topology(cut.mesh);
+    const Topology t = extract_faces(seg, topology, faces, trial_edges, cut);
     const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
     if (loops.size() != 1) break;
     cut.domain = to_string(options.disk);
@@ -348,8 +345,7 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
     for (size_t i = 0; i < std::max<size_t>(2, v.size() / 2) && i + 1 < v.size(); ++i)
       cut_edges.insert(edge_key(v[i], v[i + 1]));
   }
-  extract_faces(seg, topology, faces, cut_edges, chart);
-  Topology t = build_topology(chart.mesh);
+  Topology t = extract_faces(seg, topology, faces, cut_edges, chart);
   int k = static_cast<int>(mesh_boundary_loops(t).size());
   int genus = genus_of(t, k);
   if (genus > 0) {
@@ -446,7 +442,7 @@ std::vector<Chart> chart_primitives(Segmentation& seg, const std::vector<int>& p
                         "); cut along edges instead");
       }
     }
-  const Topology topology = build_topology(seg.mesh);
+  const Topology& topology = seg.topology;
   const std::vector<std::vector<int>> none;
   return chart_all(prims.size(), [&](size_t i) {
     try {
@@ -487,7 +483,10 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   if (options.stretch_threshold > 0) chart_options.slit_above = options.stretch_threshold;
   Atlas atlas;
   auto t0 = Clock::now();
-  const Topology topology = build_topology(seg.mesh);
+  // A segmentation made by hand (not by segment_mesh) may come without its topology.
+  if (seg.topology.num_faces != seg.mesh.num_faces() || seg.topology.num_vertices != seg.mesh.num_vertices())
+    seg.topology = build_topology(seg.mesh);
+  const Topology& topology = seg.topology;
   const int components = static_cast<int>(seg.components.size());
   const bool try_whole = options.layout == ChartLayout::Components ||
                          (options.layout == ChartLayout::Auto && options.stretch_threshold > 0);
@@ -581,19 +580,14 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         atlas.corner_uv.row(3 * c.face_source[lf] + k) =
             atlas.placements[i].apply(c.uv.row(c.mesh.triangles(lf, k)).transpose()).transpose();
   }
-  // Exact cuts and adaptive splits may have refined the mesh since the start (a refinement
-  // only ever adds vertices and triangles).
-  const bool refined = seg.mesh.num_vertices() != topology.num_vertices || seg.mesh.num_faces() != topology.num_faces;
-  std::optional<Topology> rebuilt;
-  if (refined) rebuilt = build_topology(seg.mesh);
-  const Topology& final_topology = rebuilt ? *rebuilt : topology;
+  // (seg.topology, hence `topology`, follows exact cuts that refined the mesh since the start.)
   for (int h = 0; h < 3 * seg.mesh.num_faces(); ++h) {
-    const int o = final_topology.twin[h];
+    const int o = topology.twin[h];
     if (o < h) continue;  // boundary (o < 0) or seen from the other side
     // Corner h is the tail of h in its face; he_next(o) is the same vertex in the other face.
     if (atlas.corner_uv.row(h) != atlas.corner_uv.row(he_next(o)) ||
         atlas.corner_uv.row(he_next(h)) != atlas.corner_uv.row(o)) {
-      const int u = final_topology.tail[h], v = he_head(final_topology, h);
+      const int u = topology.tail[h], v = he_head(topology, h);
       atlas.seam_edges.emplace_back(std::min(u, v), std::max(u, v));
     }
   }

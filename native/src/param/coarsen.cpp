@@ -117,8 +117,9 @@ void optimize_vertex(const std::vector<StarTerm>& terms, Eigen::Vector2d& p, int
       if (e_new <= e + 1e-4 * step * slope) {
         const bool settled = e - e_new < 1e-4 * e;
         p = q;
-        e = star_energy(terms, p, &gradient, &h);
-        accepted = !settled;
+        accepted = !settled && it + 1 < iterations;
+        // The gradient at the new point only for a next step (on a sweep there is none).
+        if (accepted) e = star_energy(terms, p, &gradient, &h);
         break;
       }
     }
@@ -524,12 +525,22 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
   std::vector<char> on_seam(nv);
   mark_next_to_other_half(chart.triangles, side, nullptr, on_seam);
   for (int v = 0; v < nv; ++v)
-    if (!keep[v]) (on_seam[v] ? seam : own[side[v]]).push_back(v);
+    if (!keep[v]) (on_seam[v] ? seam : own[side[v] ? 1 : 0]).push_back(v);
+  // A vertex that a sweep moved by less than 1% of its star's size has settled, and the next
+  // sweeps leave it: on the 590k-face torus half of the vertices, with the same stretch to four
+  // digits (on subdivided meshes L-infinity moves either way, as with any change of the sweeps).
+  constexpr double kSettled = 0.01;
+  std::vector<char> settled(nv, 0);
   auto move = [&](int v, int thread) {
+    if (settled[v]) return;
     std::vector<StarTerm>& terms = scratch[thread].terms;
     star_terms(chart, chart.triangles, uv, v, &incident[offset[v]], offset[v + 1] - offset[v], terms, &frames);
-    Eigen::Vector2d p = uv.row(v).transpose();
+    const Eigen::Vector2d before = uv.row(v).transpose();
+    Eigen::Vector2d p = before;
     optimize_vertex(terms, p, 1);
+    double star_area = 0;
+    for (const StarTerm& t : terms) star_area += t.area;
+    settled[v] = (p - before).squaredNorm() < kSettled * kSettled * star_area;
     uv.row(v) = p.transpose();
   };
   for (int s = 0; s < sweeps; ++s) {

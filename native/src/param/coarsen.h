@@ -72,7 +72,8 @@ inline void undo_collapse(const CoarseChart& coarse, const CoarseChart::Collapse
 
 // The chart's uv from an injective coarse_uv of coarse.mesh: the collapses undone in reverse,
 // each vertex placed where its star keeps its orientation and then moved to lower its star's
-// energy, followed by `sweeps` rounds of such moves over every vertex not kept. The kept
+// energy, followed by `sweeps` rounds of such moves over every vertex not kept (after the
+// first, only over those the previous round moved by more than 1% of their star). The kept
 // vertices stay where coarse_uv puts them. Empty if a vertex could not be put back without
 // flipping a triangle (the caller then relaxes the chart at full size).
 std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarseChart& coarse,

@@ -14,13 +14,14 @@
 namespace paragraph::param::detail {
 namespace {
 
-// Solves the Dirichlet Laplacian a x = b (symmetric positive definite): factorized when small,
-// multigrid-preconditioned conjugate gradients when large. False if neither got there.
-bool solve_dirichlet(const Eigen::SparseMatrix<double>& a, const Eigen::VectorXd& b, Eigen::VectorXd& x) {
+// Solves the Dirichlet Laplacian a x = b (symmetric positive definite), a column of x per column
+// of b: factorized when small, multigrid-preconditioned conjugate gradients when large. False if
+// neither got there.
+bool solve_dirichlet(const Eigen::SparseMatrix<double>& a, const Eigen::MatrixXd& b, Eigen::MatrixXd& x,
+                     double tolerance) {
   if (a.rows() >= kMultigridUnknowns) {
-    // The scale factor only shapes the boundary polygon: a few digits are plenty.
-    if (const std::optional<Block> solution = solve_multigrid(a, b, Krylov::ConjugateGradients, 1e-8, 200)) {
-      x = solution->col(0);
+    if (std::optional<Block> solution = solve_multigrid(a, b, Krylov::ConjugateGradients, tolerance, 200)) {
+      x = std::move(*solution);
       return true;
     }
   }
@@ -28,6 +29,48 @@ bool solve_dirichlet(const Eigen::SparseMatrix<double>& a, const Eigen::VectorXd
   if (ldlt.info() != Eigen::Success) return false;
   x = ldlt.solve(b);
   return ldlt.info() == Eigen::Success && x.allFinite();
+}
+
+// The harmonic extension of the boundary polygon with the cotangent weights: the conformal map
+// itself (boundary-first flattening's own interior). Empty if a solve fails; it may fold where
+// obtuse triangles give negative weights (the caller checks).
+std::optional<UVs> harmonic_interior(const TriMesh& mesh, const std::vector<std::array<double, 3>>& cotangent,
+                                     const std::vector<int>& fixed, const Eigen::Matrix<double, Eigen::Dynamic, 2>& corners) {
+  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
+  std::vector<int> unknown(nv, -1);
+  int ni = 0;
+  for (int v = 0; v < nv; ++v)
+    if (fixed[v] < 0) unknown[v] = ni++;
+  UVs uv(nv, 2);
+  for (int v = 0; v < nv; ++v)
+    if (fixed[v] >= 0) uv.row(v) = corners.row(fixed[v]);
+  if (ni == 0) return uv;
+  std::vector<Eigen::Triplet<double>> entries;
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(ni, 2);
+  for (int f = 0; f < nf; ++f)
+    for (int c = 0; c < 3; ++c) {
+      const double w = 0.5 * cotangent[f][c];
+      if (w == 0) continue;
+      const int i = mesh.triangles(f, (c + 1) % 3), j = mesh.triangles(f, (c + 2) % 3);
+      const int ui = unknown[i], uj = unknown[j];
+      if (ui >= 0) entries.emplace_back(ui, ui, w);
+      if (uj >= 0) entries.emplace_back(uj, uj, w);
+      if (ui >= 0 && uj >= 0) {
+        entries.emplace_back(ui, uj, -w);
+        entries.emplace_back(uj, ui, -w);
+      } else if (ui >= 0) {
+        rhs.row(ui) += w * corners.row(fixed[j]);
+      } else if (uj >= 0) {
+        rhs.row(uj) += w * corners.row(fixed[i]);
+      }
+    }
+  Eigen::SparseMatrix<double> a(ni, ni);
+  a.setFromTriplets(entries.begin(), entries.end());
+  Eigen::MatrixXd x;
+  if (!solve_dirichlet(a, rhs, x, 1e-10)) return std::nullopt;
+  for (int v = 0; v < nv; ++v)
+    if (unknown[v] >= 0) uv.row(v) = x.row(unknown[v]);
+  return uv;
 }
 
 }  // namespace
@@ -105,10 +148,13 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
     Eigen::VectorXd rhs(ni);
     for (int v = 0; v < nv; ++v)
       if (unknown[v] >= 0) rhs[unknown[v]] = tip[v] ? angle_sum[v] - kTipAngle : angle_sum[v] - 2 * M_PI;
-    if (!solve_dirichlet(a, rhs, u)) {
+    // The scale factor only shapes the boundary polygon: a few digits are plenty.
+    Eigen::MatrixXd solution;
+    if (!solve_dirichlet(a, rhs, solution, 1e-8)) {
       result.refused = "the Poisson solve for the conformal scale failed";
       return result;
     }
+    u = solution.col(0);
   }
   // Boundary turning angles: the geodesic curvature plus the flux of u through the boundary.
   std::vector<double> turning(m);
@@ -155,9 +201,29 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
     at += factor * length[i] * direction[i];
   }
 
-  // The interior: a barycentric map inside the polygon, mirrored if the loop ran clockwise.
+  // The interior: the conformal map's own (harmonic with the cotangent weights), or where that
+  // folds a barycentric map inside the polygon, whose positive weights fold less readily (at
+  // obtuse angles the cotangent weights are negative); either mirrored if the loop ran clockwise.
   std::vector<int> fixed(nv, -1);
   for (int i = 0; i < m; ++i) fixed[loop[i]] = i;
+  auto oriented = [&](UVs& uv) {
+    double signed_area = 0;
+    for (int f = 0; f < nf; ++f) {
+      const Eigen::Vector2d a = uv.row(mesh.triangles(f, 0)), b = uv.row(mesh.triangles(f, 1)),
+                            c = uv.row(mesh.triangles(f, 2));
+      signed_area += (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+    }
+    if (signed_area < 0) uv.col(1) = -uv.col(1);
+    return check_injective(mesh.triangles, uv, loop);
+  };
+  if (options.harmonic) {
+    std::optional<UVs> harmonic = harmonic_interior(mesh, cotangent, fixed, corners);
+    if (harmonic && oriented(*harmonic).injective()) {
+      result.uv = std::move(*harmonic);
+      return result;
+    }
+    result.harmonic_folded = true;
+  }
   UVs uv;
   try {
     uv = solve_barycentric(barycentric_weights(mesh, topology, options.weights), fixed, corners);
@@ -165,14 +231,7 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
     result.refused = std::string("the interior map failed: ") + e.what();
     return result;
   }
-  double signed_area = 0;
-  for (int f = 0; f < nf; ++f) {
-    const Eigen::Vector2d a = uv.row(mesh.triangles(f, 0)), b = uv.row(mesh.triangles(f, 1)),
-                          c = uv.row(mesh.triangles(f, 2));
-    signed_area += (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
-  }
-  if (signed_area < 0) uv.col(1) = -uv.col(1);
-  const InjectivityReport check = check_injective(mesh.triangles, uv, loop);
+  const InjectivityReport check = oriented(uv);
   if (!check.injective()) {
     result.refused = "the polygon is not simple or the interior map folds (" + std::to_string(check.flipped) +
                      " flipped, " + std::to_string(check.degenerate) + " degenerate)";

@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 
 #include "paragraph/errors.h"
+#include "paragraph/parallel.h"
 #include "box_pairs.h"
 
 namespace paragraph::param {
@@ -273,7 +274,12 @@ DistortionReport measure_distortion(const TriMesh& mesh, const UVs& uv, bool cor
 
   DistortionReport rep;
   std::vector<Stretch> per(list.size());
-  for (size_t k = 0; k < list.size(); ++k) {
+  // Each core measures half of the faces into its own sums (for_each_in_halves).
+  struct Sums {
+    int flipped = 0, degenerate = 0;
+    double area_3d = 0, area_uv = 0;
+  } half[2];
+  for_each_in_halves(0, static_cast<int>(list.size()), [&](int k, int h) {
     const int f = list[k];
     Eigen::Vector3d q[3];
     V2 p[3];
@@ -285,12 +291,17 @@ DistortionReport measure_distortion(const TriMesh& mesh, const UVs& uv, bool cor
       p[c] = row2(uv, corner_uvs ? 3 * static_cast<Eigen::Index>(f) + c : v);
     }
     const int o = orient2d(p[0], p[1], p[2]);
-    if (o < 0) ++rep.flipped;
-    if (o == 0) ++rep.degenerate;
+    Sums& sums = half[h];
+    if (o < 0) ++sums.flipped;
+    if (o == 0) ++sums.degenerate;
     per[k] = stretch_of(q[0], q[1], q[2], p[0], p[1], p[2], o);
-    rep.area_3d += per[k].area_3d;
-    rep.area_uv += per[k].area_uv;
-  }
+    sums.area_3d += per[k].area_3d;
+    sums.area_uv += per[k].area_uv;
+  });
+  rep.flipped = half[0].flipped + half[1].flipped;
+  rep.degenerate = half[0].degenerate + half[1].degenerate;
+  rep.area_3d = half[0].area_3d + half[1].area_3d;
+  rep.area_uv = half[0].area_uv + half[1].area_uv;
   if (rep.area_3d <= 0) return rep;
 
   // Triangles with zero 3D area carry zero weight and are left out of every mean and maximum.

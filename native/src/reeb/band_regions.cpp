@@ -154,9 +154,10 @@ Partition partition_faces(const Topology& t, const std::vector<int>& label,
 
 Partition merge_corners(const Topology& t, std::vector<int>& label,
                         const std::vector<int>& group, const std::vector<double>& face_value,
-                        int& next_label) {
-  for (;;) {
+                        int& next_label, size_t* first_regions) {
+  for (bool first = true;; first = false) {
     Partition p = partition_faces(t, label, face_value);
+    if (first && first_regions) *first_regions = p.regions.size();
     if (p.dirty_loops.empty()) return p;
     const int nr = static_cast<int>(p.regions.size());
     UnionFind uf(nr);

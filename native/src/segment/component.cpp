@@ -280,8 +280,8 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
   std::vector<int> label = band_labels(levels);
   int next_label = static_cast<int>(levels.size()) + 1;
   int next_group = 1;
-  const size_t initial_regions = reeb::partition_faces(t, label, value).regions.size();
-  Partition part = reeb::merge_corners(t, label, group, value, next_label);
+  size_t initial_regions = 0;
+  Partition part = reeb::merge_corners(t, label, group, value, next_label, &initial_regions);
   out.levels = levels;
   // Bands thinner than the faces break into islands whose corners merge in cascade, down to
   // a graph that says little. Then fewer levels (every 2nd, 4th, ... of the requested ones)

@@ -370,8 +370,8 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
   seg.timings.reeb_ms = ms_since(t0);
 
   t0 = Clock::now();
-  const Topology topology = exact ? build_topology(seg.mesh) : valid.topology;
-  build_shape_graph(seg, topology, static_cast<int>(component_of_primitive.size()), component_of_primitive);
+  seg.topology = exact ? build_topology(seg.mesh) : std::move(valid.topology);
+  build_shape_graph(seg, seg.topology, static_cast<int>(component_of_primitive.size()), component_of_primitive);
   attach_regions(seg);
   seg.timings.primitives_ms = ms_since(t0);
   return seg;
@@ -384,7 +384,7 @@ std::vector<int> split_unchecked(Segmentation& seg, int id, double value) {
   if (id < 0 || id >= static_cast<int>(seg.primitives.size()))
     throw InvalidInputError("split_primitive: no primitive " + std::to_string(id) + " (there are " +
                             std::to_string(seg.primitives.size()) + ")");
-  const Topology topology = build_topology(seg.mesh);
+  const Topology& topology = seg.topology;
   std::vector<int> polygon_of_face;
   if (seg.mesh.polygon_ids.size()) polygon_of_face.assign(seg.mesh.polygon_ids.data(), seg.mesh.polygon_ids.data() + seg.mesh.polygon_ids.size());
   const std::vector<double> face_value = segment_detail::polygon_values(seg.mesh, seg.field, polygon_of_face);
@@ -472,6 +472,8 @@ std::vector<std::string> check_segmentation(const Segmentation& seg) {
     return problems;
   }
   const Topology topology = build_topology(seg.mesh);
+  if (seg.topology.tail != topology.tail || seg.topology.twin != topology.twin)
+    add("the stored topology is not that of the mesh (a refinement did not rebuild it)");
   std::vector<int> covered(nf, 0);
   for (const auto& prim : seg.primitives)
     for (int f : prim.faces) {

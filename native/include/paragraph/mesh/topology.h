@@ -36,6 +36,31 @@ inline int he_rotate_ccw(const Topology& t, int h) { return t.twin[he_prev(h)]; 
 // oriented (validate_mesh guarantees it); otherwise throws InvalidInputError.
 Topology build_topology(const TriMesh& mesh);
 
+// The topology of a mesh made from another by taking some of its faces (corners in the same
+// order) and splitting vertices: each half-edge h can only pair with the image of the twin it
+// had there, candidate(h) (-1 for none), and does where the two still join the same two
+// vertices. The same result as build_topology(mesh), in one pass without matching.
+template <typename Candidate>
+Topology derived_topology(const TriMesh& mesh, Candidate&& candidate) {
+  Topology t;
+  t.num_vertices = mesh.num_vertices();
+  t.num_faces = mesh.num_faces();
+  const int nh = 3 * t.num_faces;
+  const int* corners = mesh.triangles.data();  // row-major: corner c of face f is corners[3f + c]
+  t.tail.assign(corners, corners + nh);
+  t.twin.assign(nh, -1);
+  for (int h = 0; h < nh; ++h) {
+    const int o = candidate(h);
+    if (o >= 0 && t.tail[o] == t.tail[he_next(h)] && t.tail[he_next(o)] == t.tail[h]) t.twin[h] = o;
+  }
+  t.vertex_halfedge.assign(t.num_vertices, -1);
+  for (int h = 0; h < nh; ++h) {  // the same choice as build_topology
+    const int v = t.tail[h];
+    if (t.vertex_halfedge[v] < 0 || t.twin[he_prev(h)] < 0) t.vertex_halfedge[v] = h;
+  }
+  return t;
+}
+
 // Connected components over shared edges: component id per face, and their count.
 struct FaceComponents {
   std::vector<int> component_of_face;

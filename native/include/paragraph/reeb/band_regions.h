@@ -46,10 +46,12 @@ Partition partition_faces(const Topology& topology, const std::vector<int>& labe
 // Merges regions until no loop is dirty: each dirty loop's region is merged with the neighbor
 // on that loop sharing the fewest edges with it, preferring neighbors of the same group
 // (group_of_face), so that refining one region never swallows its surroundings. Updates the
-// labels and returns the final partition.
+// labels and returns the final partition. first_regions, if given, gets the number of regions
+// before any merge (the labels' own partition, which is computed anyway).
 Partition merge_corners(const Topology& topology, std::vector<int>& label_of_face,
                         const std::vector<int>& group_of_face,
-                        const std::vector<double>& face_value, int& next_label);
+                        const std::vector<double>& face_value, int& next_label,
+                        size_t* first_regions = nullptr);
 
 // Lower/upper/boundary side and kind of a traced region.
 LoopSide loop_side(const LoopTrace& loop);

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include "paragraph/mesh/mesh.h"
+#include "paragraph/mesh/topology.h"
 #include "paragraph/reeb/reeb_graph.h"
 
 namespace paragraph {
@@ -82,6 +83,7 @@ struct StageTimings {
 struct Segmentation {
   BoundaryMode boundary = BoundaryMode::AlongEdges;  // the mode it was made in
   TriMesh mesh;                  // validated input, consistently oriented (split in Exact mode)
+  Topology topology;             // of mesh: whatever refines mesh rebuilds it
   std::vector<int> source_face;  // per face of mesh: its face in the input
   std::vector<int> source_vertex;  // per vertex of mesh: input vertex, or -1 if inserted
   Eigen::VectorXd field;         // per vertex of mesh, ties broken

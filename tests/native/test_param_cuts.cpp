@@ -1,0 +1,210 @@
+// Cutting charts open (param/chart_detail.h).
+// - Tip cuts (add_tip_cuts): the searches from the cone tips run on both cores against what was
+//   reached before any tip, and one is run again where an earlier tip's path may have changed
+//   it. The result must be exactly that of searching one tip after the other, each joining the
+//   nearest vertex reached so far, which this file computes the plain way.
+// - The topologies that extracting faces and cutting along edges derive from the mesh's own
+//   must be those build_topology finds by matching half-edges.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include <limits>
+#include <queue>
+#include <set>
+#include <string>
+#include <unordered_set>
+#include <vector>
+
+#include "param/chart_detail.h"
+#include "paragraph/mesh/io.h"
+#include "paragraph/mesh/topology.h"
+#include "paragraph/segment/segmentation.h"
+
+using namespace paragraph;
+using namespace paragraph::param;
+using namespace paragraph::param::detail;
+
+namespace {
+
+struct Reference {
+  std::set<long long> cut_edges;
+  int joined = 0;
+  int joined_earlier_path = 0;  // tips whose path ends on an earlier tip's path
+};
+
+// One tip after the other: a Dijkstra search (the same heap order and arithmetic) from the tip
+// to the first vertex popped that is on the boundary, on a cut or on an earlier tip's path.
+Reference sequential_tip_cuts(const Segmentation& seg, const std::vector<int>& faces, int component,
+                              const std::unordered_set<long long>& cut_before) {
+  const Topology& t = seg.topology;
+  const int nv = seg.mesh.num_vertices();
+  std::vector<char> in_faces(seg.mesh.num_faces(), 0);
+  for (int f : faces) in_faces[f] = 1;
+  std::vector<int> tips;
+  for (const Primitive& prim : seg.primitives)
+    if (prim.component == component && prim.type == PrimitiveType::Cone && !prim.loops.empty() &&
+        seg.loops[prim.loops.front()].primitive_b >= 0) {
+      const int tip = detail::cone_tip(seg, prim);
+      if (tip >= 0) tips.push_back(tip);
+    }
+  Reference out;
+  out.cut_edges.insert(cut_before.begin(), cut_before.end());
+  if (tips.empty()) return out;
+  std::vector<char> reached(nv, 0), on_tip_path(nv, 0);
+  bool any = false;
+  for (int f : faces)
+    for (int c = 0; c < 3; ++c) {
+      const int h = 3 * f + c, u = t.tail[h], w = he_head(t, h), o = t.twin[h];
+      if (o < 0 || !in_faces[he_face(o)] || cut_before.count(edge_key(u, w))) reached[u] = reached[w] = any = true;
+    }
+  size_t first = 0;
+  if (!any) reached[tips[first++]] = on_tip_path[tips[0]] = 1;
+  for (size_t i = first; i < tips.size(); ++i) {
+    const int tip = tips[i];
+    if (reached[tip]) continue;
+    std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
+    std::vector<int> from(nv, -1);
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+    dist[tip] = 0;
+    heap.push({0.0, tip});
+    int end = -1;
+    while (!heap.empty()) {
+      const auto [d, u] = heap.top();
+      heap.pop();
+      if (d > dist[u]) continue;
+      if (reached[u]) {
+        end = u;
+        break;
+      }
+      for_each_outgoing(t, u, [&](int h) {
+        if (!in_faces[he_face(h)] || detail::is_polygon_diagonal(seg.mesh, t, h)) return;
+        const int w = he_head(t, h);
+        const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
+        if (nd < dist[w]) {
+          dist[w] = nd;
+          from[w] = u;
+          heap.push({nd, w});
+        }
+      });
+    }
+    if (end < 0) continue;
+    if (on_tip_path[end]) ++out.joined_earlier_path;
+    for (int v = end; v != tip; v = from[v]) {
+      out.cut_edges.insert(edge_key(v, from[v]));
+      reached[v] = on_tip_path[v] = 1;
+    }
+    reached[tip] = on_tip_path[tip] = 1;
+    ++out.joined;
+  }
+  return out;
+}
+
+struct Case {
+  std::string file;
+  int levels;
+};
+
+}  // namespace
+
+TEST(TipCuts, BothCoresGiveTheSequentialPaths) {
+  int cases = 0, parallel_cases = 0, joined_earlier = 0;
+  for (const Case& c : {Case{"horse_quad.obj", 16}, Case{"decimated-knight.off", 16}, Case{"camelhead.off", 16},
+                        Case{"fertility.off", 16}, Case{"fertility.off", 32}, Case{"kitten.nf20k.off", 16},
+                        Case{"bob_tri.obj", 24}}) {
+    SegmentOptions options;
+    options.levels = c.levels;
+    const Segmentation seg = segment_mesh(read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/" + c.file), options);
+    for (int component = 0; component < static_cast<int>(seg.components.size()); ++component) {
+      std::vector<int> faces;
+      for (int f = 0; f < seg.mesh.num_faces(); ++f)
+        if (seg.primitives[seg.primitive_of_face[f]].component == component) faces.push_back(f);
+      // With no cut yet, and with one contour of the component cut open (as a handle's is).
+      std::vector<std::unordered_set<long long>> starts(1);
+      for (const BoundaryLoop& loop : seg.loops)
+        if (loop.primitive_b >= 0 && seg.primitives[loop.primitive_a].component == component) {
+          std::unordered_set<long long> contour;
+          for (size_t i = 0; i < loop.vertices.size(); ++i)
+            contour.insert(edge_key(loop.vertices[i], loop.vertices[(i + 1) % loop.vertices.size()]));
+          starts.push_back(std::move(contour));
+          break;
+        }
+      for (const auto& start : starts) {
+        const Reference expected = sequential_tip_cuts(seg, faces, component, start);
+        std::unordered_set<long long> cut = start;
+        const int joined = detail::add_tip_cuts(seg, seg.topology, faces, component, cut);
+        const std::string what = c.file + " at " + std::to_string(c.levels) + " levels, component " +
+                                 std::to_string(component) + (start.empty() ? "" : ", a contour cut");
+        EXPECT_EQ(joined, expected.joined) << what;
+        EXPECT_EQ(std::set<long long>(cut.begin(), cut.end()), expected.cut_edges) << what;
+        ++cases;
+        parallel_cases += expected.joined >= 2;
+        joined_earlier += expected.joined_earlier_path;
+      }
+    }
+  }
+  // The cases must exercise both the searches that stand and those run again.
+  EXPECT_GE(cases, 14);
+  EXPECT_GE(parallel_cases, 6);
+  EXPECT_GE(joined_earlier, 3);
+}
+
+namespace {
+
+void expect_same_topology(const Topology& derived, const TriMesh& mesh, const std::string& what) {
+  const Topology built = build_topology(mesh);
+  EXPECT_EQ(derived.num_vertices, built.num_vertices) << what;
+  EXPECT_EQ(derived.num_faces, built.num_faces) << what;
+  EXPECT_EQ(derived.tail, built.tail) << what;
+  EXPECT_EQ(derived.twin, built.twin) << what;
+  EXPECT_EQ(derived.vertex_halfedge, built.vertex_halfedge) << what;
+}
+
+}  // namespace
+
+TEST(DerivedTopology, ExtractedAndCutChartsHaveTheTopologyOfTheirMesh) {
+  std::mt19937 random(7);
+  int checked = 0, with_copies = 0, cut_to_disks = 0;
+  for (const std::string file : {"fertility.off", "kitten.nf20k.off", "camelhead.off", "horse_quad.obj"}) {
+    const Segmentation seg = segment_mesh(read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/" + file));
+    const std::vector<std::vector<int>> everything{[&] {
+      std::vector<int> all(seg.mesh.num_faces());
+      for (int f = 0; f < seg.mesh.num_faces(); ++f) all[f] = f;
+      return all;
+    }()};
+    std::vector<std::vector<int>> face_sets = everything;
+    for (const Primitive& prim : seg.primitives) face_sets.push_back(prim.faces);
+    for (const std::vector<int>& faces : face_sets) {
+      // Cut edges: some random ones (isolated edges whose ends stay whole, and edges that meet),
+      // plus a contour of the segmentation, which opens the mesh along a loop.
+      std::unordered_set<long long> cut;
+      std::uniform_int_distribution<int> pick(0, static_cast<int>(faces.size()) - 1), corner(0, 2);
+      for (int i = 0; i < 40; ++i) {
+        const int h = 3 * faces[pick(random)] + corner(random);
+        cut.insert(edge_key(seg.topology.tail[h], he_head(seg.topology, h)));
+      }
+      if (!seg.loops.empty()) {
+        const auto& v = seg.loops.front().vertices;
+        for (size_t i = 0; i < v.size(); ++i) cut.insert(edge_key(v[i], v[(i + 1) % v.size()]));
+      }
+      Chart chart;
+      const Topology t = extract_faces(seg, seg.topology, faces, cut, chart);
+      const std::string what = file + ", " + std::to_string(faces.size()) + " faces";
+      expect_same_topology(t, chart.mesh, what);
+      with_copies += chart.mesh.num_vertices() > static_cast<int>(std::set<int>(chart.vertex_source.begin(), chart.vertex_source.end()).size());
+      ++checked;
+      // Joining the chart's loops by a tree of paths cuts it open along those edges at once.
+      if (mesh_boundary_loops(t).size() > 1 && genus_of(t, static_cast<int>(mesh_boundary_loops(t).size())) == 0) {
+        ChartOptions options;
+        const Topology cut_open = cut_to_disk(chart, t, options, true);
+        expect_same_topology(cut_open, chart.mesh, what + ", cut to a disk");
+        EXPECT_EQ(mesh_boundary_loops(cut_open).size(), 1u) << what;
+        ++cut_to_disks;
+      }
+    }
+  }
+  EXPECT_GE(checked, 20);
+  EXPECT_GE(with_copies, 10);  // cut vertices fell apart into copies
+  EXPECT_GE(cut_to_disks, 5);
+}
