@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "paragraph/errors.h"
+#include "paragraph/parallel.h"
 
 namespace paragraph {
 namespace {
@@ -97,30 +98,29 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
     if (bad.any()) reject("face repeating a vertex", bad.count, "face", bad.first, "");
   }
 
-  // 5. Zero-area faces.
-  {
-    Findings bad;
+  // 5. Zero-area faces and 6. undirected edges, independent of each other: one on each core,
+  // reported in this order.
+  Findings degenerate;
+  auto find_degenerate = [&]() {
     for (int f = 0; f < nf; ++f) {
       const Eigen::Vector3d a = P.row(T(f, 0)), b = P.row(T(f, 1)), c = P.row(T(f, 2));
       const Eigen::Vector3d e0 = b - a, e1 = c - b, e2 = a - c;
       const double longest2 = std::max({e0.squaredNorm(), e1.squaredNorm(), e2.squaredNorm()});
       const Eigen::Vector3d n(e0.y() * e2.z() - e0.z() * e2.y(), e0.z() * e2.x() - e0.x() * e2.z(),
                               e0.x() * e2.y() - e0.y() * e2.x());
-      if (!(n.norm() > options.degenerate_tolerance * longest2)) bad.add(f);
+      if (!(n.norm() > options.degenerate_tolerance * longest2)) degenerate.add(f);
     }
-    if (bad.any())
-      reject("degenerate face", bad.count, "face", bad.first, "with zero area (collinear or coincident corners)");
-  }
+  };
 
-  // 6. Undirected edges. Half-edge h = 3f + c runs from t[h] to t[next(h)]. Bucket half-edges by
-  // tail (counting sort, heads stored beside them so scans stay contiguous), then count the
-  // half-edges on each undirected edge: mate[h] is the other one when there are exactly two.
+  // Half-edge h = 3f + c runs from t[h] to t[next(h)]. Bucket half-edges by tail (counting
+  // sort, heads stored beside them so scans stay contiguous), then count the half-edges on each
+  // undirected edge: mate[h] is the other one when there are exactly two.
   const int nh = 3 * nf;
   const int* t = T.data();  // row-major: corner c of face f is t[3f + c]
   auto head_of = [&](int h) { return t[h - h % 3 + (h % 3 + 1) % 3]; };
   std::vector<int> mate(static_cast<size_t>(nh), -1);
-  bool edges_ok = true;
-  {
+  std::vector<std::pair<int, int>> bad_edges;
+  auto pair_edges = [&]() {
     std::vector<int> start(static_cast<size_t>(nv) + 1, 0);
     for (int h = 0; h < nh; ++h) ++start[static_cast<size_t>(t[h]) + 1];
     for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
@@ -129,7 +129,6 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
       std::vector<int> fill(start.begin(), start.end() - 1);
       for (int h = 0; h < nh; ++h) by_tail[fill[t[h]]++] = {head_of(h), h};
     }
-    std::vector<std::pair<int, int>> bad_edges;
     for (int h = 0; h < nh; ++h) {
       const int u = t[h], v = head_of(h);
       int count = 0, other = -1;
@@ -137,40 +136,40 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
         if (by_tail[k].first == v && by_tail[k].second != h) ++count, other = by_tail[k].second;
       for (int k = start[v]; k < start[v + 1]; ++k)
         if (by_tail[k].first == u) ++count, other = by_tail[k].second;
-      if (count == 1) {
-        mate[h] = other;
-      } else if (count > 1) {
-        edges_ok = false;
-        bad_edges.emplace_back(std::min(u, v), std::max(u, v));
-      }
+      if (count == 1) mate[h] = other;
+      else if (count > 1) bad_edges.emplace_back(std::min(u, v), std::max(u, v));
     }
-    if (!edges_ok) {
-      // A repeated face is the more basic defect; look for one before blaming the edges.
-      std::vector<std::array<int, 3>> sorted(static_cast<size_t>(nf));
-      std::vector<int> order(static_cast<size_t>(nf));
-      for (int f = 0; f < nf; ++f) {
-        sorted[f] = {t[3 * f], t[3 * f + 1], t[3 * f + 2]};
-        std::sort(sorted[f].begin(), sorted[f].end());
-        order[f] = f;
-      }
-      std::sort(order.begin(), order.end(), [&](int x, int y) {
-        return sorted[x] < sorted[y] || (sorted[x] == sorted[y] && x < y);
-      });
-      std::vector<int> repeated;
-      for (int i = 1; i < nf; ++i)
-        if (sorted[order[i]] == sorted[order[i - 1]]) repeated.push_back(order[i]);
-      if (!repeated.empty()) {
-        std::sort(repeated.begin(), repeated.end());
-        Findings bad;
-        for (int f : repeated) bad.add(f);
-        reject("repeated face", bad.count, "face", bad.first, "with the same vertices as an earlier face");
-      }
-      std::sort(bad_edges.begin(), bad_edges.end());
-      bad_edges.erase(std::unique(bad_edges.begin(), bad_edges.end()), bad_edges.end());
+  };
+  run_both(find_degenerate, pair_edges);
+  if (degenerate.any())
+    reject("degenerate face", degenerate.count, "face", degenerate.first,
+           "with zero area (collinear or coincident corners)");
+  if (!bad_edges.empty()) {
+    // A repeated face is the more basic defect; look for one before blaming the edges.
+    std::vector<std::array<int, 3>> sorted(static_cast<size_t>(nf));
+    std::vector<int> order(static_cast<size_t>(nf));
+    for (int f = 0; f < nf; ++f) {
+      sorted[f] = {t[3 * f], t[3 * f + 1], t[3 * f + 2]};
+      std::sort(sorted[f].begin(), sorted[f].end());
+      order[f] = f;
+    }
+    std::sort(order.begin(), order.end(), [&](int x, int y) {
+      return sorted[x] < sorted[y] || (sorted[x] == sorted[y] && x < y);
+    });
+    std::vector<int> repeated;
+    for (int i = 1; i < nf; ++i)
+      if (sorted[order[i]] == sorted[order[i - 1]]) repeated.push_back(order[i]);
+    if (!repeated.empty()) {
+      std::sort(repeated.begin(), repeated.end());
       Findings bad;
-      for (const auto& [a, c] : bad_edges) bad.add("(" + std::to_string(a) + ", " + std::to_string(c) + ")");
-      reject("non-manifold edge", bad.count, "edge", bad.first, "shared by more than two faces");
+      for (int f : repeated) bad.add(f);
+      reject("repeated face", bad.count, "face", bad.first, "with the same vertices as an earlier face");
     }
+    std::sort(bad_edges.begin(), bad_edges.end());
+    bad_edges.erase(std::unique(bad_edges.begin(), bad_edges.end()), bad_edges.end());
+    Findings bad;
+    for (const auto& [a, c] : bad_edges) bad.add("(" + std::to_string(a) + ", " + std::to_string(c) + ")");
+    reject("non-manifold edge", bad.count, "edge", bad.first, "shared by more than two faces");
   }
 
   // 7. Repeated faces on manifold edges: two faces with the same vertex set then share all three
@@ -184,9 +183,12 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
     if (bad.any()) reject("repeated face", bad.count, "face", bad.first, "with the same vertices as an earlier face");
   }
 
-  // 8. Non-manifold vertices: count the edge-connected fans of faces around each vertex by a
-  // walk over corners (corner k = 3f + c sits at vertex T(f, c)).
-  {
+  // 8. Non-manifold vertices and 9. orientation read the pairing only: one on each core,
+  // reported in this order.
+  // 8: count the edge-connected fans of faces around each vertex by a walk over corners
+  // (corner k = 3f + c sits at vertex T(f, c)).
+  Findings pinched;
+  auto find_pinched = [&]() {
     std::vector<char> seen(static_cast<size_t>(nh), 0);
     std::vector<int> fans(static_cast<size_t>(nv), 0);
     std::vector<int> stack;
@@ -214,19 +216,17 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
         }
       }
     }
-    Findings bad;
     for (int v = 0; v < nv; ++v)
-      if (fans[v] > 1) bad.add(v);
-    if (bad.any()) reject("non-manifold vertex", bad.count, "vertex", bad.first, "where separate fans of faces meet");
-  }
+      if (fans[v] > 1) pinched.add(v);
+  };
 
-  // 9. Orientation: propagate a flip bit over each component; two faces across an edge agree
-  // when they traverse it in opposite directions.
+  // 9: propagate a flip bit over each component; two faces across an edge agree when they
+  // traverse it in opposite directions.
   std::vector<signed char> flip(static_cast<size_t>(nf), -1);
   int reoriented = 0;
   int components = 0;
-  {
-    Findings bad;
+  Findings non_orientable;
+  auto orient = [&]() {
     std::vector<int> stack, members;
     for (int seed = 0; seed < nf; ++seed) {
       if (flip[seed] >= 0) continue;
@@ -253,7 +253,7 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
         }
       }
       if (!orientable) {
-        bad.add(seed);
+        non_orientable.add(seed);
         continue;
       }
       // Keep the majority orientation (ties keep the seed's).
@@ -262,10 +262,13 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
       if (2 * flipped > members.size())
         for (int f : members) flip[f] = static_cast<signed char>(1 - flip[f]);
     }
-    if (bad.any())
-      reject("non-orientable component", bad.count, "component", bad.first,
-             "(listed by their lowest face index)");
-  }
+  };
+  run_both(find_pinched, orient);
+  if (pinched.any())
+    reject("non-manifold vertex", pinched.count, "vertex", pinched.first, "where separate fans of faces meet");
+  if (non_orientable.any())
+    reject("non-orientable component", non_orientable.count, "component", non_orientable.first,
+           "(listed by their lowest face index)");
 
   ValidMesh out;
   out.mesh = input;

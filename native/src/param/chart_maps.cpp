@@ -10,6 +10,7 @@
 #include "coarsen.h"
 #include "flatten.h"
 #include "paragraph/errors.h"
+#include "paragraph/parallel.h"
 #include "paragraph/param/barycentric.h"
 #include "paragraph/param/relax.h"
 
@@ -277,10 +278,17 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
       coarse_start.resize(coarse.mesh.num_vertices(), 2);
       for (size_t i = 0; i < coarse.to_fine.size(); ++i) coarse_start.row(i) = start->row(coarse.to_fine[i]);
     }
-    const std::optional<UVs> coarse_uv =
-        map_coarse(small, build_topology(small.mesh), coarse_loop, at_own_size, start ? &coarse_start : nullptr);
+    // The sweeps' plan needs only the chart: the other core makes it while this one maps.
+    std::optional<UVs> coarse_uv;
+    SweepPlan plan;
+    run_both(
+        [&]() {
+          coarse_uv = map_coarse(small, build_topology(small.mesh), coarse_loop, at_own_size,
+                                 start ? &coarse_start : nullptr);
+        },
+        [&]() { plan = plan_sweeps(chart.mesh, keep); });
     if (!coarse_uv) return std::nullopt;  // map_coarse declined: the caller tries another way
-    std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, *coarse_uv);
+    std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, *coarse_uv, 2, &plan);
     if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
     UVs banded = *uv;
     relax_boundary_band(chart.mesh, t, banded, loop, ties, options.relax_options);

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 #include <Eigen/Dense>
 
@@ -32,13 +33,6 @@ struct StarTerm {
   double det_c = 0;
 
   double det(const Eigen::Vector2d& p) const { return slope.dot(p) + det_c; }
-};
-
-// A triangle's 3D area and the gradients of its barycentric coordinates in a frame of its own
-// plane: the Jacobian of a map with corner images uv_i is J = sum_i uv_i g_i^T.
-struct FaceFrame {
-  double area = 0;
-  Eigen::Matrix<double, 3, 2> g;
 };
 
 FaceFrame face_frame(const TriMesh& chart, int a, int b, int c) {
@@ -178,14 +172,19 @@ std::vector<char> halves(const TriMesh& chart, const std::vector<char>& fixed) {
   return side;
 }
 
-// marked[v] = 1 for the corners of every triangle (alive, if alive is given) whose corners
-// are not all on one side: the vertices with a neighbour in the other half.
-void mark_next_to_other_half(const Triangles& tris, const std::vector<char>& side, const std::vector<char>* alive,
+// marked[v] = 1 for the corners of every triangle (of `faces`, if given) whose corners are not
+// all on one side: the vertices with a neighbour in the other half.
+void mark_next_to_other_half(const Triangles& tris, const std::vector<char>& side, const std::vector<int>* faces,
                              std::vector<char>& marked) {
   std::fill(marked.begin(), marked.end(), 0);
-  for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+  auto mark = [&](Eigen::Index f) {
     const int a = tris(f, 0), b = tris(f, 1), c = tris(f, 2);
-    if ((!alive || (*alive)[f]) && (side[a] != side[b] || side[b] != side[c])) marked[a] = marked[b] = marked[c] = 1;
+    if (side[a] != side[b] || side[b] != side[c]) marked[a] = marked[b] = marked[c] = 1;
+  };
+  if (faces) {
+    for (int f : *faces) mark(f);
+  } else {
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) mark(f);
   }
 }
 
@@ -355,12 +354,18 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   // of its vertex's neighbours, so a candidate whose two rings lie in its half never meets the
   // other thread; the few within two rings of the other half are collapsed after, on one.
   const std::vector<char> side = halves(chart, held);
+  // The triangles still alive and the vertices that may still go, in index order: later rounds
+  // pass over what is left, not over the whole chart.
+  std::vector<int> live_faces(nf), live_vertices;
+  std::iota(live_faces.begin(), live_faces.end(), 0);
+  for (int v = 0; v < nv; ++v)
+    if (!held[v]) live_vertices.push_back(v);
   std::vector<char> near_seam(nv), within_two(nv);
   auto mark_seam = [&]() {
-    mark_next_to_other_half(tris, side, &out.alive, near_seam);
+    mark_next_to_other_half(tris, side, &live_faces, near_seam);
     std::fill(within_two.begin(), within_two.end(), 0);
-    for (int f = 0; f < nf; ++f)
-      if (out.alive[f] && (near_seam[tris(f, 0)] || near_seam[tris(f, 1)] || near_seam[tris(f, 2)]))
+    for (int f : live_faces)
+      if (near_seam[tris(f, 0)] || near_seam[tris(f, 1)] || near_seam[tris(f, 2)])
         within_two[tris(f, 0)] = within_two[tris(f, 1)] = within_two[tris(f, 2)] = 1;
   };
 
@@ -374,11 +379,8 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   out.rounds.push_back(0);
   for (int round = 0; remaining > target; ++round) {
     // Only a star that changed in the last round can have a new shortest edge.
-    for_each_in_halves(0, nv, [&](int v, int) {
-      if (removed[v] || held[v]) {
-        bin_of[v] = kNoBin;
-        return;
-      }
+    for_each_in_halves(0, static_cast<int>(live_vertices.size()), [&](int i, int) {
+      const int v = live_vertices[i];
       if (round > 0 && touched[v] != round - 1) return;
       double shortest = kInf;
       for (int f : star[v])
@@ -387,19 +389,16 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
       bin_of[v] = shortest > 0 && std::isfinite(shortest) ? std::ilogb(shortest) : -1100;
     });
     int lowest = std::numeric_limits<int>::max(), highest = kNoBin;
-    for (int v = 0; v < nv; ++v)
-      if (bin_of[v] != kNoBin) {
-        lowest = std::min(lowest, bin_of[v]);
-        highest = std::max(highest, bin_of[v]);
-      }
+    for (int v : live_vertices) {
+      lowest = std::min(lowest, bin_of[v]);
+      highest = std::max(highest, bin_of[v]);
+    }
     if (lowest > highest) break;
     bin_start.assign(highest - lowest + 2, 0);
-    for (int v = 0; v < nv; ++v)
-      if (bin_of[v] != kNoBin) ++bin_start[bin_of[v] - lowest + 1];
+    for (int v : live_vertices) ++bin_start[bin_of[v] - lowest + 1];
     for (size_t b = 1; b < bin_start.size(); ++b) bin_start[b] += bin_start[b - 1];
     order.resize(bin_start.back());
-    for (int v = 0; v < nv; ++v)
-      if (bin_of[v] != kNoBin) order[bin_start[bin_of[v] - lowest]++] = v;
+    for (int v : live_vertices) order[bin_start[bin_of[v] - lowest]++] = v;
     mark_seam();
     for (auto& c : candidates) c.clear();
     for (int v : order) candidates[within_two[v] ? 2 : side[v]].push_back(v);
@@ -410,6 +409,10 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
     collapse_greedily(candidates[2], round, left, scratch[0], records[2]);
     const int collapsed = static_cast<int>(records[0].collapses.size() + records[1].collapses.size() + records[2].collapses.size());
     for (Record& record : records) merge(record);
+    live_faces.erase(std::remove_if(live_faces.begin(), live_faces.end(), [&](int f) { return !out.alive[f]; }),
+                     live_faces.end());
+    live_vertices.erase(std::remove_if(live_vertices.begin(), live_vertices.end(), [&](int v) { return removed[v] != 0; }),
+                        live_vertices.end());
     if (collapsed > 0) out.rounds.push_back(static_cast<int>(out.collapses.size()));
     // A round that collapses almost nothing means the shape checks hold the rest.
     if (collapsed == 0 || 100LL * collapsed < static_cast<long long>(order.size())) break;
@@ -451,9 +454,37 @@ UVs interpolate_chart(const TriMesh& chart, const CoarseChart& coarse, const UVs
   return uv;
 }
 
-std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarseChart& coarse,
-                                 const UVs& coarse_uv, int sweeps) {
+// Sweeps over the whole chart, each vertex within its full star. The chart is split in two
+// halves (as for coarsening): a vertex with no neighbour in the other half moves on its half's
+// thread, in index order; the few on the seam between them move after, on one thread. No vertex
+// moves while a neighbour does.
+SweepPlan plan_sweeps(const TriMesh& chart, const std::vector<char>& keep) {
   const int nv = chart.num_vertices(), nf = chart.num_faces();
+  SweepPlan p;
+  p.offset.assign(nv + 1, 0);
+  p.incident.resize(3 * static_cast<size_t>(nf));
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) ++p.offset[chart.triangles(f, k) + 1];
+  for (int v = 0; v < nv; ++v) p.offset[v + 1] += p.offset[v];
+  {
+    std::vector<int> fill(p.offset.begin(), p.offset.end() - 1);
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) p.incident[fill[chart.triangles(f, k)]++] = f;
+  }
+  p.frames.resize(nf);
+  for (int f = 0; f < nf; ++f)
+    p.frames[f] = face_frame(chart, chart.triangles(f, 0), chart.triangles(f, 1), chart.triangles(f, 2));
+  const std::vector<char> side = halves(chart, keep);
+  std::vector<char> on_seam(nv);
+  mark_next_to_other_half(chart.triangles, side, nullptr, on_seam);
+  for (int v = 0; v < nv; ++v)
+    if (!keep[v]) (on_seam[v] ? p.seam : p.own[side[v] ? 1 : 0]).push_back(v);
+  return p;
+}
+
+std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarseChart& coarse,
+                                 const UVs& coarse_uv, int sweeps, const SweepPlan* plan) {
+  const int nv = chart.num_vertices();
   UVs uv = UVs::Zero(nv, 2);
   for (size_t i = 0; i < coarse.to_fine.size(); ++i) uv.row(coarse.to_fine[i]) = coarse_uv.row(static_cast<Eigen::Index>(i));
   Triangles tris = coarse.triangles;
@@ -502,30 +533,15 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
   for (size_t r = coarse.rounds.size(); r > 1 && !failed; --r) for_each_in_halves(coarse.rounds[r - 2], coarse.rounds[r - 1], split);
   if (failed) return std::nullopt;
 
-  // Sweeps over the whole chart, each vertex within its full star. The chart is split in two
-  // halves (as for coarsening): a vertex with no neighbour in the other half moves on its
-  // half's thread, in index order; the few on the seam between them move after, on one thread.
-  // No vertex moves while a neighbour does.
   if (sweeps <= 0) return uv;
-  std::vector<int> offset(nv + 1, 0), incident(3 * static_cast<size_t>(nf));
-  for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) ++offset[chart.triangles(f, k) + 1];
-  for (int v = 0; v < nv; ++v) offset[v + 1] += offset[v];
-  {
-    std::vector<int> fill(offset.begin(), offset.end() - 1);
-    for (int f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k) incident[fill[chart.triangles(f, k)]++] = f;
-  }
-  std::vector<FaceFrame> frames(nf);
-  for_each_in_halves(0, nf, [&](int f, int) {
-    frames[f] = face_frame(chart, chart.triangles(f, 0), chart.triangles(f, 1), chart.triangles(f, 2));
-  });
-  const std::vector<char> side = halves(chart, keep);
-  std::vector<int> own[2], seam;
-  std::vector<char> on_seam(nv);
-  mark_next_to_other_half(chart.triangles, side, nullptr, on_seam);
-  for (int v = 0; v < nv; ++v)
-    if (!keep[v]) (on_seam[v] ? seam : own[side[v] ? 1 : 0]).push_back(v);
+  SweepPlan own_plan;
+  if (!plan) own_plan = plan_sweeps(chart, keep);
+  const SweepPlan& p = plan ? *plan : own_plan;
+  const std::vector<int>& offset = p.offset;
+  const std::vector<int>& incident = p.incident;
+  const std::vector<FaceFrame>& frames = p.frames;
+  const std::vector<int>(&own)[2] = p.own;
+  const std::vector<int>& seam = p.seam;
   // A vertex that a sweep moved by less than 1% of its star's size has settled, and the next
   // sweeps leave it: on the 590k-face torus half of the vertices, with the same stretch to four
   // digits (on subdivided meshes L-infinity moves either way, as with any change of the sweeps).

@@ -70,14 +70,33 @@ inline void undo_collapse(const CoarseChart& coarse, const CoarseChart::Collapse
   for (int i = c.begin; i < c.end; ++i) tris(coarse.corners[i] / 3, coarse.corners[i] % 3) = c.v;
 }
 
+// A triangle's 3D area and the gradients of its barycentric coordinates in a frame of its own
+// plane: the Jacobian of a map with corner images uv_i is J = sum_i uv_i g_i^T.
+struct FaceFrame {
+  double area = 0;
+  Eigen::Matrix<double, 3, 2> g;
+};
+
+// What prolong_chart's sweeps need of the chart alone, not of any uv (so that it can be made on
+// one core while the other maps the coarse chart): each vertex's triangles, each triangle's
+// frame, and the vertices that are not kept, by the half of the chart they move in (own) or on
+// the seam between the halves.
+struct SweepPlan {
+  std::vector<int> offset, incident;  // the triangles of v: incident[offset[v] .. offset[v + 1])
+  std::vector<FaceFrame> frames;
+  std::vector<int> own[2], seam;
+};
+SweepPlan plan_sweeps(const TriMesh& chart, const std::vector<char>& keep);
+
 // The chart's uv from an injective coarse_uv of coarse.mesh: the collapses undone in reverse,
 // each vertex placed where its star keeps its orientation and then moved to lower its star's
 // energy, followed by `sweeps` rounds of such moves over every vertex not kept (after the
 // first, only over those the previous round moved by more than 1% of their star). The kept
 // vertices stay where coarse_uv puts them. Empty if a vertex could not be put back without
-// flipping a triangle (the caller then relaxes the chart at full size).
+// flipping a triangle (the caller then relaxes the chart at full size). plan: plan_sweeps of
+// the chart and keep, made here if not given.
 std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& keep, const CoarseChart& coarse,
-                                 const UVs& coarse_uv, int sweeps = 2);
+                                 const UVs& coarse_uv, int sweeps = 2, const SweepPlan* plan = nullptr);
 
 // The chart's uv from any coarse_uv, each collapsed vertex put back at the mean of its star's
 // other corners: no orientation kept, for guiding searches (a cut near a segment's pre-image).

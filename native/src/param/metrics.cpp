@@ -273,11 +273,14 @@ DistortionReport measure_distortion(const TriMesh& mesh, const UVs& uv, bool cor
     if (f < 0 || f >= nf) throw InvalidInputError("measure_distortion: face index " + std::to_string(f) + " out of range");
 
   DistortionReport rep;
-  std::vector<Stretch> per(list.size());
-  // Each core measures half of the faces into its own sums (for_each_in_halves).
+  // Each core measures half of the faces into its own sums (for_each_in_halves). Only the two
+  // areas of each face are kept for the second pass, which needs the totals.
+  std::vector<std::pair<double, double>> areas(list.size());  // (3D, uv)
   struct Sums {
     int flipped = 0, degenerate = 0;
     double area_3d = 0, area_uv = 0;
+    // Triangles with zero 3D area carry zero weight and are left out of every mean and maximum.
+    double l2sq = 0, angle = 0, linf = 0;
   } half[2];
   for_each_in_halves(0, static_cast<int>(list.size()), [&](int k, int h) {
     const int f = list[k];
@@ -294,9 +297,15 @@ DistortionReport measure_distortion(const TriMesh& mesh, const UVs& uv, bool cor
     Sums& sums = half[h];
     if (o < 0) ++sums.flipped;
     if (o == 0) ++sums.degenerate;
-    per[k] = stretch_of(q[0], q[1], q[2], p[0], p[1], p[2], o);
-    sums.area_3d += per[k].area_3d;
-    sums.area_uv += per[k].area_uv;
+    const Stretch s = stretch_of(q[0], q[1], q[2], p[0], p[1], p[2], o);
+    areas[k] = {s.area_3d, s.area_uv};
+    sums.area_3d += s.area_3d;
+    sums.area_uv += s.area_uv;
+    if (s.area_3d > 0) {
+      sums.l2sq += s.l2 * s.l2 * s.area_3d;
+      sums.linf = std::max(sums.linf, s.linf);
+      sums.angle += s.angle * s.area_3d;
+    }
   });
   rep.flipped = half[0].flipped + half[1].flipped;
   rep.degenerate = half[0].degenerate + half[1].degenerate;
@@ -304,15 +313,13 @@ DistortionReport measure_distortion(const TriMesh& mesh, const UVs& uv, bool cor
   rep.area_uv = half[0].area_uv + half[1].area_uv;
   if (rep.area_3d <= 0) return rep;
 
-  // Triangles with zero 3D area carry zero weight and are left out of every mean and maximum.
-  double l2sq = 0, angle = 0, area = 0;
-  for (const Stretch& s : per) {
-    if (s.area_3d <= 0) continue;
-    l2sq += s.l2 * s.l2 * s.area_3d;
-    rep.linf = std::max(rep.linf, s.linf);
-    angle += s.angle * s.area_3d;
-    const double r = rep.area_uv > 0 ? (s.area_uv / rep.area_uv) / (s.area_3d / rep.area_3d) : 0;
-    area += (r > 0 ? std::max(r, 1 / r) : kInf) * s.area_3d;
+  const double l2sq = half[0].l2sq + half[1].l2sq, angle = half[0].angle + half[1].angle;
+  rep.linf = std::max(half[0].linf, half[1].linf);
+  double area = 0;
+  for (const auto& [area_3d, area_uv] : areas) {
+    if (area_3d <= 0) continue;
+    const double r = rep.area_uv > 0 ? (area_uv / rep.area_uv) / (area_3d / rep.area_3d) : 0;
+    area += (r > 0 ? std::max(r, 1 / r) : kInf) * area_3d;
   }
   rep.l2 = std::sqrt(l2sq / rep.area_3d);
   const double norm = std::sqrt(rep.area_uv / rep.area_3d);
