@@ -393,11 +393,11 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
       converged = decrease < options.tolerance ||
                   (fresh_real > 0 && std::abs(fresh_real - e_real_new) < options.tolerance * e_real_new);
       fresh_real = e_real_new;
-    } else if (decrease < 3 * options.tolerance) {
-      // Slow progress on a stale proxy means the proxy is stale, not converged. (At 10 times
-      // the tolerance the 590k torus's coarse chart was refactorized 5 times in 10 steps, at 3
-      // times 3 times in 9, and the mean L2 over tests/data came out 1.0338 -> 1.0334 as one
-      // chart, 1.0259 -> 1.0250 per primitive.)
+    } else if (decrease < 10 * options.tolerance) {
+      // Slow progress on a stale proxy means the proxy is stale, not converged. (At 3 times the
+      // tolerance the 590k torus's coarse chart was refactorized 3 times in 9 steps instead of
+      // 5 in 10, and the mean L2 over tests/data came out a little lower, but the noisy
+      // subdivided fertility as one chart went from 1.43 to 1.57.)
       stale = 0;
     }
     fresh = false;
