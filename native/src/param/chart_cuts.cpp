@@ -96,12 +96,6 @@ Topology extract_faces(const Segmentation& seg, const Topology& t, const std::ve
   });
 }
 
-std::vector<int> outgoing(const Topology& t, int v) {
-  std::vector<int> out;
-  for_each_outgoing(t, v, [&](int h) { out.push_back(h); });
-  return out;
-}
-
 double point_segment_distance(const Eigen::Vector2d& x, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   const Eigen::Vector2d ab = b - a;
   const double len2 = ab.squaredNorm();
@@ -158,7 +152,7 @@ std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, co
       }
     };
     for (int s : loop_a)
-      for (int h : outgoing(t, s)) step(-1, h, kOffPenalty * (uv.row(s).transpose() - a).norm());
+      for_each_outgoing(t, s, [&](int h) { step(-1, h, kOffPenalty * (uv.row(s).transpose() - a).norm()); });
     int best_end = -1;
     double best_total = std::numeric_limits<double>::infinity();
     while (!heap.empty()) {
@@ -176,7 +170,7 @@ std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, co
         continue;
       }
       if (on_boundary[u]) continue;  // inner path vertices stay off boundaries
-      for (int next : outgoing(t, u)) step(h, next, 0.0);
+      for_each_outgoing(t, u, [&](int next) { step(h, next, 0.0); });
     }
     if (best_end < 0) continue;
     std::vector<int> walk{he_head(t, best_end)};
@@ -218,15 +212,14 @@ void cut_open(Chart& chart, const Topology& t, const std::vector<int>& path) {
     if (i + 1 < n) cut_heads.insert(path[i + 1]);
     // Clockwise star; consecutive faces share the edge of star[k], so crossing a cut edge
     // switches side. Around an interior vertex the two cut edges close the cycle again.
-    const std::vector<int> star = outgoing(t, v);
     const int copy = nv0 + i;
     chart.vertex_source.push_back(chart.vertex_source[v]);
     chart.cut_copies.emplace_back(v, copy);
     int side = 0;
-    for (int h : star) {
+    for_each_outgoing(t, v, [&](int h) {
       if (side == 1) retarget.emplace_back(h, copy);  // h = 3f + c is v's corner in face f
       if (cut_heads.count(he_head(t, h))) side ^= 1;
-    }
+    });
   }
   chart.mesh.positions.conservativeResize(nv0 + n, 3);
   for (int i = 0; i < n; ++i) chart.mesh.positions.row(nv0 + i) = chart.mesh.positions.row(path[i]);
@@ -914,7 +907,7 @@ std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
     const auto [d, u] = heap.top();
     heap.pop();
     if (d > dist[u]) continue;
-    for (int h : outgoing(t, u)) {
+    for_each_outgoing(t, u, [&](int h) {
       const int w = he_head(t, h);
       const double nd = d + 1 + 1000.0 * (on_boundary[u] + on_boundary[w]);
       if (nd < dist[w]) {
@@ -922,7 +915,7 @@ std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
         parent[w] = u;
         heap.push({nd, w});
       }
-    }
+    });
   }
   std::unordered_set<long long> tree;
   for (int v = 0; v < nv; ++v)

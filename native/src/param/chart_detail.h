@@ -78,9 +78,7 @@ inline bool has_coarse_chart(const TriMesh& m, const ChartOptions& options) {
 // topology of chart.mesh (t is seg.mesh's).
 Topology extract_faces(const Segmentation& seg, const Topology& t, const std::vector<int>& faces,
                        const std::unordered_set<long long>& cut_edges, Chart& chart);
-// Half-edges out of v (v's star, clockwise).
-std::vector<int> outgoing(const Topology& t, int v);
-// visit(h) for each of them, without the vector (for searches that visit many vertices).
+// visit(h) for each half-edge out of v, around v's star clockwise.
 template <typename Visit>
 void for_each_outgoing(const Topology& t, int v, Visit&& visit) {
   const int start = t.vertex_halfedge[v];

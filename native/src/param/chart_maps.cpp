@@ -123,13 +123,13 @@ struct Extension {
       const Eigen::Vector3d x = point(m, u);
       Eigen::Vector3d normal = Eigen::Vector3d::Zero(), inner = Eigen::Vector3d::Zero();
       int count = 0;
-      for (int h : outgoing(t, u)) {
+      for_each_outgoing(t, u, [&](int h) {
         const int f = he_face(h);
         normal += (point(m, m.triangles(f, 1)) - point(m, m.triangles(f, 0)))
                       .cross(point(m, m.triangles(f, 2)) - point(m, m.triangles(f, 0)));
         inner += point(m, he_head(t, h));
         ++count;
-      }
+      });
       Eigen::Vector3d out = (next - prev).cross(normal);
       if (out.norm() < 1e-300) out = x - inner / std::max(count, 1);
       if (out.dot(x - inner / std::max(count, 1)) < 0 && count > 2) out = -out;
