@@ -56,7 +56,8 @@ StarTerm star_term(const FaceFrame& frame, const UVs& uv, const int v[3], int k)
 }
 
 // The star of a vertex at its current uv: the term of every face in `faces` (each has the
-// vertex at one corner), against the faces' own 3D shapes, or their precomputed `frames`.
+// vertex at one corner in tris), against the faces' own 3D shapes. frames, if given, holds the
+// frames of chart.triangles, taken for a face whose corners in tris are the chart's.
 void star_terms(const TriMesh& chart, const Triangles& tris, const UVs& uv, int vertex, const int* faces, int count,
                 std::vector<StarTerm>& terms, const std::vector<FaceFrame>* frames = nullptr) {
   terms.clear();
@@ -64,7 +65,9 @@ void star_terms(const TriMesh& chart, const Triangles& tris, const UVs& uv, int 
     const int f = faces[i];
     const int v[3] = {tris(f, 0), tris(f, 1), tris(f, 2)};
     const int k = v[0] == vertex ? 0 : v[1] == vertex ? 1 : 2;
-    terms.push_back(star_term(frames ? (*frames)[f] : face_frame(chart, v[0], v[1], v[2]), uv, v, k));
+    const bool as_in_chart =
+        frames && v[0] == chart.triangles(f, 0) && v[1] == chart.triangles(f, 1) && v[2] == chart.triangles(f, 2);
+    terms.push_back(star_term(as_in_chart ? (*frames)[f] : face_frame(chart, v[0], v[1], v[2]), uv, v, k));
   }
 }
 
@@ -517,7 +520,8 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
       mine.shares_u.push_back(with_u);
     }
     centroid /= 2.0 * static_cast<double>(mine.faces.size());
-    star_terms(chart, tris, uv, c.v, mine.faces.data(), static_cast<int>(mine.faces.size()), mine.terms);
+    star_terms(chart, tris, uv, c.v, mine.faces.data(), static_cast<int>(mine.faces.size()), mine.terms,
+               plan ? &plan->frames : nullptr);
     const std::optional<Eigen::Vector2d> p =
         place_vertex(mine.terms, mine.shares_u, uv.row(c.u).transpose(), centroid, std::isfinite(reach) ? reach : 0);
     if (!p) {
@@ -535,8 +539,11 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
 
   if (sweeps <= 0) return uv;
   SweepPlan own_plan;
-  if (!plan) own_plan = plan_sweeps(chart, keep);
-  const SweepPlan& p = plan ? *plan : own_plan;
+  if (!plan) {
+    own_plan = plan_sweeps(chart, keep);
+    plan = &own_plan;
+  }
+  const SweepPlan& p = *plan;
   const std::vector<int>& offset = p.offset;
   const std::vector<int>& incident = p.incident;
   const std::vector<FaceFrame>& frames = p.frames;
