@@ -430,7 +430,25 @@ TEST(Validate, RealValidMeshesHaveTheirGenus) {
     EXPECT_EQ(v.mesh.triangles, m.triangles);  // already consistently oriented: unchanged
     EXPECT_EQ(v.mesh.polygon_ids, m.polygon_ids);
     expect_topology_invariants(v.topology);
+    // The components found while orienting are face_components' (suzanne has three).
+    const FaceComponents fc = face_components(v.topology);
+    EXPECT_EQ(v.components.count, fc.count);
+    EXPECT_EQ(v.components.component_of_face, fc.component_of_face);
   }
+  // Faces of two components interleaved, and one of them reversed: still numbered by their
+  // lowest face.
+  TriMesh two = two_spheres();
+  Triangles mixed(two.num_faces(), 3);
+  const int half = two.num_faces() / 2;
+  for (int i = 0; i < half; ++i) {
+    mixed.row(2 * i) = two.triangles.row(half + i);
+    mixed.row(2 * i + 1) = two.triangles.row(i).reverse();
+  }
+  two.triangles = mixed;
+  const ValidMesh v = validate_mesh(two);
+  const FaceComponents fc = face_components(v.topology);
+  EXPECT_EQ(v.components.count, 2);
+  EXPECT_EQ(v.components.component_of_face, fc.component_of_face);
 }
 
 TEST(Validate, BasicDefectsBuiltInCode) {

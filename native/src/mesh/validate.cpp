@@ -222,7 +222,9 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
 
   // 9: propagate a flip bit over each component; two faces across an edge agree when they
   // traverse it in opposite directions.
+  // Components are numbered in the order of their lowest face, as face_components does.
   std::vector<signed char> flip(static_cast<size_t>(nf), -1);
+  std::vector<int> component_of_face(static_cast<size_t>(nf), -1);
   int reoriented = 0;
   int components = 0;
   Findings non_orientable;
@@ -231,6 +233,7 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
     for (int seed = 0; seed < nf; ++seed) {
       if (flip[seed] >= 0) continue;
       flip[seed] = 0;
+      component_of_face[seed] = components;
       ++components;
       stack.assign(1, seed);
       members.clear();
@@ -246,6 +249,7 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
           const signed char want = static_cast<signed char>(flip[f] ^ (t[o] == t[h] ? 1 : 0));
           if (flip[g] < 0) {
             flip[g] = want;
+            component_of_face[g] = components - 1;
             stack.push_back(g);
           } else if (flip[g] != want) {
             orientable = false;
@@ -294,6 +298,8 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
     const int v = topo.tail[h];
     if (topo.vertex_halfedge[v] < 0 || topo.twin[he_prev(h)] < 0) topo.vertex_halfedge[v] = h;
   }
+  out.components.component_of_face = std::move(component_of_face);
+  out.components.count = components;
   out.report.reoriented_faces = reoriented;
   out.report.unreferenced_vertices = unreferenced;
   out.report.components = components;

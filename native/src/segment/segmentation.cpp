@@ -259,7 +259,7 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
   } else if (options.field.kind == FieldKind::Custom) {
     global_field = options.field.values;
   }
-  const FaceComponents comps = face_components(valid.topology);
+  const FaceComponents& comps = valid.components;
   std::vector<ComponentMesh> parts = split_components(valid.mesh, comps);
   std::vector<Topology> topologies;
   std::vector<Eigen::VectorXd> part_fields;

@@ -26,6 +26,7 @@ struct ValidationReport {
 struct ValidMesh {
   TriMesh mesh;
   Topology topology;
+  FaceComponents components;  // the same as face_components(topology), found on the way
   ValidationReport report;
 };
 
