@@ -51,24 +51,25 @@ Topology extract_faces(const Segmentation& seg, const Topology& t, const std::ve
     while (parent[x] != x) x = parent[x] = parent[parent[x]];
     return x;
   };
-  auto corner_of = [&](int face, int vertex) {
-    const int lf = local_face(face);
-    for (int c = 0; c < 3; ++c)
-      if (seg.mesh.triangles(face, c) == vertex) return 3 * lf + c;
-    return -1;
+  auto join = [&](int a, int b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent[a] = b;
   };
   const EdgeLookup cut(cut_edges, seg.mesh.num_vertices(), dense);
-  for (int f : faces)
+  for (size_t i = 0; i < faces.size(); ++i)
     for (int c = 0; c < 3; ++c) {
-      const int h = 3 * f + c, o = t.twin[h];
+      const int h = 3 * faces[i] + c, o = t.twin[h];
       // Each edge between two of the faces once (from its lower half-edge).
-      if (o < h || local_face(he_face(o)) < 0) continue;
+      const int lg = o < h ? -1 : local_face(he_face(o));
+      if (lg < 0) continue;
       const int u = t.tail[h], v = he_head(t, h);
       if (cut.contains(u, v)) continue;
-      const int a1 = find(corner_of(f, u)), a2 = find(corner_of(he_face(o), u));
-      if (a1 != a2) parent[a1] = a2;
-      const int b1 = find(corner_of(f, v)), b2 = find(corner_of(he_face(o), v));
-      if (b1 != b2) parent[b1] = b2;
+      // h runs u -> v in corner c of its face, its twin v -> u: u is the corner after the
+      // twin's, v the twin's own.
+      const int lf = static_cast<int>(i);
+      join(3 * lf + c, 3 * lg + (o % 3 + 1) % 3);
+      join(3 * lf + (c + 1) % 3, 3 * lg + o % 3);
     }
   std::vector<int> vertex_of_class(nc, -1);
   chart.mesh.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
@@ -362,21 +363,20 @@ Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_se
     while (parent[x] != x) x = parent[x] = parent[parent[x]];
     return x;
   };
-  auto corner_of = [&](int f, int v) {
-    for (int c = 0; c < 3; ++c)
-      if (chart.mesh.triangles(f, c) == v) return 3 * f + c;
-    return -1;
+  auto join = [&](int a, int b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent[a] = b;
   };
   const EdgeLookup cut(cut_edges, nv);
   for (int h = 0; h < 3 * nf; ++h) {
     const int o = t.twin[h];
     if (o < h) continue;  // each interior edge once; boundary edges have no twin
-    const int u = t.tail[h], v = he_head(t, h);
-    if (cut.contains(u, v)) continue;
-    for (int w : {u, v}) {
-      const int a = find(corner_of(he_face(h), w)), b = find(corner_of(he_face(o), w));
-      if (a != b) parent[a] = b;
-    }
+    if (cut.contains(t.tail[h], he_head(t, h))) continue;
+    // Corner k = 3f + c is the tail of half-edge k: u is h's and the one after o, v the one
+    // after h and o's.
+    join(h, he_next(o));
+    join(he_next(h), o);
   }
   std::vector<int> first_class(nv, -1);
   std::unordered_map<int, int> copy_of_class;
