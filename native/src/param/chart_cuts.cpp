@@ -3,7 +3,6 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
-#include <numeric>
 #include <queue>
 #include <sstream>
 #include <unordered_map>
@@ -13,6 +12,7 @@
 #include "coarsen.h"
 #include "paragraph/errors.h"
 #include "paragraph/parallel.h"
+#include "paragraph/union_find.h"
 
 namespace paragraph::param::detail {
 
@@ -45,17 +45,7 @@ Topology extract_faces(const Segmentation& seg, const Topology& t, const std::ve
   // Union-find over corners (3 * local face + c): corners of one vertex in faces glued along
   // an edge belong to the same fan.
   const int nc = 3 * static_cast<int>(faces.size());
-  std::vector<int> parent(nc);
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  auto join = [&](int a, int b) {
-    a = find(a);
-    b = find(b);
-    if (a != b) parent[a] = b;
-  };
+  UnionFind fans(nc);
   const EdgeLookup cut(cut_edges, seg.mesh.num_vertices(), dense);
   for (size_t i = 0; i < faces.size(); ++i)
     for (int c = 0; c < 3; ++c) {
@@ -68,15 +58,15 @@ Topology extract_faces(const Segmentation& seg, const Topology& t, const std::ve
       // h runs u -> v in corner c of its face, its twin v -> u: u is the corner after the
       // twin's, v the twin's own.
       const int lf = static_cast<int>(i);
-      join(3 * lf + c, 3 * lg + (o % 3 + 1) % 3);
-      join(3 * lf + (c + 1) % 3, 3 * lg + o % 3);
+      fans.unite(3 * lf + c, 3 * lg + (o % 3 + 1) % 3);
+      fans.unite(3 * lf + (c + 1) % 3, 3 * lg + o % 3);
     }
   std::vector<int> vertex_of_class(nc, -1);
   chart.mesh.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
   chart.face_source = faces;
   for (size_t i = 0; i < faces.size(); ++i)
     for (int c = 0; c < 3; ++c) {
-      int& vertex = vertex_of_class[find(3 * static_cast<int>(i) + c)];
+      int& vertex = vertex_of_class[fans.find(3 * static_cast<int>(i) + c)];
       if (vertex < 0) {
         vertex = static_cast<int>(chart.vertex_source.size());
         chart.vertex_source.push_back(seg.mesh.triangles(faces[i], c));
@@ -357,17 +347,7 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
 // vertex stay together across uncut edges; every further group of corners gets a copy.
 Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<long long>& cut_edges) {
   const int nf = chart.mesh.num_faces(), nv = chart.mesh.num_vertices();
-  std::vector<int> parent(3 * nf);
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  auto join = [&](int a, int b) {
-    a = find(a);
-    b = find(b);
-    if (a != b) parent[a] = b;
-  };
+  UnionFind fans(3 * nf);
   const EdgeLookup cut(cut_edges, nv);
   for (int h = 0; h < 3 * nf; ++h) {
     const int o = t.twin[h];
@@ -375,15 +355,15 @@ Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_se
     if (cut.contains(t.tail[h], he_head(t, h))) continue;
     // Corner k = 3f + c is the tail of half-edge k: u is h's and the one after o, v the one
     // after h and o's.
-    join(h, he_next(o));
-    join(he_next(h), o);
+    fans.unite(h, he_next(o));
+    fans.unite(he_next(h), o);
   }
   std::vector<int> first_class(nv, -1);
   std::unordered_map<int, int> copy_of_class;
   std::vector<int> copies;  // source vertex of each new vertex
   for (int f = 0; f < nf; ++f)
     for (int c = 0; c < 3; ++c) {
-      const int v = chart.mesh.triangles(f, c), cls = find(3 * f + c);
+      const int v = chart.mesh.triangles(f, c), cls = fans.find(3 * f + c);
       if (first_class[v] < 0) first_class[v] = cls;
       if (cls == first_class[v]) continue;
       auto [it, added] = copy_of_class.emplace(cls, nv + static_cast<int>(copies.size()));

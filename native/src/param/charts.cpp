@@ -4,8 +4,6 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <numeric>
-#include <optional>
 #include <sstream>
 #include <thread>
 #include <unordered_map>
@@ -13,6 +11,7 @@
 
 #include "chart_detail.h"
 #include "paragraph/errors.h"
+#include "paragraph/union_find.h"
 
 namespace paragraph::param {
 
@@ -304,13 +303,7 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
   if (faces.empty()) throw InvalidInputError("parameterize_component: no component " + std::to_string(component));
   // A spanning tree of the component's shape graph keeps primitives glued; every shared loop
   // off the tree closes a cycle of the graph, a handle, and is cut open.
-  std::vector<int> owner;  // union-find over primitives
-  owner.resize(seg.primitives.size());
-  std::iota(owner.begin(), owner.end(), 0);
-  auto find = [&](int x) {
-    while (owner[x] != x) x = owner[x] = owner[owner[x]];
-    return x;
-  };
+  UnionFind joined(static_cast<int>(seg.primitives.size()));  // primitives glued so far
   std::vector<const BoundaryLoop*> cut_loops, tree_loops;
   int mesh_loops = 0;
   for (const BoundaryLoop& loop : seg.loops) {
@@ -319,13 +312,8 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
       ++mesh_loops;
       continue;
     }
-    const int a = find(loop.primitive_a), b = find(loop.primitive_b);
-    if (a == b) {
-      cut_loops.push_back(&loop);
-    } else {
-      owner[a] = b;
-      tree_loops.push_back(&loop);
-    }
+    if (joined.unite(loop.primitive_a, loop.primitive_b)) tree_loops.push_back(&loop);
+    else cut_loops.push_back(&loop);
   }
   std::unordered_set<long long> cut_edges;
   for (const BoundaryLoop* loop : cut_loops) {

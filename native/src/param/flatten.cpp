@@ -31,12 +31,45 @@ bool solve_dirichlet(const Eigen::SparseMatrix<double>& a, const Eigen::MatrixXd
   return ldlt.info() == Eigen::Success && x.allFinite();
 }
 
+// An edge of the cotangent Laplacian between an unknown and a vertex that is not one.
+struct Coupling {
+  int unknown = -1, other = -1;
+  double weight = 0;
+};
+
+// The cotangent Laplacian (positive semi-definite) over the n unknowns (unknown[v] >= 0), and
+// in face order the weight of every edge between an unknown and another vertex. A triangle
+// without area has no conformal structure: its cotangents are 0 and it adds nothing.
+Eigen::SparseMatrix<double> cotangent_laplacian(const TriMesh& mesh, const std::vector<std::array<double, 3>>& cotangent,
+                                                const std::vector<int>& unknown, int n, std::vector<Coupling>& couplings) {
+  std::vector<Eigen::Triplet<double>> entries;
+  couplings.clear();
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      if (cotangent[f][c] == 0) continue;
+      const int i = mesh.triangles(f, (c + 1) % 3), j = mesh.triangles(f, (c + 2) % 3);
+      const double w = 0.5 * cotangent[f][c];
+      const int ui = unknown[i], uj = unknown[j];
+      if (ui >= 0 && uj >= 0) {
+        entries.emplace_back(ui, uj, -w);
+        entries.emplace_back(uj, ui, -w);
+      }
+      if (ui >= 0) entries.emplace_back(ui, ui, w);
+      if (uj >= 0) entries.emplace_back(uj, uj, w);
+      if (ui < 0 && uj >= 0) couplings.push_back({uj, i, w});
+      if (uj < 0 && ui >= 0) couplings.push_back({ui, j, w});
+    }
+  Eigen::SparseMatrix<double> a(n, n);
+  a.setFromTriplets(entries.begin(), entries.end());
+  return a;
+}
+
 // The harmonic extension of the boundary polygon with the cotangent weights: the conformal map
 // itself (boundary-first flattening's own interior). Empty if a solve fails; it may fold where
 // obtuse triangles give negative weights (the caller checks).
 std::optional<UVs> harmonic_interior(const TriMesh& mesh, const std::vector<std::array<double, 3>>& cotangent,
                                      const std::vector<int>& fixed, const Eigen::Matrix<double, Eigen::Dynamic, 2>& corners) {
-  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
+  const int nv = mesh.num_vertices();
   std::vector<int> unknown(nv, -1);
   int ni = 0;
   for (int v = 0; v < nv; ++v)
@@ -45,27 +78,10 @@ std::optional<UVs> harmonic_interior(const TriMesh& mesh, const std::vector<std:
   for (int v = 0; v < nv; ++v)
     if (fixed[v] >= 0) uv.row(v) = corners.row(fixed[v]);
   if (ni == 0) return uv;
-  std::vector<Eigen::Triplet<double>> entries;
+  std::vector<Coupling> couplings;
+  const Eigen::SparseMatrix<double> a = cotangent_laplacian(mesh, cotangent, unknown, ni, couplings);
   Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(ni, 2);
-  for (int f = 0; f < nf; ++f)
-    for (int c = 0; c < 3; ++c) {
-      const double w = 0.5 * cotangent[f][c];
-      if (w == 0) continue;
-      const int i = mesh.triangles(f, (c + 1) % 3), j = mesh.triangles(f, (c + 2) % 3);
-      const int ui = unknown[i], uj = unknown[j];
-      if (ui >= 0) entries.emplace_back(ui, ui, w);
-      if (uj >= 0) entries.emplace_back(uj, uj, w);
-      if (ui >= 0 && uj >= 0) {
-        entries.emplace_back(ui, uj, -w);
-        entries.emplace_back(uj, ui, -w);
-      } else if (ui >= 0) {
-        rhs.row(ui) += w * corners.row(fixed[j]);
-      } else if (uj >= 0) {
-        rhs.row(uj) += w * corners.row(fixed[i]);
-      }
-    }
-  Eigen::SparseMatrix<double> a(ni, ni);
-  a.setFromTriplets(entries.begin(), entries.end());
+  for (const Coupling& c : couplings) rhs.row(c.unknown) += c.weight * corners.row(fixed[c.other]);
   Eigen::MatrixXd x;
   if (!solve_dirichlet(a, rhs, x, 1e-10)) return std::nullopt;
   for (int v = 0; v < nv; ++v)
@@ -119,32 +135,14 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
   int ni = 0;
   for (int v = 0; v < nv; ++v)
     if (unknown[v] >= 0) unknown[v] = ni++;
-  // The cotangent Laplacian A (positive semi-definite) on the unknowns, and the rows of the
-  // other boundary vertices against them.
-  std::vector<Eigen::Triplet<double>> entries;
-  std::vector<std::vector<std::pair<int, double>>> boundary_row(nv);
-  for (int f = 0; f < nf; ++f)
-    for (int c = 0; c < 3; ++c) {
-      if (cotangent[f][c] == 0) continue;
-      const int i = mesh.triangles(f, (c + 1) % 3), j = mesh.triangles(f, (c + 2) % 3);
-      const double w = 0.5 * cotangent[f][c];
-      const int ui = unknown[i], uj = unknown[j];
-      if (ui >= 0 && uj >= 0) {
-        entries.emplace_back(ui, uj, -w);
-        entries.emplace_back(uj, ui, -w);
-      }
-      if (ui >= 0) entries.emplace_back(ui, ui, w);
-      if (uj >= 0) entries.emplace_back(uj, uj, w);
-      if (ui < 0 && uj >= 0) boundary_row[i].emplace_back(uj, -w);
-      if (uj < 0 && ui >= 0) boundary_row[j].emplace_back(ui, -w);
-    }
+  // The cotangent Laplacian A on the unknowns, and its couplings to the rest of the boundary.
+  std::vector<Coupling> couplings;
+  const Eigen::SparseMatrix<double> a = cotangent_laplacian(mesh, cotangent, unknown, ni, couplings);
 
   // Flat interior: -(A u)_i = Omega_i, the angle defect. At a tip the boundary turns by
   // pi - kTipAngle instead of its own pi - angle: (A u)_t is the difference.
   Eigen::VectorXd u = Eigen::VectorXd::Zero(ni);
   if (ni > 0) {
-    Eigen::SparseMatrix<double> a(ni, ni);
-    a.setFromTriplets(entries.begin(), entries.end());
     Eigen::VectorXd rhs(ni);
     for (int v = 0; v < nv; ++v)
       if (unknown[v] >= 0) rhs[unknown[v]] = tip[v] ? angle_sum[v] - kTipAngle : angle_sum[v] - 2 * M_PI;
@@ -156,14 +154,15 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
     }
     u = solution.col(0);
   }
-  // Boundary turning angles: the geodesic curvature plus the flux of u through the boundary.
+  // Boundary turning angles: the geodesic curvature plus the flux of u through the boundary
+  // (the boundary rows of A against u).
+  std::vector<double> flux(nv, 0.0);
+  for (const Coupling& c : couplings) flux[c.other] += -c.weight * u[c.unknown];
   std::vector<double> turning(m);
   double total = 0;
   for (int i = 0; i < m; ++i) {
     const int v = loop[i];
-    double flux = 0;
-    for (const auto& [j, a_vj] : boundary_row[v]) flux += a_vj * u[j];
-    turning[i] = tip[v] ? M_PI - kTipAngle : M_PI - angle_sum[v] + flux;
+    turning[i] = tip[v] ? M_PI - kTipAngle : M_PI - angle_sum[v] + flux[v];
     total += turning[i];
   }
   // Gauss-Bonnet: the turning of a flat disk's boundary is 2 pi. Anything else is not one disk

@@ -2,29 +2,10 @@
 
 #include <algorithm>
 #include <map>
-#include <numeric>
+
+#include "paragraph/union_find.h"
 
 namespace paragraph::reeb {
-namespace {
-
-struct UnionFind {
-  std::vector<int> parent;
-  explicit UnionFind(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-  int find(int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  }
-  bool unite(int a, int b) {
-    a = find(a);
-    b = find(b);
-    if (a == b) return false;
-    if (a > b) std::swap(a, b);
-    parent[b] = a;
-    return true;
-  }
-};
-
-}  // namespace
 
 Partition partition_faces(const Topology& t, const std::vector<int>& label,
                           const std::vector<double>& face_value) {
