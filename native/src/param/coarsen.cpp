@@ -550,8 +550,9 @@ std::optional<UVs> prolong_chart(const TriMesh& chart, const std::vector<char>& 
   const std::vector<int>(&own)[2] = p.own;
   const std::vector<int>& seam = p.seam;
   // A vertex that a sweep moved by less than 1% of its star's size has settled, and the next
-  // sweeps leave it: on the 590k-face torus half of the vertices, with the same stretch to four
-  // digits (on subdivided meshes L-infinity moves either way, as with any change of the sweeps).
+  // sweeps leave it: on the 590k-face torus 97% of the vertices (on a subdivided spot or horse
+  // about half), with the same stretch to four digits (on subdivided meshes L-infinity moves
+  // either way, as with any change of the sweeps).
   constexpr double kSettled = 0.01;
   std::vector<char> settled(nv, 0);
   auto move = [&](int v, int thread) {
