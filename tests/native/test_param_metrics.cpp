@@ -491,6 +491,35 @@ TEST(PackCharts, RelativeScalesAndRotation) {
   }
 }
 
+// A regular 1024-gon among 20k points inside it, some a hair inside its edges: the hull that
+// the rotation comes from keeps every one of its vertices (most lie just outside the octagon of
+// extreme points that screens the rest), so the box is the square on the polygon's apothem.
+TEST(PackCharts, TheHullOfManyPointsKeepsEveryVertex) {
+  constexpr int kSides = 1024;
+  const double tilt = 0.3;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unit(0, 1);
+  UVs uv(kSides + 20000, 2);
+  for (int i = 0; i < kSides; ++i) {
+    const double a = tilt + 2 * M_PI * i / kSides;
+    uv.row(i) << 5 + std::cos(a), -2 + std::sin(a);
+  }
+  for (int i = 0; i < 20000; ++i) {
+    // A point on a random edge, pulled towards the centre by a relative 1e-15 to 1.
+    const int e = static_cast<int>(unit(rng) * kSides) % kSides;
+    const V2 a = uv.row(e).transpose(), b = uv.row((e + 1) % kSides).transpose(), centre(5, -2);
+    const V2 on_edge = a + unit(rng) * (b - a);
+    const double pull = std::pow(10.0, -15 * unit(rng));
+    uv.row(kSides + i) = (on_edge + pull * (centre - on_edge)).transpose();
+  }
+  const auto pl = pack_charts({uv}, {1.0});
+  const auto b = placed_boxes({uv}, pl);
+  const V2 d = b[0].hi - b[0].lo;
+  const double apothem = std::cos(M_PI / kSides);
+  EXPECT_NEAR(d.x() / pl[0].scale, 2 * apothem, 1e-12);
+  EXPECT_NEAR(d.y() / pl[0].scale, 2 * apothem, 1e-12);
+}
+
 TEST(PackCharts, UsesTheSquareReasonably) {
   std::vector<UVs> charts(100, rectangle_points(1, 1, 0, V2(0, 0)));
   const auto pl = pack_charts(charts, std::vector<double>(100, 1.0), {0.002, true});

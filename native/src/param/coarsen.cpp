@@ -35,6 +35,56 @@ struct StarTerm {
   double det(const Eigen::Vector2d& p) const { return slope.dot(p) + det_c; }
 };
 
+// The triangles around each vertex as collapses change them, each star in its order: up to
+// kInline in a block of the vertex's own in one array, a larger star in a vector of its own.
+// Most stars never leave their block, so a chart's stars take a handful of allocations, not one
+// per vertex, and lie in the order of the vertices. Stars of different vertices may change on
+// two threads at once.
+class Stars {
+ public:
+  static constexpr int kInline = 10;
+  struct Span {
+    const int *first, *last;
+    const int* begin() const { return first; }
+    const int* end() const { return last; }
+    size_t size() const { return static_cast<size_t>(last - first); }
+  };
+
+  explicit Stars(int vertices)
+      : inline_(static_cast<size_t>(vertices) * kInline), size_(vertices, 0), spilled_(vertices) {}
+
+  Span operator[](int v) const {
+    const int* first = spilled_[v].empty() ? &inline_[block(v)] : spilled_[v].data();
+    return {first, first + size_[v]};
+  }
+  void push_back(int v, int f) {
+    if (spilled_[v].empty() && size_[v] == kInline) {
+      spilled_[v].assign(&inline_[block(v)], &inline_[block(v)] + kInline);
+    }
+    if (!spilled_[v].empty()) spilled_[v].push_back(f);
+    else inline_[block(v) + size_[v]] = f;
+    ++size_[v];
+  }
+  void erase(int v, int f) {
+    int* first = spilled_[v].empty() ? &inline_[block(v)] : spilled_[v].data();
+    int* last = first + size_[v];
+    int* at = std::find(first, last, f);
+    if (at == last) return;
+    std::copy(at + 1, last, at);
+    --size_[v];
+    if (!spilled_[v].empty()) spilled_[v].pop_back();
+  }
+  void clear(int v) {
+    size_[v] = 0;
+    std::vector<int>().swap(spilled_[v]);
+  }
+
+ private:
+  static size_t block(int v) { return static_cast<size_t>(v) * kInline; }
+  std::vector<int> inline_, size_;
+  std::vector<std::vector<int>> spilled_;
+};
+
 FaceFrame face_frame(const TriMesh& chart, int a, int b, int c) {
   const RestFrame rest = rest_frame(point(chart, a), point(chart, b), point(chart, c));
   Eigen::Matrix<double, 3, 2> corner_gradient;
@@ -206,9 +256,9 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   out.triangles = chart.triangles;
   out.alive.assign(nf, 1);
   Triangles& tris = out.triangles;
-  std::vector<std::vector<int>> star(nv);
+  Stars star(nv);
   for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) star[tris(f, k)].push_back(f);
+    for (int k = 0; k < 3; ++k) star.push_back(tris(f, k), f);
   // The vertices next to a kept one stay too: the triangles on the boundary keep their shape,
   // so a flattening of the coarse chart has the fine chart's boundary corners to work with.
   std::vector<char> held(keep.begin(), keep.end());
@@ -313,17 +363,16 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
         for (int j = 0; j < 3; ++j) {
           const int w = tris(f, j);
           if (w == v) continue;
-          auto& s = star[w];
-          s.erase(std::find(s.begin(), s.end(), f));
+          star.erase(w, f);
         }
       } else {
         tris(f, k) = u;
-        star[u].push_back(f);
+        star.push_back(u, f);
       }
     }
     c.end = static_cast<int>(record.corners.size());
     record.collapses.push_back(c);
-    star[v].clear();
+    star.clear(v);
     removed[v] = 1;
   };
   // Greedy collapses over candidates (in their order), at most `limit`: a candidate next to a

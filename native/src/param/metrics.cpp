@@ -363,14 +363,23 @@ InjectivityReport check_injective(const Triangles& triangles, const UVs& uv,
   require_finite(uv, "check_injective");
   const Eigen::Index nv = uv.rows();
   InjectivityReport rep;
-  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+  // Each core tests half of the triangles; the first half's findings come first.
+  InjectivityReport half[2];
+  for_each_in_halves(0, static_cast<int>(triangles.rows()), [&](int f, int h) {
     for (int c = 0; c < 3; ++c)
       if (triangles(f, c) < 0 || triangles(f, c) >= nv)
         throw InvalidInputError("check_injective: vertex index out of range in triangle " + std::to_string(f));
     const int o = orient2d(row2(uv, triangles(f, 0)), row2(uv, triangles(f, 1)), row2(uv, triangles(f, 2)));
-    if (o > 0) continue;
-    (o < 0 ? rep.flipped : rep.degenerate)++;
-    if (rep.bad_faces.size() < kMaxBadFaces) rep.bad_faces.push_back(static_cast<int>(f));
+    if (o > 0) return;
+    InjectivityReport& mine = half[h];
+    (o < 0 ? mine.flipped : mine.degenerate)++;
+    if (mine.bad_faces.size() < kMaxBadFaces) mine.bad_faces.push_back(f);
+  });
+  for (const InjectivityReport& r : half) {
+    rep.flipped += r.flipped;
+    rep.degenerate += r.degenerate;
+    for (int f : r.bad_faces)
+      if (rep.bad_faces.size() < kMaxBadFaces) rep.bad_faces.push_back(f);
   }
 
   const int n = static_cast<int>(boundary_loop.size());

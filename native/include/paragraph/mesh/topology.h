@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "paragraph/mesh/mesh.h"
+#include "paragraph/parallel.h"
 
 namespace paragraph {
 
@@ -39,7 +40,8 @@ Topology build_topology(const TriMesh& mesh);
 // The topology of a mesh made from another by taking some of its faces (corners in the same
 // order) and splitting vertices: each half-edge h can only pair with the image of the twin it
 // had there, candidate(h) (-1 for none), and does where the two still join the same two
-// vertices. The same result as build_topology(mesh), in one pass without matching.
+// vertices. The same result as build_topology(mesh), in one pass without matching. candidate
+// is called from two threads at once.
 template <typename Candidate>
 Topology derived_topology(const TriMesh& mesh, Candidate&& candidate) {
   Topology t;
@@ -49,10 +51,11 @@ Topology derived_topology(const TriMesh& mesh, Candidate&& candidate) {
   const int* corners = mesh.triangles.data();  // row-major: corner c of face f is corners[3f + c]
   t.tail.assign(corners, corners + nh);
   t.twin.assign(nh, -1);
-  for (int h = 0; h < nh; ++h) {
+  // Each half-edge's twin on its own (candidate reads only), so on both cores.
+  for_each_in_halves(0, nh, [&](int h, int) {
     const int o = candidate(h);
     if (o >= 0 && t.tail[o] == t.tail[he_next(h)] && t.tail[he_next(o)] == t.tail[h]) t.twin[h] = o;
-  }
+  });
   t.vertex_halfedge.assign(t.num_vertices, -1);
   for (int h = 0; h < nh; ++h) {  // the same choice as build_topology
     const int v = t.tail[h];
