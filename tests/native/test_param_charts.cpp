@@ -53,6 +53,20 @@ void expect_atlas_valid(const Segmentation& seg, const Atlas& atlas, const std::
   ASSERT_EQ(atlas.corner_uv.rows(), 3 * seg.mesh.num_faces()) << what;
   EXPECT_EQ(atlas.total.flipped, 0) << what;
   EXPECT_EQ(atlas.total.degenerate, 0) << what;
+  // The totals are those of the corner uv, however build_atlas came by them (for one chart
+  // from the chart's own measures).
+  const DistortionReport measured = measure_distortion(seg.mesh, atlas.corner_uv, true);
+  EXPECT_EQ(atlas.total.flipped, measured.flipped) << what;
+  EXPECT_EQ(atlas.total.degenerate, measured.degenerate) << what;
+  const std::pair<double, double> pairs[] = {{atlas.total.l2, measured.l2},
+                                             {atlas.total.linf, measured.linf},
+                                             {atlas.total.l2_normalized, measured.l2_normalized},
+                                             {atlas.total.linf_normalized, measured.linf_normalized},
+                                             {atlas.total.area_3d, measured.area_3d},
+                                             {atlas.total.area_uv, measured.area_uv},
+                                             {atlas.total.angle_distortion, measured.angle_distortion},
+                                             {atlas.total.area_distortion, measured.area_distortion}};
+  for (const auto& [reported, actual] : pairs) EXPECT_NEAR(reported, actual, 1e-9 * std::abs(actual)) << what;
   for (const Chart& c : atlas.charts) {
     EXPECT_TRUE(c.injectivity.injective()) << what << ": chart of primitive " << c.primitive << " (" << c.domain
                                            << ") flipped " << c.injectivity.flipped << " degenerate "

@@ -11,6 +11,7 @@
 
 #include "chart_detail.h"
 #include "paragraph/errors.h"
+#include "paragraph/parallel.h"
 #include "paragraph/union_find.h"
 
 namespace paragraph::param {
@@ -466,6 +467,34 @@ double split_value(const Segmentation& seg, const Chart& chart, double threshold
 
 }  // namespace
 
+namespace {
+
+// The distortion of the atlas's corner uv. A whole mesh in one chart is that chart under one
+// similarity, which leaves every normalized measure, the 3D area and the angles as they were
+// and divides the raw stretch by the scale: only the orientations need testing again, since
+// rounding may collapse a triangle once placed. Anything else is measured anew.
+DistortionReport atlas_distortion(const TriMesh& mesh, const Atlas& atlas) {
+  if (atlas.charts.size() != 1 || atlas.charts[0].mesh.num_faces() != mesh.num_faces())
+    return measure_distortion(mesh, atlas.corner_uv, true);
+  const Chart& chart = atlas.charts[0];
+  int collapsed[2] = {0, 0};
+  for_each_in_halves(0, mesh.num_faces(), [&](int f, int half) {
+    const Eigen::Vector2d a = atlas.corner_uv.row(3 * f).transpose(), b = atlas.corner_uv.row(3 * f + 1).transpose(),
+                          c = atlas.corner_uv.row(3 * f + 2).transpose();
+    collapsed[half] += orient2d(a, b, c) <= 0;
+  });
+  if (collapsed[0] + collapsed[1] > 0 || chart.distortion.flipped + chart.distortion.degenerate > 0)
+    return measure_distortion(mesh, atlas.corner_uv, true);
+  const double scale = atlas.placements[0].scale;
+  DistortionReport total = chart.distortion;
+  total.l2 /= scale;
+  total.linf /= scale;
+  total.area_uv *= scale * scale;
+  return total;
+}
+
+}  // namespace
+
 Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   ChartOptions chart_options = options.chart;
   if (options.stretch_threshold > 0) chart_options.slit_above = options.stretch_threshold;
@@ -580,7 +609,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     }
   }
   std::sort(atlas.seam_edges.begin(), atlas.seam_edges.end());
-  atlas.total = measure_distortion(seg.mesh, atlas.corner_uv, true);
+  atlas.total = atlas_distortion(seg.mesh, atlas);
   // A chart injective in its own domain can still lose triangles to rounding once scaled and
   // moved into the atlas (a domain far thinner than the atlas's resolution): say which.
   const bool any_collapsed = atlas.total.flipped + atlas.total.degenerate > 0;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <numeric>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -11,6 +12,7 @@
 #include "paragraph/errors.h"
 #include "paragraph/fields/fields.h"
 #include "paragraph/mesh/validate.h"
+#include "paragraph/parallel.h"
 #include "paragraph/reeb/band_regions.h"
 #include "paragraph/reeb/isocontour.h"
 
@@ -39,6 +41,15 @@ std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceCompo
     ++faces[comps.component_of_face[f]];
     for (int k = 0; k < 3; ++k) component_of_vertex[mesh.triangles(f, k)] = comps.component_of_face[f];
   }
+  if (comps.count == 1 && std::find(component_of_vertex.begin(), component_of_vertex.end(), -1) == component_of_vertex.end()) {
+    // The whole mesh is the component: copied as it is, not vertex by vertex.
+    out[0].mesh = mesh;
+    out[0].vertex_to_input.resize(nv);
+    std::iota(out[0].vertex_to_input.begin(), out[0].vertex_to_input.end(), 0);
+    out[0].face_to_input.resize(nf);
+    std::iota(out[0].face_to_input.begin(), out[0].face_to_input.end(), 0);
+    return out;
+  }
   for (int v = 0; v < nv; ++v) {
     const int c = component_of_vertex[v];
     if (c < 0) continue;  // unreferenced
@@ -66,6 +77,7 @@ std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceCompo
 // The topology of a component from the whole mesh's: split_components keeps the faces in order
 // and their corners as they were, so only the indices are renumbered (no half-edges matched).
 Topology component_topology(const Topology& whole, const ComponentMesh& cm) {
+  if (cm.mesh.num_vertices() == whole.num_vertices && cm.mesh.num_faces() == whole.num_faces) return whole;
   Topology t;
   t.num_vertices = cm.mesh.num_vertices();
   t.num_faces = cm.mesh.num_faces();
@@ -153,29 +165,36 @@ void check_field_spec(const FieldSpec& spec, const TriMesh& input) {
 void build_shape_graph(Segmentation& seg, const Topology& topology, int count,
                        const std::vector<int>& component_of_primitive) {
   const int nf = seg.mesh.num_faces();
-  std::vector<double> face_value = segment_detail::polygon_values(seg.mesh, seg.field, {});
-  reeb::Partition part = reeb::partition_faces(topology, seg.primitive_of_face, face_value);
-  seg.primitives.assign(count, Primitive{});
+  // The regions of the labeling on one core, the primitives' faces and areas on the other.
+  reeb::Partition part;
+  run_both(
+      [&]() {
+        const std::vector<double> face_value = segment_detail::polygon_values(seg.mesh, seg.field, {});
+        part = reeb::partition_faces(topology, seg.primitive_of_face, face_value);
+      },
+      [&]() {
+        seg.primitives.assign(count, Primitive{});
+        for (int p = 0; p < count; ++p) {
+          seg.primitives[p].id = p;
+          seg.primitives[p].component = component_of_primitive[p];
+        }
+        for (int f = 0; f < nf; ++f) seg.primitives[seg.primitive_of_face[f]].faces.push_back(f);
+        for (auto& prim : seg.primitives) {
+          double area = 0;
+          Eigen::Vector3d weighted = Eigen::Vector3d::Zero();
+          for (int f : prim.faces) {
+            const Eigen::Vector3d a = seg.mesh.positions.row(seg.mesh.triangles(f, 0));
+            const Eigen::Vector3d b = seg.mesh.positions.row(seg.mesh.triangles(f, 1));
+            const Eigen::Vector3d c = seg.mesh.positions.row(seg.mesh.triangles(f, 2));
+            const double af = 0.5 * (b - a).cross(c - a).norm();
+            area += af;
+            weighted += af * (a + b + c) / 3.0;
+          }
+          prim.area = area;
+          prim.barycenter = area > 0 ? Eigen::Vector3d(weighted / area) : Eigen::Vector3d::Zero();
+        }
+      });
   seg.loops.clear();
-  for (int p = 0; p < count; ++p) {
-    seg.primitives[p].id = p;
-    seg.primitives[p].component = component_of_primitive[p];
-  }
-  for (int f = 0; f < nf; ++f) seg.primitives[seg.primitive_of_face[f]].faces.push_back(f);
-  for (auto& prim : seg.primitives) {
-    double area = 0;
-    Eigen::Vector3d weighted = Eigen::Vector3d::Zero();
-    for (int f : prim.faces) {
-      const Eigen::Vector3d a = seg.mesh.positions.row(seg.mesh.triangles(f, 0));
-      const Eigen::Vector3d b = seg.mesh.positions.row(seg.mesh.triangles(f, 1));
-      const Eigen::Vector3d c = seg.mesh.positions.row(seg.mesh.triangles(f, 2));
-      const double af = 0.5 * (b - a).cross(c - a).norm();
-      area += af;
-      weighted += af * (a + b + c) / 3.0;
-    }
-    prim.area = area;
-    prim.barycenter = area > 0 ? Eigen::Vector3d(weighted / area) : Eigen::Vector3d::Zero();
-  }
   // Regions of the primitive labeling are the primitives (one each when connected).
   for (size_t r = 0; r < part.regions.size(); ++r) {
     const auto& region = part.regions[r];
