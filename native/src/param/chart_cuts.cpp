@@ -45,8 +45,27 @@ Topology extract_faces(const Segmentation& seg, const Topology& t, const std::ve
   // Union-find over corners (3 * local face + c): corners of one vertex in faces glued along
   // an edge belong to the same fan.
   const int nc = 3 * static_cast<int>(faces.size());
-  UnionFind fans(nc);
   const EdgeLookup cut(cut_edges, seg.mesh.num_vertices(), dense);
+  // A vertex whose every edge joins two of the faces uncut has its whole star among them (the
+  // mesh is vertex-manifold): its corners are one chart vertex. Only the others, at a cut, at
+  // the mesh boundary or at the edge of `faces`, are sorted into fans.
+  std::vector<char> splits(dense ? seg.mesh.num_vertices() : 0, 0);
+  std::unordered_set<int> sparse_splits;
+  auto mark_split = [&](int v) {
+    if (dense) splits[v] = 1;
+    else sparse_splits.insert(v);
+  };
+  auto may_split = [&](int v) { return dense ? splits[v] != 0 : sparse_splits.count(v) > 0; };
+  for (size_t i = 0; i < faces.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const int h = 3 * faces[i] + c, o = t.twin[h];
+      const int u = t.tail[h], v = he_head(t, h);
+      if (o < 0 || local_face(he_face(o)) < 0 || cut.contains(u, v)) {
+        mark_split(u);
+        mark_split(v);
+      }
+    }
+  UnionFind fans(nc);
   for (size_t i = 0; i < faces.size(); ++i)
     for (int c = 0; c < 3; ++c) {
       const int h = 3 * faces[i] + c, o = t.twin[h];
@@ -54,19 +73,26 @@ Topology extract_faces(const Segmentation& seg, const Topology& t, const std::ve
       const int lg = o < h ? -1 : local_face(he_face(o));
       if (lg < 0) continue;
       const int u = t.tail[h], v = he_head(t, h);
-      if (cut.contains(u, v)) continue;
+      const bool split_u = may_split(u), split_v = may_split(v);
+      if ((!split_u && !split_v) || cut.contains(u, v)) continue;
       // h runs u -> v in corner c of its face, its twin v -> u: u is the corner after the
       // twin's, v the twin's own.
       const int lf = static_cast<int>(i);
-      fans.unite(3 * lf + c, 3 * lg + (o % 3 + 1) % 3);
-      fans.unite(3 * lf + (c + 1) % 3, 3 * lg + o % 3);
+      if (split_u) fans.unite(3 * lf + c, 3 * lg + (o % 3 + 1) % 3);
+      if (split_v) fans.unite(3 * lf + (c + 1) % 3, 3 * lg + o % 3);
     }
   std::vector<int> vertex_of_class(nc, -1);
+  // The chart vertex of a mesh vertex that does not split.
+  std::vector<int> dense_vertex(dense ? seg.mesh.num_vertices() : 0, -1);
+  std::unordered_map<int, int> sparse_vertex;
   chart.mesh.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
   chart.face_source = faces;
   for (size_t i = 0; i < faces.size(); ++i)
     for (int c = 0; c < 3; ++c) {
-      int& vertex = vertex_of_class[fans.find(3 * static_cast<int>(i) + c)];
+      const int source = seg.mesh.triangles(faces[i], c);
+      int& vertex = may_split(source) ? vertex_of_class[fans.find(3 * static_cast<int>(i) + c)]
+                    : dense           ? dense_vertex[source]
+                                      : sparse_vertex.emplace(source, -1).first->second;
       if (vertex < 0) {
         vertex = static_cast<int>(chart.vertex_source.size());
         chart.vertex_source.push_back(seg.mesh.triangles(faces[i], c));
@@ -347,23 +373,33 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
 // vertex stay together across uncut edges; every further group of corners gets a copy.
 Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<long long>& cut_edges) {
   const int nf = chart.mesh.num_faces(), nv = chart.mesh.num_vertices();
+  // Only a vertex on a cut edge can fall apart (the chart is a manifold already): the corners
+  // of the others stay as they are.
+  std::vector<char> on_cut(nv, 0);
+  for (long long key : cut_edges) {
+    on_cut[static_cast<size_t>(key >> 32)] = 1;
+    on_cut[static_cast<size_t>(key & 0xffffffffLL)] = 1;
+  }
   UnionFind fans(3 * nf);
   const EdgeLookup cut(cut_edges, nv);
   for (int h = 0; h < 3 * nf; ++h) {
     const int o = t.twin[h];
     if (o < h) continue;  // each interior edge once; boundary edges have no twin
-    if (cut.contains(t.tail[h], he_head(t, h))) continue;
+    const int u = t.tail[h], v = he_head(t, h);
+    if ((!on_cut[u] && !on_cut[v]) || cut.contains(u, v)) continue;
     // Corner k = 3f + c is the tail of half-edge k: u is h's and the one after o, v the one
     // after h and o's.
-    fans.unite(h, he_next(o));
-    fans.unite(he_next(h), o);
+    if (on_cut[u]) fans.unite(h, he_next(o));
+    if (on_cut[v]) fans.unite(he_next(h), o);
   }
   std::vector<int> first_class(nv, -1);
   std::unordered_map<int, int> copy_of_class;
   std::vector<int> copies;  // source vertex of each new vertex
   for (int f = 0; f < nf; ++f)
     for (int c = 0; c < 3; ++c) {
-      const int v = chart.mesh.triangles(f, c), cls = fans.find(3 * f + c);
+      const int v = chart.mesh.triangles(f, c);
+      if (!on_cut[v]) continue;
+      const int cls = fans.find(3 * f + c);
       if (first_class[v] < 0) first_class[v] = cls;
       if (cls == first_class[v]) continue;
       auto [it, added] = copy_of_class.emplace(cls, nv + static_cast<int>(copies.size()));
