@@ -24,16 +24,19 @@ double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-// One component as a mesh of its own, with maps back to the whole.
+// One component as a mesh of its own, with maps back to the whole; or the whole mesh itself,
+// read in place (a mesh of one component, segmented along its edges, which never changes it).
 struct ComponentMesh {
-  TriMesh mesh;
+  TriMesh own;
+  const TriMesh* in_place = nullptr;
   std::vector<int> face_to_input;    // local face -> input face
   std::vector<int> vertex_to_input;  // local vertex -> input vertex
+  const TriMesh& mesh() const { return in_place ? *in_place : own; }
 };
 
 // Faces keep their order and corners; vertices keep their order too (a vertex-manifold mesh
 // has each vertex in one component), so a mesh of one component comes out as it went in.
-std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceComponents& comps) {
+std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceComponents& comps, bool may_read_in_place) {
   std::vector<ComponentMesh> out(comps.count);
   const int nv = mesh.num_vertices(), nf = mesh.num_faces();
   std::vector<int> component_of_vertex(nv, -1), local(nv, -1), faces(comps.count, 0);
@@ -42,8 +45,9 @@ std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceCompo
     for (int k = 0; k < 3; ++k) component_of_vertex[mesh.triangles(f, k)] = comps.component_of_face[f];
   }
   if (comps.count == 1 && std::find(component_of_vertex.begin(), component_of_vertex.end(), -1) == component_of_vertex.end()) {
-    // The whole mesh is the component: copied as it is, not vertex by vertex.
-    out[0].mesh = mesh;
+    // The whole mesh is the component: read in place, or else copied as it is.
+    if (may_read_in_place) out[0].in_place = &mesh;
+    else out[0].own = mesh;
     out[0].vertex_to_input.resize(nv);
     std::iota(out[0].vertex_to_input.begin(), out[0].vertex_to_input.end(), 0);
     out[0].face_to_input.resize(nf);
@@ -58,17 +62,17 @@ std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceCompo
   }
   for (int c = 0; c < comps.count; ++c) {
     ComponentMesh& cm = out[c];
-    cm.mesh.positions.resize(static_cast<Eigen::Index>(cm.vertex_to_input.size()), 3);
-    for (size_t i = 0; i < cm.vertex_to_input.size(); ++i) cm.mesh.positions.row(i) = mesh.positions.row(cm.vertex_to_input[i]);
-    cm.mesh.triangles.resize(faces[c], 3);
+    cm.own.positions.resize(static_cast<Eigen::Index>(cm.vertex_to_input.size()), 3);
+    for (size_t i = 0; i < cm.vertex_to_input.size(); ++i) cm.own.positions.row(i) = mesh.positions.row(cm.vertex_to_input[i]);
+    cm.own.triangles.resize(faces[c], 3);
     cm.face_to_input.reserve(faces[c]);
-    if (mesh.polygon_ids.size()) cm.mesh.polygon_ids.resize(faces[c]);
+    if (mesh.polygon_ids.size()) cm.own.polygon_ids.resize(faces[c]);
   }
   for (int f = 0; f < nf; ++f) {
     ComponentMesh& cm = out[comps.component_of_face[f]];
     const int i = static_cast<int>(cm.face_to_input.size());
-    for (int k = 0; k < 3; ++k) cm.mesh.triangles(i, k) = local[mesh.triangles(f, k)];
-    if (mesh.polygon_ids.size()) cm.mesh.polygon_ids[i] = mesh.polygon_ids[f];
+    for (int k = 0; k < 3; ++k) cm.own.triangles(i, k) = local[mesh.triangles(f, k)];
+    if (mesh.polygon_ids.size()) cm.own.polygon_ids[i] = mesh.polygon_ids[f];
     cm.face_to_input.push_back(f);
   }
   return out;
@@ -77,10 +81,10 @@ std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceCompo
 // The topology of a component from the whole mesh's: split_components keeps the faces in order
 // and their corners as they were, so only the indices are renumbered (no half-edges matched).
 Topology component_topology(const Topology& whole, const ComponentMesh& cm) {
-  if (cm.mesh.num_vertices() == whole.num_vertices && cm.mesh.num_faces() == whole.num_faces) return whole;
+  if (cm.mesh().num_vertices() == whole.num_vertices && cm.mesh().num_faces() == whole.num_faces) return whole;
   Topology t;
-  t.num_vertices = cm.mesh.num_vertices();
-  t.num_faces = cm.mesh.num_faces();
+  t.num_vertices = cm.mesh().num_vertices();
+  t.num_faces = cm.mesh().num_faces();
   std::vector<int> local_face(whole.num_faces, -1), local_vertex(whole.num_vertices, -1);
   for (int f = 0; f < t.num_faces; ++f) local_face[cm.face_to_input[f]] = f;
   for (int v = 0; v < t.num_vertices; ++v) local_vertex[cm.vertex_to_input[v]] = v;
@@ -113,7 +117,7 @@ Eigen::VectorXd component_field(const ComponentMesh& cm, const Topology& topolog
     case FieldKind::Distance: {
       fields::DistanceOptions o;
       o.center = spec.center;
-      return fields::distance_field(cm.mesh, o);
+      return fields::distance_field(cm.mesh(), o);
     }
     case FieldKind::Geodesic: {
       std::map<int, int> to_local;
@@ -123,17 +127,17 @@ Eigen::VectorXd component_field(const ComponentMesh& cm, const Topology& topolog
         auto it = to_local.find(s);
         if (it != to_local.end()) sources.push_back(it->second);
       }
-      fields::HeatGeodesicSolver solver(cm.mesh, topology);
-      if (sources.empty()) sources = fields::farthest_point_samples(cm.mesh, solver, 1);
+      fields::HeatGeodesicSolver solver(cm.mesh(), topology);
+      if (sources.empty()) sources = fields::farthest_point_samples(cm.mesh(), solver, 1);
       return solver.distance(sources);
     }
     case FieldKind::IntegralGeodesic: {
       fields::IntegralGeodesicOptions o;
       o.base_points = spec.base_points;
-      return fields::integral_geodesic_field(cm.mesh, topology, o);
+      return fields::integral_geodesic_field(cm.mesh(), topology, o);
     }
     case FieldKind::CurvatureExtrema:
-      return fields::curvature_extrema_field(cm.mesh, topology);
+      return fields::curvature_extrema_field(cm.mesh(), topology);
   }
   return {};
 }
@@ -270,30 +274,38 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
   seg.timings.validate_ms = ms_since(t0);
 
   t0 = Clock::now();
+  const bool exact = options.boundary == BoundaryMode::Exact;
+  // The output mesh: the validated input (along edges), or its split (exact: input vertices
+  // keep their indices, inserted ones are appended, faces are regrouped per component, after
+  // the components are segmented).
+  seg.mesh = std::move(valid.mesh);  // valid.mesh is not read again
+  const int input_vertices = seg.mesh.num_vertices(), input_faces = seg.mesh.num_faces();
   Eigen::VectorXd global_field;
   if (options.field.kind == FieldKind::Height) {
     fields::HeightOptions o;
     o.direction = options.field.axis;
-    global_field = fields::height_field(valid.mesh, o);
+    global_field = fields::height_field(seg.mesh, o);
   } else if (options.field.kind == FieldKind::Custom) {
     global_field = options.field.values;
   }
   const FaceComponents& comps = valid.components;
-  std::vector<ComponentMesh> parts = split_components(valid.mesh, comps);
-  std::vector<Topology> topologies;
+  std::vector<ComponentMesh> parts = split_components(seg.mesh, comps, !exact);
+  // A component read in place has the whole mesh's topology.
+  std::vector<Topology> own_topologies(parts.size());
+  std::vector<const Topology*> topologies(parts.size());
   std::vector<Eigen::VectorXd> part_fields;
-  for (auto& cm : parts) {
-    topologies.push_back(component_topology(valid.topology, cm));
-    part_fields.push_back(fields::break_ties(component_field(cm, topologies.back(), options.field, global_field)));
+  for (size_t c = 0; c < parts.size(); ++c) {
+    if (parts[c].in_place) {
+      topologies[c] = &valid.topology;
+    } else {
+      own_topologies[c] = component_topology(valid.topology, parts[c]);
+      topologies[c] = &own_topologies[c];
+    }
+    part_fields.push_back(fields::break_ties(component_field(parts[c], *topologies[c], options.field, global_field)));
   }
   seg.timings.field_ms = ms_since(t0);
 
   t0 = Clock::now();
-  const bool exact = options.boundary == BoundaryMode::Exact;
-  // The output mesh: the validated input (along edges), or its split (exact: input vertices
-  // keep their indices, inserted ones are appended, faces are regrouped per component).
-  const int input_vertices = valid.mesh.num_vertices(), input_faces = valid.mesh.num_faces();
-  seg.mesh = std::move(valid.mesh);  // valid.mesh is not read again
   seg.field = Eigen::VectorXd::Zero(input_vertices);
   seg.source_vertex.resize(input_vertices);
   for (int v = 0; v < input_vertices; ++v) seg.source_vertex[v] = v;
@@ -313,43 +325,43 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
     Eigen::VectorXd& f = part_fields[c];
     ComponentSummary summary;
     summary.component = static_cast<int>(c);
-    summary.vertices = cm.mesh.num_vertices();
-    summary.faces = cm.mesh.num_faces();
-    summary.boundary_loops = static_cast<int>(mesh_boundary_loops(topologies[c]).size());
-    summary.genus = (2 - euler_characteristic(topologies[c]) - summary.boundary_loops) / 2;
+    summary.vertices = cm.mesh().num_vertices();
+    summary.faces = cm.mesh().num_faces();
+    summary.boundary_loops = static_cast<int>(mesh_boundary_loops(*topologies[c]).size());
+    summary.genus = (2 - euler_characteristic(*topologies[c]) - summary.boundary_loops) / 2;
     summary.levels = reeb::contour_levels(f, options.levels);
     std::vector<int> polygon_of_face;
     if (exact) {
-      std::vector<int> parent(cm.mesh.num_faces());
-      for (int i = 0; i < cm.mesh.num_faces(); ++i) parent[i] = i;
-      const int nv_before = cm.mesh.num_vertices();
-      reeb::insert_isocontours(cm.mesh, f, summary.levels, parent);
-      topologies[c] = build_topology(cm.mesh);
-      for (int v = nv_before; v < cm.mesh.num_vertices(); ++v) {
+      std::vector<int> parent(cm.own.num_faces());
+      for (int i = 0; i < cm.own.num_faces(); ++i) parent[i] = i;
+      const int nv_before = cm.own.num_vertices();
+      reeb::insert_isocontours(cm.own, f, summary.levels, parent);
+      own_topologies[c] = build_topology(cm.own);
+      for (int v = nv_before; v < cm.own.num_vertices(); ++v) {
         cm.vertex_to_input.push_back(input_vertices + static_cast<int>(extra_points.size()));
-        extra_points.push_back({cm.mesh.positions(v, 0), cm.mesh.positions(v, 1), cm.mesh.positions(v, 2)});
+        extra_points.push_back({cm.own.positions(v, 0), cm.own.positions(v, 1), cm.own.positions(v, 2)});
         extra_values.push_back(f[v]);
       }
-      std::vector<int> to_input(cm.mesh.num_faces());
-      for (int i = 0; i < cm.mesh.num_faces(); ++i) to_input[i] = cm.face_to_input[parent[i]];
+      std::vector<int> to_input(cm.own.num_faces());
+      for (int i = 0; i < cm.own.num_faces(); ++i) to_input[i] = cm.face_to_input[parent[i]];
       cm.face_to_input = std::move(to_input);
-    } else if (cm.mesh.polygon_ids.size()) {
-      polygon_of_face.assign(cm.mesh.polygon_ids.data(), cm.mesh.polygon_ids.data() + cm.mesh.polygon_ids.size());
+    } else if (cm.mesh().polygon_ids.size()) {
+      polygon_of_face.assign(cm.mesh().polygon_ids.data(), cm.mesh().polygon_ids.data() + cm.mesh().polygon_ids.size());
     }
     for (size_t v = 0; v < cm.vertex_to_input.size(); ++v)
       if (cm.vertex_to_input[v] < input_vertices) seg.field[cm.vertex_to_input[v]] = f[v];
-    const std::vector<double> value = segment_detail::polygon_values(cm.mesh, f, polygon_of_face);
-    auto result = segment_detail::segment_component(cm.mesh, topologies[c], value, polygon_of_face, summary.levels,
+    const std::vector<double> value = segment_detail::polygon_values(cm.mesh(), f, polygon_of_face);
+    auto result = segment_detail::segment_component(cm.mesh(), *topologies[c], value, polygon_of_face, summary.levels,
                                                     options.max_refinement_depth);
     summary.levels = result.levels;
     // Output face ids for this component.
     auto& to_out = local_to_output_face[c];
-    to_out.resize(cm.mesh.num_faces());
-    for (int i = 0; i < cm.mesh.num_faces(); ++i) {
+    to_out.resize(cm.mesh().num_faces());
+    for (int i = 0; i < cm.mesh().num_faces(); ++i) {
       if (exact) {
         to_out[i] = static_cast<int>(exact_faces.size());
         std::array<int, 3> tri;
-        for (int k = 0; k < 3; ++k) tri[k] = cm.vertex_to_input[cm.mesh.triangles(i, k)];
+        for (int k = 0; k < 3; ++k) tri[k] = cm.vertex_to_input[cm.mesh().triangles(i, k)];
         exact_faces.push_back(tri);
         seg.source_face.push_back(cm.face_to_input[i]);
       } else {
@@ -362,7 +374,7 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
       summary.primitives.push_back(base + p);
     }
     if (exact) seg.primitive_of_face.resize(exact_faces.size());
-    for (int i = 0; i < cm.mesh.num_faces(); ++i) seg.primitive_of_face[to_out[i]] = base + result.primitive_of_face[i];
+    for (int i = 0; i < cm.mesh().num_faces(); ++i) seg.primitive_of_face[to_out[i]] = base + result.primitive_of_face[i];
     // Region faces and loop vertices in output indices.
     summary.reeb = std::move(result.reeb);
     for (auto& region : summary.reeb.regions) {
