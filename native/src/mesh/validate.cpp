@@ -120,27 +120,28 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
   auto head_of = [&](int h) { return t[h - h % 3 + (h % 3 + 1) % 3]; };
   std::vector<int> mate(static_cast<size_t>(nh), -1);
   std::vector<std::pair<int, int>> bad_edges;
-  auto pair_edges = [&]() {
-    std::vector<int> start(static_cast<size_t>(nv) + 1, 0);
+  std::vector<int> start(static_cast<size_t>(nv) + 1, 0);
+  std::vector<std::pair<int, int>> by_tail(static_cast<size_t>(nh));  // (head, half-edge)
+  auto bucket_edges = [&]() {
     for (int h = 0; h < nh; ++h) ++start[static_cast<size_t>(t[h]) + 1];
     for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
-    std::vector<std::pair<int, int>> by_tail(static_cast<size_t>(nh));  // (head, half-edge)
-    {
-      std::vector<int> fill(start.begin(), start.end() - 1);
-      for (int h = 0; h < nh; ++h) by_tail[fill[t[h]]++] = {head_of(h), h};
-    }
-    for (int h = 0; h < nh; ++h) {
-      const int u = t[h], v = head_of(h);
-      int count = 0, other = -1;
-      for (int k = start[u]; k < start[u + 1]; ++k)
-        if (by_tail[k].first == v && by_tail[k].second != h) ++count, other = by_tail[k].second;
-      for (int k = start[v]; k < start[v + 1]; ++k)
-        if (by_tail[k].first == u) ++count, other = by_tail[k].second;
-      if (count == 1) mate[h] = other;
-      else if (count > 1) bad_edges.emplace_back(std::min(u, v), std::max(u, v));
-    }
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int h = 0; h < nh; ++h) by_tail[fill[t[h]]++] = {head_of(h), h};
   };
-  run_both(find_degenerate, pair_edges);
+  run_both(find_degenerate, bucket_edges);
+  // Each half-edge finds its mate on its own: the half-edges in halves, one on each core.
+  std::vector<std::pair<int, int>> bad_in_half[2];
+  for_each_in_halves(0, nh, [&](int h, int half) {
+    const int u = t[h], v = head_of(h);
+    int count = 0, other = -1;
+    for (int k = start[u]; k < start[u + 1]; ++k)
+      if (by_tail[k].first == v && by_tail[k].second != h) ++count, other = by_tail[k].second;
+    for (int k = start[v]; k < start[v + 1]; ++k)
+      if (by_tail[k].first == u) ++count, other = by_tail[k].second;
+    if (count == 1) mate[h] = other;
+    else if (count > 1) bad_in_half[half].emplace_back(std::min(u, v), std::max(u, v));
+  });
+  for (const auto& bad : bad_in_half) bad_edges.insert(bad_edges.end(), bad.begin(), bad.end());
   if (degenerate.any())
     reject("degenerate face", degenerate.count, "face", degenerate.first,
            "with zero area (collinear or coincident corners)");
@@ -291,8 +292,9 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
   topo.tail.assign(nt, nt + nh);
   topo.twin.assign(static_cast<size_t>(nh), -1);
   auto renumber = [&](int h) { return flip[h / 3] ? h - h % 3 + (2 - h % 3) : h; };
-  for (int h = 0; h < nh; ++h)
+  for_each_in_halves(0, nh, [&](int h, int) {  // renumber(h) stays in h's face: halves apart
     if (mate[h] >= 0) topo.twin[renumber(h)] = renumber(mate[h]);
+  });
   topo.vertex_halfedge.assign(static_cast<size_t>(nv), -1);
   for (int h = 0; h < nh; ++h) {  // the same choice as build_topology
     const int v = topo.tail[h];
