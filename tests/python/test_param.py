@@ -323,6 +323,33 @@ def test_stretch_threshold_lowers_the_worst_chart_and_stays_valid():
     assert len(split.charts) == len(split.segmentation.primitives)
 
 
+def midpoint_subdivision(pos, tris):
+    """Each triangle into four at its edge midpoints."""
+    edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1)
+    unique, index = np.unique(edges, axis=0, return_inverse=True)
+    index = index.ravel()
+    mid = len(pos) + np.arange(len(unique))
+    pos = np.concatenate([pos, 0.5 * (pos[unique[:, 0]] + pos[unique[:, 1]])])
+    m = len(tris)
+    ab, bc, ca = mid[index[:m]], mid[index[m:2 * m]], mid[index[2 * m:]]
+    a, b, c = tris.T
+    tris = np.concatenate([np.stack(t, 1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+    return pos, tris.astype(np.int32)
+
+
+def test_a_dense_horse_is_split_until_within_the_threshold():
+    # The horse subdivided three times (307k faces): its large cylinders map with stretch in
+    # the thousands, and the contour at the centre of their stretch does not split them
+    # cleanly; other contours do, and the atlas ends within the threshold.
+    pos, tris, _ = paragraph.read_mesh(DATA / "horse_quad.obj")
+    for _ in range(3):
+        pos, tris = midpoint_subdivision(pos, tris)
+    result = paragraph.unwrap(pos, tris)
+    assert result.total["flipped"] == 0 and result.total["degenerate"] == 0
+    assert result.total["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
+    assert any(n.startswith("split primitive") for n in result.notes)
+
+
 def test_margin_keeps_charts_apart():
     pos, quads = torus_quads(nu=24, nv=12)
     tris, ids = triangulate_quads(quads)

@@ -443,11 +443,13 @@ std::vector<Chart> chart_primitives(Segmentation& seg, const std::vector<int>& p
   });
 }
 
-// f at the centre of a chart's high-stretch part: the area-weighted mean of f over its
-// triangles whose normalized stretch exceeds the threshold (paper, Section 3.3).
-double split_value(const Segmentation& seg, const Chart& chart, double threshold) {
+// Where to split a chart along f, best first: the area-weighted mean of f over its triangles
+// above the threshold (or over all, if none is; paper, Section 3.3), then the area-weighted quantiles of f at 1/2,
+// 1/3, 2/3, 1/4 and 3/4, for when a contour there does not split the primitive cleanly.
+std::vector<double> split_values(const Segmentation& seg, const Chart& chart, double threshold) {
   const double norm = chart.distortion.area_3d > 0 ? std::sqrt(chart.distortion.area_uv / chart.distortion.area_3d) : 1.0;
   double sum = 0, weight = 0, all_sum = 0, all_weight = 0;
+  std::vector<std::pair<double, double>> value_area;  // (f at the triangle, its area)
   for (int f = 0; f < chart.mesh.num_faces(); ++f) {
     const int a = chart.mesh.triangles(f, 0), b = chart.mesh.triangles(f, 1), c = chart.mesh.triangles(f, 2);
     const TriangleStretch st = triangle_stretch(point(chart.mesh, a), point(chart.mesh, b), point(chart.mesh, c),
@@ -457,17 +459,26 @@ double split_value(const Segmentation& seg, const Chart& chart, double threshold
     const double fv = (seg.field[chart.vertex_source[a]] + seg.field[chart.vertex_source[b]] + seg.field[chart.vertex_source[c]]) / 3;
     all_sum += area * fv;
     all_weight += area;
+    value_area.emplace_back(fv, area);
     if (st.l2 * norm > threshold) {
       sum += area * fv;
       weight += area;
     }
   }
-  return weight > 0 ? sum / weight : all_sum / std::max(all_weight, 1e-300);
+  std::vector<double> values{weight > 0 ? sum / weight : all_sum / std::max(all_weight, 1e-300)};
+  std::sort(value_area.begin(), value_area.end());
+  for (double q : {0.5, 1.0 / 3, 2.0 / 3, 0.25, 0.75}) {
+    double below = 0;
+    for (const auto& [fv, area] : value_area) {
+      below += area;
+      if (below >= q * all_weight) {
+        if (std::find(values.begin(), values.end(), fv) == values.end()) values.push_back(fv);
+        break;
+      }
+    }
+  }
+  return values;
 }
-
-}  // namespace
-
-namespace {
 
 // The distortion of the atlas's corner uv. A whole mesh in one chart is that chart under one
 // similarity, which leaves every normalized measure, the 3D area and the angles as they were
@@ -551,15 +562,23 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       }
       if (worst < 0) break;
       const Chart& c = atlas.charts[worst];
-      const double value = split_value(seg, c, options.stretch_threshold);
+      const std::vector<double> values = split_values(seg, c, options.stretch_threshold);
       std::vector<int> pieces;
-      try {
-        pieces = split_primitive(seg, c.primitive, value);
-      } catch (const InvalidInputError&) {
+      double value = values.front();
+      for (double candidate : values) {
+        try {
+          pieces = split_primitive(seg, c.primitive, candidate);
+          value = candidate;
+          break;
+        } catch (const InvalidInputError&) {
+          // That contour does not split the primitive cleanly: the next candidate.
+        }
+      }
+      if (pieces.empty()) {
         refused.insert(c.primitive);
         std::ostringstream note;
         note << "chart of primitive " << c.primitive << " has normalized L2 stretch "
-             << c.distortion.l2_normalized << " but no contour of f splits it cleanly";
+             << c.distortion.l2_normalized << " but no contour of f splits it cleanly (" << values.size() << " tried)";
         atlas.notes.push_back(note.str());
         continue;
       }
