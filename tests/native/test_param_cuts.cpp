@@ -3,21 +3,25 @@
 //   reached before any tip, and one is run again where an earlier tip's path may have changed
 //   it. The result must be exactly that of searching one tip after the other, each joining the
 //   nearest vertex reached so far, which this file computes the plain way.
+// - Two loops are joined by a path searched from both ends at once on both cores: it must be a
+//   shortest path between them, whatever the timing.
 // - The topologies that extracting faces and cutting along edges derive from the mesh's own
 //   must be those build_topology finds by matching half-edges.
 #include <gtest/gtest.h>
 
-#include <random>
-
+#include <algorithm>
 #include <limits>
 #include <queue>
+#include <random>
 #include <set>
 #include <string>
 #include <unordered_set>
 #include <vector>
 
 #include "param/chart_detail.h"
+#include "paragraph/errors.h"
 #include "paragraph/mesh/io.h"
+#include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
 #include "paragraph/segment/segmentation.h"
 
@@ -207,4 +211,87 @@ TEST(DerivedTopology, ExtractedAndCutChartsHaveTheTopologyOfTheirMesh) {
   EXPECT_GE(checked, 20);
   EXPECT_GE(with_copies, 10);  // cut vertices fell apart into copies
   EXPECT_GE(cut_to_disks, 5);
+}
+
+namespace {
+
+// Dijkstra from every vertex of `from` to the nearest vertex of `to`, over all edges.
+double shortest_distance(const TriMesh& m, const Topology& t, const std::vector<int>& from, const std::vector<int>& to) {
+  std::vector<double> dist(m.num_vertices(), std::numeric_limits<double>::infinity());
+  std::vector<char> target(m.num_vertices(), 0);
+  for (int v : to) target[v] = 1;
+  using Entry = std::pair<double, int>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap;
+  for (int v : from) {
+    dist[v] = 0;
+    heap.emplace(0.0, v);
+  }
+  while (!heap.empty()) {
+    const auto [d, v] = heap.top();
+    heap.pop();
+    if (d > dist[v]) continue;
+    if (target[v]) return d;
+    for (int h = 0; h < 3 * m.num_faces(); ++h) {
+      if (t.tail[h] != v && he_head(t, h) != v) continue;
+      const int w = t.tail[h] == v ? he_head(t, h) : t.tail[h];
+      const double nd = d + (point(m, w) - point(m, v)).norm();
+      if (nd < dist[w]) {
+        dist[w] = nd;
+        heap.emplace(nd, w);
+      }
+    }
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+TEST(LoopPaths, TwoLoopsAreJoinedByAShortestPathFromBothEnds) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.02);
+  TriMesh tube = open_cylinder(24, 20);
+  for (Eigen::Index v = 0; v < tube.positions.rows(); ++v)
+    for (int k = 0; k < 3; ++k) tube.positions(v, k) += noise(rng);
+  const Topology t = build_topology(tube);
+  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  ASSERT_EQ(loops.size(), 2u);
+  std::vector<char> on_loop(tube.num_vertices(), 0);
+  for (const auto& loop : loops)
+    for (int v : loop) on_loop[v] = 1;
+  const double shortest = shortest_distance(tube, t, loops[0], loops[1]);
+  // The searches race each other: the path must not depend on which gets where first.
+  for (int run = 0; run < 20; ++run) {
+    const std::vector<std::vector<int>> paths = loop_tree_paths(tube, t, loops, false);
+    ASSERT_EQ(paths.size(), 1u);
+    const std::vector<int>& path = paths[0];
+    ASSERT_GE(path.size(), 2u);
+    const auto in = [](const std::vector<int>& loop, int v) { return std::find(loop.begin(), loop.end(), v) != loop.end(); };
+    EXPECT_TRUE(in(loops[0], path.front())) << run;
+    EXPECT_TRUE(in(loops[1], path.back())) << run;
+    double length = 0;
+    for (size_t i = 1; i < path.size(); ++i) {
+      if (i + 1 < path.size()) EXPECT_FALSE(on_loop[path[i]]) << "run " << run << ": vertex " << path[i] << " on a loop";
+      bool edge = false;
+      for (int h = 0; h < 3 * tube.num_faces() && !edge; ++h)
+        edge = t.tail[h] == path[i - 1] && he_head(t, h) == path[i];
+      for (int h = 0; h < 3 * tube.num_faces() && !edge; ++h)
+        edge = t.tail[h] == path[i] && he_head(t, h) == path[i - 1];
+      EXPECT_TRUE(edge) << "run " << run << ": no edge " << path[i - 1] << " - " << path[i];
+      length += (point(tube, path[i]) - point(tube, path[i - 1])).norm();
+    }
+    EXPECT_NEAR(length, shortest, 1e-12 * shortest) << run;
+  }
+}
+
+TEST(LoopPaths, LoopsThatCannotReachEachOtherAreAnError) {
+  // Two separate triangles: two loops, nothing between them.
+  TriMesh two;
+  two.positions.resize(6, 3);
+  two.positions << 0, 0, 0, 1, 0, 0, 0, 1, 0, 5, 0, 0, 6, 0, 0, 5, 1, 0;
+  two.triangles.resize(2, 3);
+  two.triangles << 0, 1, 2, 3, 4, 5;
+  const Topology t = build_topology(two);
+  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  ASSERT_EQ(loops.size(), 2u);
+  EXPECT_THROW(loop_tree_paths(two, t, loops, false), TopologyError);
 }

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <queue>
 #include <sstream>
 #include <unordered_map>
@@ -304,13 +305,110 @@ std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const
   return {best, nearest};
 }
 
+// visit(w, length) for every neighbour w of v that a cut path may step to: along each outgoing
+// half-edge, and the face's previous edge into v where no outgoing half-edge runs back along it
+// (at a boundary vertex, the last face's); no polygon diagonal unless allowed (as in cut_path;
+// its rule against two path edges on one triangle is for the straight sides of a square, and a
+// tree-cut body maps to a disk).
+template <typename Visit>
+void for_each_path_step(const TriMesh& m, const Topology& t, int v, bool allow_diagonals, Visit&& visit) {
+  for_each_outgoing(t, v, [&](int h) {
+    for (int e : {h, he_prev(h)}) {
+      if (e != h && t.twin[e] >= 0) continue;  // its twin is one of v's outgoing half-edges
+      const int w = e == h ? he_head(t, h) : t.tail[e];
+      if (!allow_diagonals && is_polygon_diagonal(m, t, e)) continue;
+      visit(w, (point(m, w) - point(m, v)).norm());
+    }
+  });
+}
+
+// A shortest edge path from loop a to loop b, searched from both ends at once, one on each core:
+// each search keeps its own distances, reads the other's to find where they meet, and both stop
+// once the two frontiers together are as far as the best meeting. Distances only ever fall and
+// each value is the length of a real path, so reading the other side's while it writes them
+// only delays the stop. Empty if b cannot be reached.
+std::vector<int> two_loop_path(const TriMesh& m, const Topology& t, const std::vector<int>& a, const std::vector<int>& b,
+                               bool allow_diagonals) {
+  const int nv = m.num_vertices();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  struct Side {
+    std::vector<std::atomic<double>> dist;
+    std::vector<int> pred;
+    std::atomic<double> frontier{0};
+    explicit Side(int n) : dist(n), pred(n, -1) {
+      for (auto& d : dist) d.store(kInf, std::memory_order_relaxed);
+    }
+  };
+  Side sides[2] = {Side(nv), Side(nv)};
+  std::mutex meeting_mutex;
+  double best = kInf;
+  std::atomic<double> best_seen{kInf};
+  int meeting = -1;
+  std::atomic<bool> stop{false};
+  auto meet = [&](int w, double length) {
+    if (!(length < best_seen.load(std::memory_order_relaxed))) return;
+    std::lock_guard<std::mutex> lock(meeting_mutex);
+    if (length < best) {
+      best = length;
+      meeting = w;
+      best_seen.store(length, std::memory_order_relaxed);
+    }
+  };
+  // Both ends are in place before either search starts, so that one that runs dry has met them.
+  for (int v : a) sides[0].dist[v].store(0, std::memory_order_relaxed);
+  for (int v : b) sides[1].dist[v].store(0, std::memory_order_relaxed);
+  auto search = [&](int me, const std::vector<int>& sources) {
+    Side& mine = sides[me];
+    const Side& other = sides[1 - me];
+    using Entry = std::pair<double, int>;
+    std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap;
+    for (int v : sources) heap.emplace(0.0, v);
+    while (!heap.empty() && !stop.load(std::memory_order_relaxed)) {
+      const auto [d, v] = heap.top();
+      heap.pop();
+      if (d > mine.dist[v].load(std::memory_order_relaxed)) continue;
+      mine.frontier.store(d, std::memory_order_relaxed);
+      if (d + other.frontier.load(std::memory_order_relaxed) >= best_seen.load(std::memory_order_relaxed)) break;
+      const double there = other.dist[v].load(std::memory_order_relaxed);
+      if (there < kInf) meet(v, d + there);
+      for_each_path_step(m, t, v, allow_diagonals, [&](int w, double length) {
+        const double nd = d + length;
+        if (nd < mine.dist[w].load(std::memory_order_relaxed)) {
+          mine.dist[w].store(nd, std::memory_order_relaxed);
+          mine.pred[w] = v;
+          heap.emplace(nd, w);
+        }
+        // Met at w (its own path here is no longer than nd, whichever way it came).
+        const double beyond = other.dist[w].load(std::memory_order_relaxed);
+        if (beyond < kInf) meet(w, nd + beyond);
+      });
+    }
+    // A search that ran dry has reached all it can: the other may stop as soon as it meets it.
+    mine.frontier.store(kInf, std::memory_order_relaxed);
+    stop.store(true, std::memory_order_relaxed);
+  };
+  run_both([&]() { search(0, a); }, [&]() { search(1, b); });
+  if (meeting < 0) return {};
+  std::vector<int> path{meeting};
+  for (int u = meeting; sides[0].pred[u] >= 0;) path.push_back(u = sides[0].pred[u]);
+  std::reverse(path.begin(), path.end());
+  for (int u = meeting; sides[1].pred[u] >= 0;) path.push_back(u = sides[1].pred[u]);
+  return path;
+}
+
 // Paths along mesh edges that join every loop to loops[0] (the longest) as a tree, by one
 // Dijkstra over 3D edge lengths that grows from loops[0]: the first unjoined loop the search
-// reaches is joined along the path it came by, and that path and loop become sources too.
+// reaches is joined along the path it came by, and that path and loop become sources too (two
+// loops are joined by two_loop_path, the same shortest path found from both ends at once).
 // A path runs through interior vertices only, and along polygon diagonals only if allowed.
 // Each path goes from the tree to a new loop; TopologyError if a loop cannot be reached.
 std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& t,
                                               const std::vector<std::vector<int>>& loops, bool allow_diagonals) {
+  if (loops.size() == 2) {
+    std::vector<int> path = two_loop_path(m, t, loops[0], loops[1], allow_diagonals);
+    if (path.empty()) throw TopologyError("a chart's 1 of 2 boundary loops cannot be reached from its longest loop");
+    return {std::move(path)};
+  }
   const int nv = m.num_vertices();
   std::vector<int> loop_of(nv, -1);
   for (size_t l = 0; l < loops.size(); ++l)
@@ -345,21 +443,12 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
       paths.push_back(std::move(path));
       continue;
     }
-    for_each_outgoing(t, v, [&](int h) {
-      // The edge h runs along, and the face's previous edge into v where no outgoing
-      // half-edge runs back along it (at a boundary vertex, the last face's).
-      for (int e : {h, he_prev(h)}) {
-        if (e != h && t.twin[e] >= 0) continue;  // its twin is one of v's outgoing half-edges
-        const int w = e == h ? he_head(t, h) : t.tail[e];
-        // As in cut_path, no polygon diagonal. (cut_path's rule against two path edges on
-        // one triangle is for the straight sides of a square; a tree-cut body maps to a disk.)
-        if (!allow_diagonals && is_polygon_diagonal(m, t, e)) continue;
-        const double nd = d + (point(m, w) - point(m, v)).norm();
-        if (nd < dist[w]) {
-          dist[w] = nd;
-          pred[w] = v;
-          heap.emplace(nd, w);
-        }
+    for_each_path_step(m, t, v, allow_diagonals, [&](int w, double length) {
+      const double nd = d + length;
+      if (nd < dist[w]) {
+        dist[w] = nd;
+        pred[w] = v;
+        heap.emplace(nd, w);
       }
     });
   }

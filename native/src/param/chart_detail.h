@@ -89,6 +89,11 @@ void for_each_outgoing(const Topology& t, int v, Visit&& visit) {
     h = he_rotate_cw(t, h);
   } while (h >= 0 && h != start);
 }
+// Edge paths joining every loop to loops[0] as a tree of shortest paths over 3D edge lengths,
+// each through interior vertices only (two loops: one path, searched from both ends on both
+// cores); polygon diagonals only if allowed. TopologyError if a loop cannot be reached.
+std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& t,
+                                              const std::vector<std::vector<int>>& loops, bool allow_diagonals);
 // Boundary loops of a chart mesh, longest (3D) first.
 std::vector<std::vector<int>> loops_by_length(const TriMesh& m, const Topology& t);
 // Cuts a cylinder or body open along edge paths until one boundary loop remains; t is the
