@@ -340,16 +340,15 @@ std::vector<int> two_loop_path(const TriMesh& m, const Topology& t, const std::v
     }
   };
   Side sides[2] = {Side(nv), Side(nv)};
+  // The best meeting's length, read without the lock, and its vertex, both set under it.
   std::mutex meeting_mutex;
-  double best = kInf;
   std::atomic<double> best_seen{kInf};
   int meeting = -1;
   std::atomic<bool> stop{false};
   auto meet = [&](int w, double length) {
     if (!(length < best_seen.load(std::memory_order_relaxed))) return;
     std::lock_guard<std::mutex> lock(meeting_mutex);
-    if (length < best) {
-      best = length;
+    if (length < best_seen.load(std::memory_order_relaxed)) {
       meeting = w;
       best_seen.store(length, std::memory_order_relaxed);
     }
@@ -464,22 +463,18 @@ Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_se
   const int nf = chart.mesh.num_faces(), nv = chart.mesh.num_vertices();
   // Only a vertex on a cut edge can fall apart (the chart is a manifold already): the corners
   // of the others stay as they are.
-  std::vector<char> on_cut(nv, 0);
-  for (long long key : cut_edges) {
-    on_cut[static_cast<size_t>(key >> 32)] = 1;
-    on_cut[static_cast<size_t>(key & 0xffffffffLL)] = 1;
-  }
   UnionFind fans(3 * nf);
   const EdgeLookup cut(cut_edges, nv);
   for (int h = 0; h < 3 * nf; ++h) {
     const int o = t.twin[h];
     if (o < h) continue;  // each interior edge once; boundary edges have no twin
     const int u = t.tail[h], v = he_head(t, h);
-    if ((!on_cut[u] && !on_cut[v]) || cut.contains(u, v)) continue;
+    const bool cut_u = cut.touches(u), cut_v = cut.touches(v);
+    if ((!cut_u && !cut_v) || cut.contains(u, v)) continue;
     // Corner k = 3f + c is the tail of half-edge k: u is h's and the one after o, v the one
     // after h and o's.
-    if (on_cut[u]) fans.unite(h, he_next(o));
-    if (on_cut[v]) fans.unite(he_next(h), o);
+    if (cut_u) fans.unite(h, he_next(o));
+    if (cut_v) fans.unite(he_next(h), o);
   }
   std::vector<int> first_class(nv, -1);
   std::unordered_map<int, int> copy_of_class;
@@ -487,7 +482,7 @@ Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_se
   for (int f = 0; f < nf; ++f)
     for (int c = 0; c < 3; ++c) {
       const int v = chart.mesh.triangles(f, c);
-      if (!on_cut[v]) continue;
+      if (!cut.touches(v)) continue;
       const int cls = fans.find(3 * f + c);
       if (first_class[v] < 0) first_class[v] = cls;
       if (cls == first_class[v]) continue;

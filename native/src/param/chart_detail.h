@@ -39,6 +39,8 @@ class EdgeLookup {
   bool contains(int u, int v) const {
     return (on_edge_.empty() || (on_edge_[u] && on_edge_[v])) && edges_.count(edge_key(u, v));
   }
+  // Whether v is an end of some edge of the set (only with the filter).
+  bool touches(int v) const { return on_edge_[v] != 0; }
 
  private:
   const std::unordered_set<long long>& edges_;

@@ -54,19 +54,16 @@ std::vector<V2> convex_hull(const UVs& uv) {
     // is ever dropped (the exact predicate on every point cost 55 ms on a 296k-vertex chart).
     struct Edge {
       V2 from, along;
-      double abs_x, abs_y;
     };
     std::vector<Edge> edges;
-    for (size_t k = 0; octagon.size() >= 3 && k < octagon.size(); ++k) {
-      const V2 along = octagon[(k + 1) % octagon.size()] - octagon[k];
-      edges.push_back({octagon[k], along, std::abs(along.x()), std::abs(along.y())});
-    }
+    for (size_t k = 0; octagon.size() >= 3 && k < octagon.size(); ++k)
+      edges.push_back({octagon[k], octagon[(k + 1) % octagon.size()] - octagon[k]});
     auto strictly_inside = [&](const V2& q) {
       if (edges.empty()) return false;
       for (const Edge& e : edges) {
         const V2 d = q - e.from;
         const double l = e.along.x() * d.y(), r = e.along.y() * d.x();
-        const double margin = 1e-12 * (e.abs_x * std::abs(d.y()) + e.abs_y * std::abs(d.x())) + 1e-300;
+        const double margin = 1e-12 * (std::abs(l) + std::abs(r)) + 1e-300;
         if (!(l - r > margin)) return false;
       }
       return true;

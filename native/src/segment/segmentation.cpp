@@ -44,10 +44,9 @@ std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceCompo
     ++faces[comps.component_of_face[f]];
     for (int k = 0; k < 3; ++k) component_of_vertex[mesh.triangles(f, k)] = comps.component_of_face[f];
   }
-  if (comps.count == 1 && std::find(component_of_vertex.begin(), component_of_vertex.end(), -1) == component_of_vertex.end()) {
-    // The whole mesh is the component: read in place, or else copied as it is.
-    if (may_read_in_place) out[0].in_place = &mesh;
-    else out[0].own = mesh;
+  if (may_read_in_place && comps.count == 1 &&
+      std::find(component_of_vertex.begin(), component_of_vertex.end(), -1) == component_of_vertex.end()) {
+    out[0].in_place = &mesh;  // the whole mesh is the component
     out[0].vertex_to_input.resize(nv);
     std::iota(out[0].vertex_to_input.begin(), out[0].vertex_to_input.end(), 0);
     out[0].face_to_input.resize(nf);
@@ -81,7 +80,6 @@ std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceCompo
 // The topology of a component from the whole mesh's: split_components keeps the faces in order
 // and their corners as they were, so only the indices are renumbered (no half-edges matched).
 Topology component_topology(const Topology& whole, const ComponentMesh& cm) {
-  if (cm.mesh().num_vertices() == whole.num_vertices && cm.mesh().num_faces() == whole.num_faces) return whole;
   Topology t;
   t.num_vertices = cm.mesh().num_vertices();
   t.num_faces = cm.mesh().num_faces();
