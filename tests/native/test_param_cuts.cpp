@@ -4,17 +4,20 @@
 //   it. The result must be exactly that of searching one tip after the other, each joining the
 //   nearest vertex reached so far, which this file computes the plain way.
 // - Two loops are joined by a path searched from both ends at once on both cores: it must be a
-//   shortest path between them, whatever the timing.
+//   shortest path between them, and the same one on every run, whatever the timing.
 // - The topologies that extracting faces and cutting along edges derive from the mesh's own
 //   must be those build_topology finds by matching half-edges.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <map>
 #include <limits>
 #include <queue>
 #include <random>
 #include <set>
 #include <string>
+#include <thread>
 #include <unordered_set>
 #include <vector>
 
@@ -259,7 +262,7 @@ TEST(LoopPaths, TwoLoopsAreJoinedByAShortestPathFromBothEnds) {
   for (const auto& loop : loops)
     for (int v : loop) on_loop[v] = 1;
   const double shortest = shortest_distance(tube, t, loops[0], loops[1]);
-  // The searches race each other: the path must not depend on which gets where first.
+  // The two searches run on two cores: the path must be a shortest one on every run.
   for (int run = 0; run < 20; ++run) {
     const std::vector<std::vector<int>> paths = loop_tree_paths(tube, t, loops, false);
     ASSERT_EQ(paths.size(), 1u);
@@ -281,6 +284,57 @@ TEST(LoopPaths, TwoLoopsAreJoinedByAShortestPathFromBothEnds) {
     }
     EXPECT_NEAR(length, shortest, 1e-12 * shortest) << run;
   }
+}
+
+// Each triangle into four at its edges' midpoints.
+TriMesh midpoint_subdivision(const TriMesh& m) {
+  std::map<std::pair<int, int>, int> midpoint;
+  std::vector<Eigen::Vector3d> points;
+  for (Eigen::Index v = 0; v < m.positions.rows(); ++v) points.push_back(m.positions.row(v).transpose());
+  auto middle = [&](int a, int b) {
+    const auto key = std::minmax(a, b);
+    const auto [it, added] = midpoint.emplace(key, static_cast<int>(points.size()));
+    if (added) points.push_back(0.5 * (points[a] + points[b]));
+    return it->second;
+  };
+  std::vector<Eigen::Vector3i> faces;
+  for (Eigen::Index f = 0; f < m.triangles.rows(); ++f) {
+    const int a = m.triangles(f, 0), b = m.triangles(f, 1), c = m.triangles(f, 2);
+    const int ab = middle(a, b), bc = middle(b, c), ca = middle(c, a);
+    for (const Eigen::Vector3i& face : {Eigen::Vector3i(a, ab, ca), Eigen::Vector3i(ab, b, bc),
+                                        Eigen::Vector3i(ca, bc, c), Eigen::Vector3i(ab, bc, ca)})
+      faces.push_back(face);
+  }
+  TriMesh out;
+  out.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
+  for (size_t v = 0; v < points.size(); ++v) out.positions.row(v) = points[v].transpose();
+  out.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) out.triangles.row(f) = faces[f].transpose();
+  return out;
+}
+
+TEST(LoopPaths, TiedShortestPathsGiveTheSamePathEveryRun) {
+  // A subdivided exact cylinder: every column is as far from the other loop as the next, and
+  // each edge is as long as its two halves, so that many paths tie to the last bits. Two busy
+  // threads shake the timing of the two searches: the path must not change with it.
+  const TriMesh tube = midpoint_subdivision(open_cylinder(60, 90));
+  const Topology t = build_topology(tube);
+  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  ASSERT_EQ(loops.size(), 2u);
+  const std::vector<std::vector<int>> first = loop_tree_paths(tube, t, loops, false);
+  ASSERT_EQ(first.size(), 1u);
+  std::atomic<bool> done{false};
+  auto busy = [&]() {
+    volatile unsigned spin = 0;
+    while (!done.load(std::memory_order_relaxed)) spin = spin + 1;
+  };
+  std::thread noise[2] = {std::thread(busy), std::thread(busy)};
+  std::vector<std::vector<int>> other;
+  for (int run = 0; run < 40 && other.empty(); ++run)
+    if (std::vector<std::vector<int>> paths = loop_tree_paths(tube, t, loops, false); paths != first) other = paths;
+  done = true;
+  for (std::thread& n : noise) n.join();
+  EXPECT_TRUE(other.empty()) << "a different path of " << other.front().size() << " vertices, not " << first.front().size();
 }
 
 TEST(LoopPaths, LoopsThatCannotReachEachOtherAreAnError) {

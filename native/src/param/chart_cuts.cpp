@@ -3,7 +3,6 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
-#include <mutex>
 #include <queue>
 #include <sstream>
 #include <unordered_map>
@@ -305,7 +304,7 @@ std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const
   return {best, nearest};
 }
 
-// visit(w, length) for every neighbour w of v that a cut path may step to: along each outgoing
+// visit(w) for every neighbour w of v that a cut path may step to: along each outgoing
 // half-edge, and the face's previous edge into v where no outgoing half-edge runs back along it
 // (at a boundary vertex, the last face's); no polygon diagonal unless allowed (as in cut_path;
 // its rule against two path edges on one triangle is for the straight sides of a square, and a
@@ -317,81 +316,113 @@ void for_each_path_step(const TriMesh& m, const Topology& t, int v, bool allow_d
       if (e != h && t.twin[e] >= 0) continue;  // its twin is one of v's outgoing half-edges
       const int w = e == h ? he_head(t, h) : t.tail[e];
       if (!allow_diagonals && is_polygon_diagonal(m, t, e)) continue;
-      visit(w, (point(m, w) - point(m, v)).norm());
+      visit(w);
     }
   });
 }
 
-// A shortest edge path from loop a to loop b, searched from both ends at once, one on each core:
-// each search keeps its own distances, reads the other's to find where they meet, and both stop
-// once the two frontiers together are as far as the best meeting. Distances only ever fall and
-// each value is the length of a real path, so reading the other side's while it writes them
-// only delays the stop. Empty if b cannot be reached.
+// The length of a step, only where a search needs it: most steps of a search lead to vertices it
+// has settled.
+double step_length(const TriMesh& m, int v, int w) { return (point(m, w) - point(m, v)).norm(); }
+
+// A shortest edge path from loop a to loop b, searched from both ends at once, one on each core.
+// The searches grow in phases of as many settled vertices each, alone, and the meetings are
+// looked for between phases: once each side has settled every vertex nearer than its reach (the
+// least distance it has not settled), a meeting no longer than the two reaches together is the
+// shortest path, which crosses from one settled set into the other somewhere. Each search pops its
+// vertices in its own fixed order and the phases end by count, not by time, so the settled sets,
+// the meetings and the path chosen among equally short ones (by vertex indices) are the same on
+// every run. (Searches racing to meet, each stopping when the other's frontier allowed, gave
+// different paths from run to run where several were about equally short, as on subdivided
+// meshes.) Empty if b cannot be reached.
 std::vector<int> two_loop_path(const TriMesh& m, const Topology& t, const std::vector<int>& a, const std::vector<int>& b,
                                bool allow_diagonals) {
   const int nv = m.num_vertices();
   constexpr double kInf = std::numeric_limits<double>::infinity();
+  using Entry = std::pair<double, int>;
   struct Side {
-    std::vector<std::atomic<double>> dist;
+    std::vector<double> dist;
     std::vector<int> pred;
-    std::atomic<double> frontier{0};
-    explicit Side(int n) : dist(n), pred(n, -1) {
-      for (auto& d : dist) d.store(kInf, std::memory_order_relaxed);
-    }
-  };
-  Side sides[2] = {Side(nv), Side(nv)};
-  // The best meeting's length, read without the lock, and its vertex, both set under it.
-  std::mutex meeting_mutex;
-  std::atomic<double> best_seen{kInf};
-  int meeting = -1;
-  std::atomic<bool> stop{false};
-  auto meet = [&](int w, double length) {
-    if (!(length < best_seen.load(std::memory_order_relaxed))) return;
-    std::lock_guard<std::mutex> lock(meeting_mutex);
-    if (length < best_seen.load(std::memory_order_relaxed)) {
-      meeting = w;
-      best_seen.store(length, std::memory_order_relaxed);
-    }
-  };
-  // Both ends are in place before either search starts, so that one that runs dry has met them.
-  for (int v : a) sides[0].dist[v].store(0, std::memory_order_relaxed);
-  for (int v : b) sides[1].dist[v].store(0, std::memory_order_relaxed);
-  auto search = [&](int me, const std::vector<int>& sources) {
-    Side& mine = sides[me];
-    const Side& other = sides[1 - me];
-    using Entry = std::pair<double, int>;
+    std::vector<char> settled;
     std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap;
-    for (int v : sources) heap.emplace(0.0, v);
-    while (!heap.empty() && !stop.load(std::memory_order_relaxed)) {
-      const auto [d, v] = heap.top();
-      heap.pop();
-      if (d > mine.dist[v].load(std::memory_order_relaxed)) continue;
-      mine.frontier.store(d, std::memory_order_relaxed);
-      if (d + other.frontier.load(std::memory_order_relaxed) >= best_seen.load(std::memory_order_relaxed)) break;
-      const double there = other.dist[v].load(std::memory_order_relaxed);
-      if (there < kInf) meet(v, d + there);
-      for_each_path_step(m, t, v, allow_diagonals, [&](int w, double length) {
-        const double nd = d + length;
-        if (nd < mine.dist[w].load(std::memory_order_relaxed)) {
-          mine.dist[w].store(nd, std::memory_order_relaxed);
-          mine.pred[w] = v;
-          heap.emplace(nd, w);
+    std::vector<int> fresh;  // settled in the last phase
+    double reach = 0;        // every vertex nearer than this is settled
+    Side(int n, const std::vector<int>& sources)
+        : dist(n, std::numeric_limits<double>::infinity()), pred(n, -1), settled(n, 0) {
+      for (int v : sources) {
+        dist[v] = 0;
+        heap.emplace(0.0, v);
+      }
+    }
+  };
+  Side sides[2] = {Side(nv, a), Side(nv, b)};
+  // About 32 phases for a search over the whole chart: few enough that starting threads costs
+  // little, many enough that the last overshoots little.
+  const size_t phase = static_cast<size_t>(std::max(4096, nv / 32));
+  auto advance = [&](Side& side) {
+    side.fresh.clear();
+    auto stale = [&]() { return side.settled[side.heap.top().second] || side.heap.top().first > side.dist[side.heap.top().second]; };
+    // The first phase settles every source, whatever their number, so that each side's reach is
+    // positive from then on.
+    while (!side.heap.empty() && (side.fresh.size() < phase || side.heap.top().first == 0)) {
+      const auto [d, v] = side.heap.top();
+      side.heap.pop();
+      if (side.settled[v] || d > side.dist[v]) continue;
+      side.settled[v] = 1;
+      side.fresh.push_back(v);
+      for_each_path_step(m, t, v, allow_diagonals, [&](int w) {
+        if (side.settled[w]) return;
+        const double nd = d + step_length(m, v, w);
+        if (nd < side.dist[w]) {
+          side.dist[w] = nd;
+          side.pred[w] = v;
+          side.heap.emplace(nd, w);
         }
-        // Met at w (its own path here is no longer than nd, whichever way it came).
-        const double beyond = other.dist[w].load(std::memory_order_relaxed);
-        if (beyond < kInf) meet(w, nd + beyond);
       });
     }
-    // A search that ran dry has reached all it can: the other may stop as soon as it meets it.
-    mine.frontier.store(kInf, std::memory_order_relaxed);
-    stop.store(true, std::memory_order_relaxed);
+    while (!side.heap.empty() && stale()) side.heap.pop();
+    side.reach = side.heap.empty() ? kInf : side.heap.top().first;
   };
-  run_both([&]() { search(0, a); }, [&]() { search(1, b); });
-  if (meeting < 0) return {};
-  std::vector<int> path{meeting};
-  for (int u = meeting; sides[0].pred[u] >= 0;) path.push_back(u = sides[0].pred[u]);
+  // The best meeting: its length (summed from a's end, always in the same order), the vertex on
+  // a's side and the one on b's (the same vertex, or the two ends of the edge that joins them).
+  struct Meeting {
+    double length = std::numeric_limits<double>::infinity();
+    int from_a = -1, from_b = -1;
+    bool operator<(const Meeting& o) const {
+      return length < o.length || (length == o.length && std::make_pair(from_a, from_b) < std::make_pair(o.from_a, o.from_b));
+    }
+  };
+  // The meetings of the vertices one side settled in the last phase with those the other has. A
+  // vertex the other side has not even reached has no settled neighbour there: most are skipped.
+  auto meetings = [&](int me) {
+    const Side& other = sides[1 - me];
+    Meeting best;
+    for (int v : sides[me].fresh) {
+      if (other.dist[v] == kInf) continue;
+      if (other.settled[v]) best = std::min(best, Meeting{sides[0].dist[v] + sides[1].dist[v], v, v});
+      for_each_path_step(m, t, v, allow_diagonals, [&](int w) {
+        if (!other.settled[w]) return;
+        const int at_a = me == 0 ? v : w, at_b = me == 0 ? w : v;
+        best = std::min(best, Meeting{sides[0].dist[at_a] + step_length(m, at_a, at_b) + sides[1].dist[at_b], at_a, at_b});
+      });
+    }
+    return best;
+  };
+  // A side that runs dry has settled all it can reach, the other's loop too where it can be
+  // reached, so its reach is infinite and the meeting found so far (if any) stands.
+  Meeting best;
+  do {
+    run_both([&]() { advance(sides[0]); }, [&]() { advance(sides[1]); });
+    Meeting found[2];
+    run_both([&]() { found[0] = meetings(0); }, [&]() { found[1] = meetings(1); });
+    best = std::min({best, found[0], found[1]});
+  } while (!(best.length <= sides[0].reach + sides[1].reach));
+  if (best.from_a < 0) return {};
+  std::vector<int> path{best.from_a};
+  for (int u = best.from_a; sides[0].pred[u] >= 0;) path.push_back(u = sides[0].pred[u]);
   std::reverse(path.begin(), path.end());
-  for (int u = meeting; sides[1].pred[u] >= 0;) path.push_back(u = sides[1].pred[u]);
+  if (best.from_b != best.from_a) path.push_back(best.from_b);
+  for (int u = best.from_b; sides[1].pred[u] >= 0;) path.push_back(u = sides[1].pred[u]);
   return path;
 }
 
@@ -442,8 +473,8 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
       paths.push_back(std::move(path));
       continue;
     }
-    for_each_path_step(m, t, v, allow_diagonals, [&](int w, double length) {
-      const double nd = d + length;
+    for_each_path_step(m, t, v, allow_diagonals, [&](int w) {
+      const double nd = d + step_length(m, v, w);
       if (nd < dist[w]) {
         dist[w] = nd;
         pred[w] = v;

@@ -146,30 +146,58 @@ class Proxy {
   static constexpr int kEntries = 36;
 
   explicit Proxy(const Problem& problem) : problem_(problem), n_(problem.vars.count) {
+    // The pattern and every entry's place in it in one counting sort by column: every triangle
+    // entry and diagonal term is a (row, column, slot) touch, and equal (row, column) touches
+    // share a place. (Through triplets and coeffRef this took twice as long on a coarse chart
+    // of 18k vertices.)
     const Variables& vars = problem.vars;
-    auto for_each_entry = [&](const Triangle& t, auto&& visit) {
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) {
-          const int rows[2] = {vars.slot[t.v[r]], vars.extra[t.v[r]]};
-          const int cols[2] = {vars.slot[t.v[c]], vars.extra[t.v[c]]};
-          for (int i : rows)
-            for (int j : cols) visit(i, j);
-        }
+    const int num_entries = kEntries * static_cast<int>(problem.tris.size());
+    slot_.assign(num_entries, -1);
+    diagonal_.assign(n_, -1);
+    auto for_each_entry = [&](auto&& visit) {
+      int k = 0;
+      for (const Triangle& t : problem.tris)
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) {
+            const int rows[2] = {vars.slot[t.v[r]], vars.extra[t.v[r]]};
+            const int cols[2] = {vars.slot[t.v[c]], vars.extra[t.v[c]]};
+            for (int i : rows)
+              for (int j : cols) {
+                if (i >= 0 && j >= 0) visit(i, j, k);
+                ++k;
+              }
+          }
+      for (int d = 0; d < n_; ++d) visit(d, d, num_entries + d);  // the diagonal, always there
     };
-    std::vector<Eigen::Triplet<double>> entries;
-    for (const Triangle& t : problem.tris)
-      for_each_entry(t, [&](int i, int j) {
-        if (i >= 0 && j >= 0) entries.emplace_back(i, j, 1.0);
-      });
-    for (int k = 0; k < n_; ++k) entries.emplace_back(k, k, 1.0);
+    std::vector<int> start(n_ + 1, 0);
+    for_each_entry([&](int, int j, int) { ++start[j + 1]; });
+    for (int j = 0; j < n_; ++j) start[j + 1] += start[j];
+    struct Touch {
+      int row, slot;
+      bool operator<(const Touch& o) const { return row < o.row || (row == o.row && slot < o.slot); }
+    };
+    std::vector<Touch> touches(start[n_]);
+    {
+      std::vector<int> fill(start.begin(), start.end() - 1);
+      for_each_entry([&](int i, int j, int k) { touches[fill[j]++] = {i, k}; });
+    }
+    std::vector<int> outer(n_ + 1, 0), inner;
+    inner.reserve(touches.size() / 2);
+    for (int j = 0; j < n_; ++j) {
+      std::sort(touches.begin() + start[j], touches.begin() + start[j + 1]);
+      for (int q = start[j]; q < start[j + 1]; ++q) {
+        if (q == start[j] || touches[q].row != touches[q - 1].row) inner.push_back(touches[q].row);
+        const int place = static_cast<int>(inner.size()) - 1;
+        if (touches[q].slot < num_entries) slot_[touches[q].slot] = place;
+        else diagonal_[touches[q].slot - num_entries] = place;
+      }
+      outer[j + 1] = static_cast<int>(inner.size());
+    }
     a_.resize(n_, n_);
-    a_.setFromTriplets(entries.begin(), entries.end());
-    a_.makeCompressed();
-    for (const Triangle& t : problem.tris)
-      for_each_entry(t, [&](int i, int j) {
-        slot_.push_back(i >= 0 && j >= 0 ? static_cast<int>(&a_.coeffRef(i, j) - a_.valuePtr()) : -1);
-      });
-    for (int k = 0; k < n_; ++k) diagonal_.push_back(static_cast<int>(&a_.coeffRef(k, k) - a_.valuePtr()));
+    a_.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+    std::copy(outer.begin(), outer.end(), a_.outerIndexPtr());
+    std::copy(inner.begin(), inner.end(), a_.innerIndexPtr());
+    std::fill(a_.valuePtr(), a_.valuePtr() + a_.nonZeros(), 0.0);
     if (n_ < detail::kMultigridUnknowns) use_factorization();
   }
 
