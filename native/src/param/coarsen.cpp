@@ -50,8 +50,21 @@ class Stars {
     size_t size() const { return static_cast<size_t>(last - first); }
   };
 
-  explicit Stars(int vertices)
-      : inline_(static_cast<size_t>(vertices) * kInline), size_(vertices, 0), spilled_(vertices) {}
+  // The stars of a triangulation's vertices, each in the order of its triangles (as pushing
+  // them one by one would leave them, but without growing a spilled star step by step).
+  Stars(int vertices, const Triangles& tris)
+      : inline_(static_cast<size_t>(vertices) * kInline), size_(vertices, 0), spilled_(vertices) {
+    std::vector<int> count(vertices, 0);
+    const int* corner = tris.data();  // row-major: corner k of face f is corner[3f + k]
+    const Eigen::Index corners = 3 * tris.rows();
+    for (Eigen::Index i = 0; i < corners; ++i) ++count[corner[i]];
+    for (int v = 0; v < vertices; ++v)
+      if (count[v] > kInline) spilled_[v].resize(count[v]);
+    for (Eigen::Index i = 0; i < corners; ++i) {
+      const int v = corner[i], f = static_cast<int>(i / 3);
+      (count[v] > kInline ? spilled_[v].data() : &inline_[block(v)])[size_[v]++] = f;
+    }
+  }
 
   Span operator[](int v) const {
     const int* first = spilled_[v].empty() ? &inline_[block(v)] : spilled_[v].data();
@@ -256,9 +269,7 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   out.triangles = chart.triangles;
   out.alive.assign(nf, 1);
   Triangles& tris = out.triangles;
-  Stars star(nv);
-  for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) star.push_back(tris(f, k), f);
+  Stars star(nv, tris);
   // The vertices next to a kept one stay too: the triangles on the boundary keep their shape,
   // so a flattening of the coarse chart has the fine chart's boundary corners to work with.
   std::vector<char> held(keep.begin(), keep.end());
@@ -430,16 +441,35 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   Record records[3];
   out.rounds.push_back(0);
   for (int round = 0; remaining > target; ++round) {
-    // Only a star that changed in the last round can have a new shortest edge.
-    for_each_in_halves(0, static_cast<int>(live_vertices.size()), [&](int i, int) {
-      const int v = live_vertices[i];
-      if (round > 0 && touched[v] != round - 1) return;
-      double shortest = kInf;
-      for (int f : star[v])
-        for (int k = 0; k < 3; ++k)
-          if (tris(f, k) != v) shortest = std::min(shortest, (point(chart, tris(f, k)) - point(chart, v)).squaredNorm());
-      bin_of[v] = shortest > 0 && std::isfinite(shortest) ? std::ilogb(shortest) : -1100;
-    });
+    auto octave = [](double squared_length) {
+      return squared_length > 0 && std::isfinite(squared_length) ? std::ilogb(squared_length) : -1100;
+    };
+    if (round == 0) {
+      // Every edge once (a star would visit each of its edges twice, and each edge has two
+      // stars), the triangles in halves, each half with its own minima.
+      std::vector<double> shortest[2] = {std::vector<double>(nv, kInf), std::vector<double>(nv, kInf)};
+      for_each_in_halves(0, nf, [&](int f, int half) {
+        std::vector<double>& s = shortest[half];
+        for (int k = 0; k < 3; ++k) {
+          const int a = tris(f, k), b = tris(f, (k + 1) % 3);
+          const double l = (point(chart, b) - point(chart, a)).squaredNorm();
+          s[a] = std::min(s[a], l);
+          s[b] = std::min(s[b], l);
+        }
+      });
+      for (int v : live_vertices) bin_of[v] = octave(std::min(shortest[0][v], shortest[1][v]));
+    } else {
+      // Only a star that changed in the last round can have a new shortest edge.
+      for_each_in_halves(0, static_cast<int>(live_vertices.size()), [&](int i, int) {
+        const int v = live_vertices[i];
+        if (touched[v] != round - 1) return;
+        double shortest = kInf;
+        for (int f : star[v])
+          for (int k = 0; k < 3; ++k)
+            if (tris(f, k) != v) shortest = std::min(shortest, (point(chart, tris(f, k)) - point(chart, v)).squaredNorm());
+        bin_of[v] = octave(shortest);
+      });
+    }
     int lowest = std::numeric_limits<int>::max(), highest = kNoBin;
     for (int v : live_vertices) {
       lowest = std::min(lowest, bin_of[v]);
