@@ -435,20 +435,28 @@ TEST(Validate, RealValidMeshesHaveTheirGenus) {
     EXPECT_EQ(v.components.count, fc.count);
     EXPECT_EQ(v.components.component_of_face, fc.component_of_face);
   }
-  // Faces of two components interleaved, and one of them reversed: still numbered by their
-  // lowest face.
-  TriMesh two = two_spheres();
-  Triangles mixed(two.num_faces(), 3);
-  const int half = two.num_faces() / 2;
-  for (int i = 0; i < half; ++i) {
-    mixed.row(2 * i) = two.triangles.row(half + i);
-    mixed.row(2 * i + 1) = two.triangles.row(i).reverse();
+  // Faces of two components interleaved, consistently oriented (nothing to flip: components
+  // joined in index order) and with every third face of one reversed (oriented by a traversal,
+  // the majority kept): numbered by their lowest face either way.
+  for (const bool some_reversed : {false, true}) {
+    SCOPED_TRACE(some_reversed ? "some reversed" : "consistent");
+    TriMesh two = two_spheres();
+    Triangles mixed(two.num_faces(), 3);
+    const int half = two.num_faces() / 2;
+    int reversed = 0;
+    for (int i = 0; i < half; ++i) {
+      mixed.row(2 * i) = two.triangles.row(half + i);
+      const bool reverse = some_reversed && i % 3 == 0;
+      mixed.row(2 * i + 1) = reverse ? two.triangles.row(i).reverse().eval() : two.triangles.row(i).eval();
+      reversed += reverse;
+    }
+    two.triangles = mixed;
+    const ValidMesh v = validate_mesh(two);
+    const FaceComponents fc = face_components(v.topology);
+    EXPECT_EQ(v.components.count, 2);
+    EXPECT_EQ(v.components.component_of_face, fc.component_of_face);
+    EXPECT_EQ(v.report.reoriented_faces, reversed);
   }
-  two.triangles = mixed;
-  const ValidMesh v = validate_mesh(two);
-  const FaceComponents fc = face_components(v.topology);
-  EXPECT_EQ(v.components.count, 2);
-  EXPECT_EQ(v.components.component_of_face, fc.component_of_face);
 }
 
 TEST(Validate, BasicDefectsBuiltInCode) {

@@ -10,6 +10,7 @@
 
 #include "paragraph/errors.h"
 #include "paragraph/parallel.h"
+#include "paragraph/union_find.h"
 
 namespace paragraph {
 namespace {
@@ -230,6 +231,22 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
   int components = 0;
   Findings non_orientable;
   auto orient = [&]() {
+    // Most meshes come consistently oriented: then nothing flips, and the components are the
+    // sets of faces joined across edges, found in index order (a traversal from each seed jumps
+    // about memory: on the 590k-face torus 75 -> 20 ms).
+    bool consistent = true;
+    for (int h = 0; h < nh && consistent; ++h) consistent = mate[h] < 0 || t[mate[h]] != t[h];
+    if (consistent) {
+      UnionFind joined(nf);  // each set under its lowest face
+      for (int h = 0; h < nh; ++h)
+        if (mate[h] > h) joined.unite(h / 3, mate[h] / 3);
+      std::fill(flip.begin(), flip.end(), 0);
+      for (int f = 0; f < nf; ++f) {
+        const int root = joined.find(f);
+        component_of_face[f] = root == f ? components++ : component_of_face[root];
+      }
+      return;
+    }
     std::vector<int> stack, members;
     for (int seed = 0; seed < nf; ++seed) {
       if (flip[seed] >= 0) continue;
