@@ -439,6 +439,14 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   std::vector<int> order, bin_of(nv), bin_start;
   std::vector<int> candidates[3];  // each half's, then those within two rings of the seam
   Record records[3];
+  // Room for every collapse and corner up front: growing these by doubling copied them and
+  // touched fresh pages again and again (on the 590k-face torus a third of the merging time).
+  out.collapses.reserve(nv);
+  out.corners.reserve(3 * static_cast<size_t>(nf));
+  for (Record& record : records) {
+    record.collapses.reserve(nv / 2);
+    record.corners.reserve(3 * static_cast<size_t>(nf) / 2);
+  }
   out.rounds.push_back(0);
   for (int round = 0; remaining > target; ++round) {
     auto octave = [](double squared_length) {
