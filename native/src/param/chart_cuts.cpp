@@ -821,7 +821,7 @@ int cone_tip(const Segmentation& seg, const Primitive& prim) {
     for (int c = 0; c < 3; ++c) {
       const int v = seg.mesh.triangles(f, c);
       const double d = std::abs(seg.field[v] - loop_f);
-      if (!on_loop.count(v) && d > farthest) {
+      if (d > farthest && !on_loop.count(v)) {  // the hash lookup only for a new farthest
         farthest = d;
         tip = v;
       }
