@@ -11,29 +11,26 @@ Partition partition_faces(const Topology& t, const std::vector<int>& label,
                           const std::vector<double>& face_value) {
   Partition p;
   const int nf = t.num_faces;
+  // Regions are the sets of faces joined across edges to faces of their label, numbered in the
+  // order of their lowest face: joined in index order, not by a traversal from each seed, which
+  // jumps about memory (twice as slow on the 590k-face torus).
+  UnionFind joined(nf);  // each set under its lowest face
+  for (int h = 0; h < 3 * nf; ++h) {
+    const int o = t.twin[h];
+    if (o > h && label[he_face(o)] == label[he_face(h)]) joined.unite(he_face(h), he_face(o));
+  }
   p.region_of_face.assign(nf, -1);
-  std::vector<int> stack, region_size;
-  for (int seed = 0; seed < nf; ++seed) {
-    if (p.region_of_face[seed] >= 0) continue;
-    const int r = static_cast<int>(p.regions.size());
-    p.regions.emplace_back();
-    region_size.push_back(0);
-    p.region_of_face[seed] = r;
-    stack.push_back(seed);
-    while (!stack.empty()) {
-      const int f = stack.back();
-      stack.pop_back();
-      ++region_size[r];
-      for (int c = 0; c < 3; ++c) {
-        const int o = t.twin[3 * f + c];
-        if (o < 0) continue;
-        const int g = he_face(o);
-        if (p.region_of_face[g] < 0 && label[g] == label[f]) {
-          p.region_of_face[g] = r;
-          stack.push_back(g);
-        }
-      }
+  std::vector<int> region_size;
+  for (int f = 0; f < nf; ++f) {
+    const int root = joined.find(f);
+    if (root == f) {
+      p.region_of_face[f] = static_cast<int>(p.regions.size());
+      p.regions.emplace_back();
+      region_size.push_back(0);
+    } else {
+      p.region_of_face[f] = p.region_of_face[root];
     }
+    ++region_size[p.region_of_face[f]];
   }
   // Each region's faces in increasing order, as one pass over the faces lists them.
   for (size_t r = 0; r < p.regions.size(); ++r) p.regions[r].faces.reserve(region_size[r]);
