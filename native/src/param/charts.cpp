@@ -609,24 +609,29 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   }
   atlas.placements = pack_charts(chart_uvs, areas, options.pack, uv_areas);
   atlas.corner_uv = UVs::Zero(3 * seg.mesh.num_faces(), 2);
+  // Each chart's faces, and then the mesh's half-edges, in halves on both cores: every face's
+  // corners are written once, and the seams are sorted after.
   for (size_t i = 0; i < atlas.charts.size(); ++i) {
     const Chart& c = atlas.charts[i];
-    for (int lf = 0; lf < c.mesh.num_faces(); ++lf)
+    for_each_in_halves(0, c.mesh.num_faces(), [&](int lf, int) {
       for (int k = 0; k < 3; ++k)
         atlas.corner_uv.row(3 * c.face_source[lf] + k) =
             atlas.placements[i].apply(c.uv.row(c.mesh.triangles(lf, k)).transpose()).transpose();
+    });
   }
   // (seg.topology, hence `topology`, follows exact cuts that refined the mesh since the start.)
-  for (int h = 0; h < 3 * seg.mesh.num_faces(); ++h) {
+  std::vector<std::pair<int, int>> seams[2];
+  for_each_in_halves(0, 3 * seg.mesh.num_faces(), [&](int h, int half) {
     const int o = topology.twin[h];
-    if (o < h) continue;  // boundary (o < 0) or seen from the other side
+    if (o < h) return;  // boundary (o < 0) or seen from the other side
     // Corner h is the tail of h in its face; he_next(o) is the same vertex in the other face.
     if (atlas.corner_uv.row(h) != atlas.corner_uv.row(he_next(o)) ||
         atlas.corner_uv.row(he_next(h)) != atlas.corner_uv.row(o)) {
       const int u = topology.tail[h], v = he_head(topology, h);
-      atlas.seam_edges.emplace_back(std::min(u, v), std::max(u, v));
+      seams[half].emplace_back(std::min(u, v), std::max(u, v));
     }
-  }
+  });
+  for (const auto& half : seams) atlas.seam_edges.insert(atlas.seam_edges.end(), half.begin(), half.end());
   std::sort(atlas.seam_edges.begin(), atlas.seam_edges.end());
   atlas.total = atlas_distortion(seg.mesh, atlas);
   // A chart injective in its own domain can still lose triangles to rounding once scaled and
