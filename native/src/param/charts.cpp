@@ -26,6 +26,16 @@ double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
+// The injectivity of a chart whose distortion was just measured on its uv: that measure tested
+// every triangle's orientation with the same exact predicate, so where it found none flipped or
+// flat only the boundary is left to test (on the 590k-face torus one pass over its triangles
+// less). Otherwise the full test lists the bad triangles.
+InjectivityReport measured_injectivity(const Chart& chart, const std::vector<int>& boundary) {
+  if (chart.distortion.flipped + chart.distortion.degenerate > 0)
+    return check_injective(chart.mesh.triangles, chart.uv, boundary);
+  return check_injective(Triangles(0, 3), chart.uv, boundary);
+}
+
 // A primitive's chart; in exact mode the cuts inserted into the mesh come in exact_cuts.
 Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
                                  const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts);
@@ -216,7 +226,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     chart.uv = map_disk(chart, t, boundary, options.disk, options, -1);
   }
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
-  chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
+  chart.injectivity = measured_injectivity(chart, boundary);
   // Slits: a cone's from its tip, then its most stretched vertices; a body's (already cut to a
   // disk along chart.cuts) from its most stretched vertices.
   const bool cone = k == 1 && !handles_cut, body = k >= 3 || handles_cut;
@@ -263,7 +273,7 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     cut.domain = to_string(options.disk);
     cut.uv = map_disk(cut, t, loops.front(), options.disk, options, -1, true);
     cut.distortion = measure_distortion(cut.mesh, cut.uv, false);
-    cut.injectivity = check_injective(cut.mesh.triangles, cut.uv, loops.front());
+    cut.injectivity = measured_injectivity(cut, loops.front());
     std::ostringstream note;
     const char* from = from_tip ? "its tip" : "its most stretched vertex";
     // A seam has a cost too: a slit must take at least 5% off the stretch above isometry.
@@ -363,7 +373,7 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
   chart.domain = to_string(options.disk);
   chart.uv = map_disk(chart, t, boundary, options.disk, options, -1);
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
-  chart.injectivity = check_injective(chart.mesh.triangles, chart.uv, boundary);
+  chart.injectivity = measured_injectivity(chart, boundary);
   std::ostringstream note;
   note << "one chart for component " << component << ": cut " << cut_loops.size() << " contour(s), "
        << tip_cuts << " path(s) to cone tips" << (slit ? ", a slit along half a contour" : "") << " and "
