@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 
+#include "param/multigrid.h"
 #include "paragraph/errors.h"
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
@@ -319,29 +320,30 @@ TEST(SolveBarycentric, CircleBoundaryGivesNoFlippedTriangles) {
   }
 }
 
-// From 20,000 free vertices on, the system is solved by multigrid-preconditioned BiCGSTAB
+// From detail::kMultigridUnknowns (40,000) free vertices on, the system is solved by
+// multigrid-preconditioned BiCGSTAB
 // instead of the sparse LU: it must be as exact, and as injective.
 TEST(SolveBarycentric, LargeChartsAreSolvedAsExactly) {
   // (A jittered grid this fine has non-convex quads split the wrong way: folded, so not a test.)
-  const TriMesh grid = disk(150, 160);
+  const TriMesh grid = disk(210, 210);
   {
     const Topology t = build_topology(grid);
     std::vector<int> fixed;
     UVs fixed_uv;
     pin_in_place(grid, t, fixed, fixed_uv);
-    ASSERT_GT(std::count(fixed.begin(), fixed.end(), -1), 20000);
+    ASSERT_GT(std::count(fixed.begin(), fixed.end(), -1), detail::kMultigridUnknowns);
     const UVs uv = solve_barycentric(barycentric_weights(grid, t, WeightKind::ShapePreserving), fixed, fixed_uv);
     double err = 0;
     for (int v = 0; v < grid.num_vertices(); ++v)
       err = std::max(err, (uv.row(v) - grid.positions.row(v).head<2>()).norm());
     EXPECT_LT(err, 1e-9);
   }
-  const TriMesh cap = sphere_cap(150, 160, 1.4);
+  const TriMesh cap = sphere_cap(210, 210, 1.4);
   const Topology t = build_topology(cap);
   std::vector<int> fixed;
   UVs fixed_uv;
   pin_on_circle(cap, t, fixed, fixed_uv);
-  ASSERT_GT(std::count(fixed.begin(), fixed.end(), -1), 20000);
+  ASSERT_GT(std::count(fixed.begin(), fixed.end(), -1), detail::kMultigridUnknowns);
   for (WeightKind kind : kAllKinds) {
     const UVs uv = solve_barycentric(barycentric_weights(cap, t, kind), fixed, fixed_uv);
     EXPECT_EQ(count_bad_triangles(cap, uv), 0) << to_string(kind);

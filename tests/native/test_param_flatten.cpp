@@ -138,8 +138,8 @@ TriMesh cap(int rings, int segments) {
 }
 
 TEST(Flatten, ACurvedCapClosesKeepingItsBoundaryLengths) {
-  // 1,600 unknowns are factorized, 27,000 go through the multigrid.
-  for (const auto& [rings, segments] : {std::pair{40, 40}, std::pair{90, 300}}) {
+  // 1,600 unknowns are factorized, 42,000 go through the multigrid.
+  for (const auto& [rings, segments] : {std::pair{40, 40}, std::pair{140, 300}}) {
     const TriMesh m = cap(rings, segments);
     const std::vector<int> loop = boundary(m);
     const FlattenResult r = flatten(m, loop);

@@ -80,7 +80,7 @@ TEST(Relax, BarrierKeepsAnOverlappingFlatteningInjective) {
   EXPECT_LT(after, 0.8 * before);
 }
 
-// At 40 x 24 the proxy is factorized; at 400 x 60 (24,060 vertices) it is solved by
+// At 40 x 24 the proxy is factorized; at 400 x 110 (44,110 vertices) it is solved by
 // multigrid-preconditioned conjugate gradients, stopped early: both must reach the isometry.
 class LongTube : public ::testing::TestWithParam<std::pair<int, int>> {};
 
@@ -115,7 +115,7 @@ TEST_P(LongTube, RelaxesToAnIsometry) {
   EXPECT_NEAR(shift.norm(), perimeter, 0.01 * perimeter);
 }
 
-INSTANTIATE_TEST_SUITE_P(Relax, LongTube, ::testing::Values(std::pair{40, 24}, std::pair{400, 60}));
+INSTANTIATE_TEST_SUITE_P(Relax, LongTube, ::testing::Values(std::pair{40, 24}, std::pair{400, 110}));
 
 TEST(Relax, ContactTestFindsEveryCrossing) {
   // Random moving quadrilaterals: the first time a vertex crosses a non-incident edge, found by

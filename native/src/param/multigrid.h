@@ -21,8 +21,11 @@ namespace paragraph::param::detail {
 using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
 
 // From this many unknowns on, the charts' systems are solved by multigrid-preconditioned Krylov
-// methods rather than factorized: a factorization's fill-in grows faster than the chart.
-constexpr int kMultigridUnknowns = 20000;
+// methods rather than factorized: a factorization's fill-in grows faster than the chart. (At
+// 20,000, a chart of 20.5k vertices, the 40k-face torus relaxed at full size, spent 225 ms in
+// its conformal start and 445 ms relaxing through the multigrid; factorized, the whole unwrap
+// went from 0.91 to 0.57-0.67 s, the 590k-face torus's atlas unchanged.)
+constexpr int kMultigridUnknowns = 40000;
 using Block = Eigen::MatrixXd;  // one column per right-hand side
 
 class Multigrid {
