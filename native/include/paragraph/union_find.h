@@ -26,6 +26,19 @@ class UnionFind {
     return true;
   }
 
+  // The set of every element in set_of, the sets numbered 0, 1, ... in the order of their lowest
+  // elements (each set's root, since unite keeps the lower one); returns how many there are.
+  int number_sets(std::vector<int>& set_of) {
+    const int n = static_cast<int>(parent_.size());
+    set_of.assign(static_cast<size_t>(n), -1);
+    int count = 0;
+    for (int x = 0; x < n; ++x) {
+      const int root = find(x);
+      set_of[x] = root == x ? count++ : set_of[root];
+    }
+    return count;
+  }
+
  private:
   std::vector<int> parent_;
 };

@@ -233,18 +233,15 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
   auto orient = [&]() {
     // Most meshes come consistently oriented: then nothing flips, and the components are the
     // sets of faces joined across edges, found in index order (a traversal from each seed jumps
-    // about memory: on the 590k-face torus 75 -> 20 ms).
+    // about memory: on the 590k-face torus 75 -> 15 ms).
     bool consistent = true;
     for (int h = 0; h < nh && consistent; ++h) consistent = mate[h] < 0 || t[mate[h]] != t[h];
     if (consistent) {
-      UnionFind joined(nf);  // each set under its lowest face
+      UnionFind joined(nf);
       for (int h = 0; h < nh; ++h)
         if (mate[h] > h) joined.unite(h / 3, mate[h] / 3);
       std::fill(flip.begin(), flip.end(), 0);
-      for (int f = 0; f < nf; ++f) {
-        const int root = joined.find(f);
-        component_of_face[f] = root == f ? components++ : component_of_face[root];
-      }
+      components = joined.number_sets(component_of_face);
       return;
     }
     std::vector<int> stack, members;

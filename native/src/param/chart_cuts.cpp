@@ -5,6 +5,7 @@
 #include <limits>
 #include <queue>
 #include <sstream>
+#include <tuple>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -361,7 +362,10 @@ std::vector<int> two_loop_path(const TriMesh& m, const Topology& t, const std::v
   const size_t phase = static_cast<size_t>(std::max(4096, nv / 32));
   auto advance = [&](Side& side) {
     side.fresh.clear();
-    auto stale = [&]() { return side.settled[side.heap.top().second] || side.heap.top().first > side.dist[side.heap.top().second]; };
+    auto stale = [&]() {
+      const auto [d, v] = side.heap.top();
+      return side.settled[v] || d > side.dist[v];
+    };
     // The first phase settles every source, whatever their number, so that each side's reach is
     // positive from then on.
     while (!side.heap.empty() && (side.fresh.size() < phase || side.heap.top().first == 0)) {
@@ -389,7 +393,7 @@ std::vector<int> two_loop_path(const TriMesh& m, const Topology& t, const std::v
     double length = std::numeric_limits<double>::infinity();
     int from_a = -1, from_b = -1;
     bool operator<(const Meeting& o) const {
-      return length < o.length || (length == o.length && std::make_pair(from_a, from_b) < std::make_pair(o.from_a, o.from_b));
+      return std::tie(length, from_a, from_b) < std::tie(o.length, o.from_a, o.from_b);
     }
   };
   // The meetings of the vertices one side settled in the last phase with those the other has. A
@@ -403,7 +407,8 @@ std::vector<int> two_loop_path(const TriMesh& m, const Topology& t, const std::v
       for_each_path_step(m, t, v, allow_diagonals, [&](int w) {
         if (!other.settled[w]) return;
         const int at_a = me == 0 ? v : w, at_b = me == 0 ? w : v;
-        best = std::min(best, Meeting{sides[0].dist[at_a] + step_length(m, at_a, at_b) + sides[1].dist[at_b], at_a, at_b});
+        const double length = sides[0].dist[at_a] + step_length(m, at_a, at_b) + sides[1].dist[at_b];
+        best = std::min(best, Meeting{length, at_a, at_b});
       });
     }
     return best;

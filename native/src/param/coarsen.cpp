@@ -448,10 +448,10 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
     record.corners.reserve(3 * static_cast<size_t>(nf) / 2);
   }
   out.rounds.push_back(0);
+  auto octave = [](double squared_length) {
+    return squared_length > 0 && std::isfinite(squared_length) ? std::ilogb(squared_length) : -1100;
+  };
   for (int round = 0; remaining > target; ++round) {
-    auto octave = [](double squared_length) {
-      return squared_length > 0 && std::isfinite(squared_length) ? std::ilogb(squared_length) : -1100;
-    };
     if (round == 0) {
       // Every edge once (a star would visit each of its edges twice, and each edge has two
       // stars), the triangles in halves, each half with its own minima.

@@ -14,24 +14,14 @@ Partition partition_faces(const Topology& t, const std::vector<int>& label,
   // Regions are the sets of faces joined across edges to faces of their label, numbered in the
   // order of their lowest face: joined in index order, not by a traversal from each seed, which
   // jumps about memory (twice as slow on the 590k-face torus).
-  UnionFind joined(nf);  // each set under its lowest face
+  UnionFind joined(nf);
   for (int h = 0; h < 3 * nf; ++h) {
     const int o = t.twin[h];
     if (o > h && label[he_face(o)] == label[he_face(h)]) joined.unite(he_face(h), he_face(o));
   }
-  p.region_of_face.assign(nf, -1);
-  std::vector<int> region_size;
-  for (int f = 0; f < nf; ++f) {
-    const int root = joined.find(f);
-    if (root == f) {
-      p.region_of_face[f] = static_cast<int>(p.regions.size());
-      p.regions.emplace_back();
-      region_size.push_back(0);
-    } else {
-      p.region_of_face[f] = p.region_of_face[root];
-    }
-    ++region_size[p.region_of_face[f]];
-  }
+  p.regions.resize(joined.number_sets(p.region_of_face));
+  std::vector<int> region_size(p.regions.size(), 0);
+  for (int f = 0; f < nf; ++f) ++region_size[p.region_of_face[f]];
   // Each region's faces in increasing order, as one pass over the faces lists them.
   for (size_t r = 0; r < p.regions.size(); ++r) p.regions[r].faces.reserve(region_size[r]);
   for (int f = 0; f < nf; ++f) p.regions[p.region_of_face[f]].faces.push_back(f);
