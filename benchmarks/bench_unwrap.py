@@ -7,7 +7,10 @@ UVs read back (for Blender, from the UV map of a triangle mesh), then paragraph.
 (normalized L2 / L-infinity stretch, exact flip test) and UV islands counted as connected
 components of corners that share a triangle or a vertex and an identical uv.
 
-    PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py [--max-faces N] [--full]
+    PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py [--max-faces N] [--full] [--repeat N]
+
+The default atlas and Smart UV Project run --repeat times (3), taking turns, and their median
+times are reported; every other method runs once.
 """
 
 import argparse
@@ -142,24 +145,49 @@ class BlenderMesh:
 
 
 def bench(name, positions, triangles, polygon_ids, args, rows):
-    result = None
-    for method, layout in (("para-graph", "auto"), ("para-graph prims", "primitives")):
+    blender = None
+    if not args.no_blender:
+        import bpy
+
+        blender = BlenderMesh(positions, triangles)
+    # The default atlas and smart_project take turns, --repeat times each, and their medians are
+    # reported: on a shared machine one run of either can be 30% off, and the speed target
+    # compares the two. (Both are deterministic: the uvs of every run are the same.)
+    times = {"para-graph": [], "smart_project": []}
+    result = smart_uv = None
+    for _ in range(args.repeat):
         start = time.perf_counter()
         try:
-            run = paragraph.unwrap(positions, triangles, polygon_ids, charts=layout)
+            result = paragraph.unwrap(positions, triangles, polygon_ids, charts="auto")
         except paragraph.ParagraphError as error:
-            print(f"{name}: paragraph.unwrap(charts={layout!r}) failed: {error}", file=sys.stderr)
-            continue
-        seconds = time.perf_counter() - start
-        rows.append(measure(name, method, seconds, positions, triangles, run.corner_uv_for(triangles)))
-        result = result or run
-    if result is None or args.no_blender:
+            print(f"{name}: paragraph.unwrap(charts='auto') failed: {error}", file=sys.stderr)
+            result = None
+            break
+        times["para-graph"].append(time.perf_counter() - start)
+        if blender:
+            seconds, smart_uv = blender.run(bpy.ops.uv.smart_project, island_margin=0.005)
+            times["smart_project"].append(seconds)
+    if result is not None:
+        rows.append(measure(name, "para-graph", float(np.median(times["para-graph"])), positions, triangles,
+                            result.corner_uv_for(triangles)))
+    start = time.perf_counter()
+    try:
+        prims = paragraph.unwrap(positions, triangles, polygon_ids, charts="primitives")
+        rows.append(measure(name, "para-graph prims", time.perf_counter() - start, positions, triangles,
+                            prims.corner_uv_for(triangles)))
+    except paragraph.ParagraphError as error:
+        print(f"{name}: paragraph.unwrap(charts='primitives') failed: {error}", file=sys.stderr)
+        prims = None
+    result = result or prims
+    if not blender:
         return
-    import bpy
-
-    blender = BlenderMesh(positions, triangles)
-    s, uv = blender.run(bpy.ops.uv.smart_project, island_margin=0.005)
-    rows.append(measure(name, "smart_project", s, positions, triangles, uv))
+    if not times["smart_project"]:  # the default atlas failed before smart_project's first turn
+        seconds, smart_uv = blender.run(bpy.ops.uv.smart_project, island_margin=0.005)
+        times["smart_project"].append(seconds)
+    rows.append(measure(name, "smart_project", float(np.median(times["smart_project"])), positions, triangles,
+                        smart_uv))
+    if result is None:
+        return
     blender.mark_seams(result.seam_edges)
     if len(triangles) <= ABF_LIMIT or args.full:
         s, uv = blender.run(bpy.ops.uv.unwrap, method="ANGLE_BASED", margin=0.005)
@@ -174,7 +202,11 @@ def main():
     parser.add_argument("--full", action="store_true",
                         help=f"also run Blender's ABF above {ABF_LIMIT} faces")
     parser.add_argument("--no-blender", action="store_true", help="only Para-Graph")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="runs of the default atlas and of smart_project, taking turns (medians reported)")
     args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error("--repeat must be at least 1")
     if not args.no_blender:
         import bpy
 

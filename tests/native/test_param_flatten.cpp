@@ -1,8 +1,9 @@
 // Tests of the conformal start (boundary-first flattening): planar and developable charts come
 // out isometric (wrong turning angles or a wrong closure would bend them), a curved cap keeps
 // its boundary lengths (the Dirichlet-to-Neumann flux is right, on the factorized and on the
-// multigrid path), slit tips open flat, what is not a disk is refused, and the harmonic interior
-// is the conformal one, with the barycentric one where it folds.
+// multigrid path), slit tips open flat, the interior solved with the Poisson solve's
+// factorization is harmonic with the tips held, what is not a disk is refused, and the harmonic
+// interior is the conformal one, with the barycentric one where it folds.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -154,28 +155,34 @@ TEST(Flatten, ACurvedCapClosesKeepingItsBoundaryLengths) {
   }
 }
 
-TEST(Flatten, SlitTipsOpenFlat) {
-  // A 10 x 10 square slit from the middle of its bottom side up to its centre: the vertices
-  // left of the slit are copied for the cells on its right.
-  TriMesh m = grid(10, 10, [](int, int) { return true; });
+// Slits a grid along x = column from its bottom side up to y = top: the vertices on the slit
+// below its tip are copied for the cells right of it. Returns the tip.
+int slit(TriMesh& m, double column, double top) {
   const int nv = m.num_vertices();
   int tip = -1;
   for (int v = 0; v < nv; ++v)
-    if (m.positions(v, 0) == 5 && m.positions(v, 1) == 5) tip = v;
+    if (m.positions(v, 0) == column && m.positions(v, 1) == top) tip = v;
   std::vector<int> copy_of(nv, -1);
   int added = 0;
   for (int v = 0; v < nv; ++v)
-    if (m.positions(v, 0) == 5 && m.positions(v, 1) < 5) copy_of[v] = nv + added++;
+    if (m.positions(v, 0) == column && m.positions(v, 1) < top) copy_of[v] = nv + added++;
   m.positions.conservativeResize(nv + added, 3);
   for (int v = 0; v < nv; ++v)
     if (copy_of[v] >= 0) m.positions.row(copy_of[v]) = m.positions.row(v);
   for (int f = 0; f < m.num_faces(); ++f) {
     const double cx = (m.positions(m.triangles(f, 0), 0) + m.positions(m.triangles(f, 1), 0) + m.positions(m.triangles(f, 2), 0)) / 3;
     const double cy = (m.positions(m.triangles(f, 0), 1) + m.positions(m.triangles(f, 1), 1) + m.positions(m.triangles(f, 2), 1)) / 3;
-    if (cx > 5 && cy < 5)
+    if (cx > column && cy < top)
       for (int c = 0; c < 3; ++c)
         if (copy_of[m.triangles(f, c)] >= 0) m.triangles(f, c) = copy_of[m.triangles(f, c)];
   }
+  return tip;
+}
+
+TEST(Flatten, SlitTipsOpenFlat) {
+  // A 10 x 10 square slit from the middle of its bottom side up to its centre.
+  TriMesh m = grid(10, 10, [](int, int) { return true; });
+  const int tip = slit(m, 5, 5);
   const std::vector<int> loop = boundary(m);
   ASSERT_EQ(loop.size(), 40u + 10u);
 
@@ -194,6 +201,42 @@ TEST(Flatten, SlitTipsOpenFlat) {
         angle += std::atan2(std::abs(e1.x() * e2.y() - e1.y() * e2.x()), e1.dot(e2));
       }
   EXPECT_NEAR(angle, M_PI, 1e-6);
+}
+
+TEST(Flatten, TheInteriorIsHarmonicWithTheSlitTipsHeldOnThePolygon) {
+  // The tips are unknowns of the Poisson solve but held on the polygon by the interior map,
+  // which reuses the Poisson solve's factorization: every interior vertex must still balance
+  // its cotangent-weighted edges with the tips where the polygon put them. One, two and three
+  // slits from the bottom of a 12 x 12 square.
+  for (int slits = 1; slits <= 3; ++slits) {
+    TriMesh m = grid(12, 12, [](int, int) { return true; });
+    std::vector<int> tips;
+    for (int s = 0; s < slits; ++s) tips.push_back(slit(m, 3 + 3 * s, 5 + s));
+    const std::vector<int> loop = boundary(m);
+    const FlattenResult r = flatten(m, loop, tips);
+    ASSERT_TRUE(r.uv) << r.refused;
+    ASSERT_FALSE(r.harmonic_folded);
+    const UVs& uv = *r.uv;
+    std::vector<Eigen::Vector2d> balance(m.num_vertices(), Eigen::Vector2d::Zero());
+    for (int f = 0; f < m.num_faces(); ++f)
+      for (int c = 0; c < 3; ++c) {
+        const int o = m.triangles(f, c), i = m.triangles(f, (c + 1) % 3), j = m.triangles(f, (c + 2) % 3);
+        const Eigen::Vector3d e1 = m.positions.row(i) - m.positions.row(o), e2 = m.positions.row(j) - m.positions.row(o);
+        const double w = 0.5 * e1.dot(e2) / e1.cross(e2).norm();
+        const Eigen::Vector2d d = (uv.row(j) - uv.row(i)).transpose();
+        balance[i] += w * d;
+        balance[j] -= w * d;
+      }
+    std::vector<char> on_loop(m.num_vertices(), 0);
+    for (int v : loop) on_loop[v] = 1;
+    double worst = 0;
+    for (int v = 0; v < m.num_vertices(); ++v)
+      if (!on_loop[v]) worst = std::max(worst, balance[v].norm());
+    EXPECT_LT(worst, 1e-9) << slits << " slits";
+    // And the tips are not where the interior alone would balance them (else this proves
+    // nothing): their own sums are far from zero.
+    for (int tip : tips) EXPECT_GT(balance[tip].norm(), 1e-3) << slits << " slits";
+  }
 }
 
 TEST(Flatten, WhatIsNotADiskIsRefused) {

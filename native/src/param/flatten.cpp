@@ -2,7 +2,9 @@
 
 #include <array>
 #include <cmath>
+#include <memory>
 
+#include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 
@@ -14,21 +16,25 @@
 namespace paragraph::param::detail {
 namespace {
 
+using Factorization = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
+
 // Solves the Dirichlet Laplacian a x = b (symmetric positive definite), a column of x per column
 // of b: factorized when small, multigrid-preconditioned conjugate gradients when large. False if
-// neither got there.
+// neither got there. kept, if given, receives the factorization when there was one.
 bool solve_dirichlet(const Eigen::SparseMatrix<double>& a, const Eigen::MatrixXd& b, Eigen::MatrixXd& x,
-                     double tolerance) {
+                     double tolerance, std::unique_ptr<Factorization>* kept = nullptr) {
   if (a.rows() >= kMultigridUnknowns) {
     if (std::optional<Block> solution = solve_multigrid(a, b, Krylov::ConjugateGradients, tolerance, 200)) {
       x = std::move(*solution);
       return true;
     }
   }
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(a);
-  if (ldlt.info() != Eigen::Success) return false;
-  x = ldlt.solve(b);
-  return ldlt.info() == Eigen::Success && x.allFinite();
+  auto ldlt = std::make_unique<Factorization>(a);
+  if (ldlt->info() != Eigen::Success) return false;
+  x = ldlt->solve(b);
+  if (!(ldlt->info() == Eigen::Success && x.allFinite())) return false;
+  if (kept) *kept = std::move(ldlt);
+  return true;
 }
 
 // An edge of the cotangent Laplacian between an unknown and a vertex that is not one.
@@ -62,6 +68,55 @@ Eigen::SparseMatrix<double> cotangent_laplacian(const TriMesh& mesh, const std::
   Eigen::SparseMatrix<double> a(n, n);
   a.setFromTriplets(entries.begin(), entries.end());
   return a;
+}
+
+// A Laplacian factorized already: rows are vertices (unknown[v], or -1), couplings its edges to
+// the vertices without a row.
+struct FactorizedLaplacian {
+  const Factorization* factorization = nullptr;
+  const std::vector<int>* unknown = nullptr;
+  const std::vector<Coupling>* couplings = nullptr;
+};
+
+// The harmonic interior through the Poisson solve's factorized Laplacian, whose unknowns are the
+// interior's and the slit tips, which the interior map holds on the polygon instead. Each held
+// tip gets an unknown load on its row, found from the k x k block of the inverse at the tips (a
+// capacitance matrix: k + 2 solves with the factorization instead of a new one). Empty if the
+// factorization does not cover the interior, or holds too many tips to pay off.
+std::optional<UVs> harmonic_interior(const FactorizedLaplacian& system, const std::vector<int>& fixed,
+                                     const Eigen::Matrix<double, Eigen::Dynamic, 2>& corners) {
+  constexpr int kMostHeld = 16;
+  const std::vector<int>& row = *system.unknown;
+  const int nv = static_cast<int>(row.size()), n = static_cast<int>(system.factorization->rows());
+  std::vector<int> held;
+  for (int v = 0; v < nv; ++v) {
+    if (fixed[v] < 0 && row[v] < 0) return std::nullopt;
+    if (fixed[v] >= 0 && row[v] >= 0) held.push_back(v);
+  }
+  const int k = static_cast<int>(held.size());
+  if (k > kMostHeld) return std::nullopt;
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 2 + k);
+  for (const Coupling& c : *system.couplings) rhs.row(c.unknown).head<2>() += c.weight * corners.row(fixed[c.other]);
+  for (int i = 0; i < k; ++i) rhs(row[held[i]], 2 + i) = 1;
+  const Eigen::MatrixXd z = system.factorization->solve(rhs);
+  if (system.factorization->info() != Eigen::Success || !z.allFinite()) return std::nullopt;
+  Eigen::MatrixXd x = z.leftCols<2>();
+  if (k > 0) {
+    Eigen::MatrixXd inverse_at_tips(k, k), gap(k, 2);
+    for (int i = 0; i < k; ++i) {
+      for (int j = 0; j < k; ++j) inverse_at_tips(i, j) = z(row[held[i]], 2 + j);
+      gap.row(i) = corners.row(fixed[held[i]]) - z.row(row[held[i]]).head<2>();
+    }
+    const Eigen::FullPivLU<Eigen::MatrixXd> lu(inverse_at_tips);
+    if (lu.rank() < k) return std::nullopt;
+    x += z.middleCols(2, k) * lu.solve(gap);
+  }
+  UVs uv(nv, 2);
+  for (int v = 0; v < nv; ++v) {
+    if (fixed[v] >= 0) uv.row(v) = corners.row(fixed[v]);
+    else uv.row(v) = x.row(row[v]);
+  }
+  return uv;
 }
 
 // The harmonic extension of the boundary polygon with the cotangent weights: the conformal map
@@ -142,13 +197,14 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
   // Flat interior: -(A u)_i = Omega_i, the angle defect. At a tip the boundary turns by
   // pi - kTipAngle instead of its own pi - angle: (A u)_t is the difference.
   Eigen::VectorXd u = Eigen::VectorXd::Zero(ni);
+  std::unique_ptr<Factorization> factorization;
   if (ni > 0) {
     Eigen::VectorXd rhs(ni);
     for (int v = 0; v < nv; ++v)
       if (unknown[v] >= 0) rhs[unknown[v]] = tip[v] ? angle_sum[v] - kTipAngle : angle_sum[v] - 2 * M_PI;
     // The scale factor only shapes the boundary polygon: a few digits are plenty.
     Eigen::MatrixXd solution;
-    if (!solve_dirichlet(a, rhs, solution, 1e-8)) {
+    if (!solve_dirichlet(a, rhs, solution, 1e-8, &factorization)) {
       result.refused = "the Poisson solve for the conformal scale failed";
       return result;
     }
@@ -216,7 +272,11 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
     return check_injective(mesh.triangles, uv, loop);
   };
   if (options.harmonic) {
-    std::optional<UVs> harmonic = harmonic_interior(mesh, cotangent, fixed, corners);
+    // The Poisson solve's factorization serves again where it was one (on the 590k-face torus's
+    // coarse chart a factorization of 15k unknowns less).
+    std::optional<UVs> harmonic;
+    if (factorization) harmonic = harmonic_interior(FactorizedLaplacian{factorization.get(), &unknown, &couplings}, fixed, corners);
+    if (!harmonic) harmonic = harmonic_interior(mesh, cotangent, fixed, corners);
     if (harmonic && oriented(*harmonic).injective()) {
       result.uv = std::move(*harmonic);
       return result;
