@@ -14,6 +14,7 @@
 #include "multigrid.h"
 #include "symmetric_dirichlet.h"
 #include "paragraph/errors.h"
+#include "paragraph/parallel.h"
 
 namespace paragraph::param {
 namespace {
@@ -245,7 +246,13 @@ class Proxy {
     Eigen::MatrixXd rhs(n_, 2);
     for (int k = 0; k < n_; ++k) rhs.row(k) = -0.5 * gradient.segment<2>(2 * k).transpose();
     Eigen::MatrixXd solved;
-    if (factorized_) {
+    if (factorized_ && n_ >= kParallelSolve) {
+      // The two coordinates' triangular solves, one on each core (a few ms each on a coarse
+      // chart: long enough to pay for the thread).
+      solved.resize(n_, 2);
+      run_both([&]() { solved.col(0) = solver_.solve(rhs.col(0)); },
+               [&]() { solved.col(1) = solver_.solve(rhs.col(1)); });
+    } else if (factorized_) {
       solved = solver_.solve(rhs);
     } else {
       // An inexact solve from zero still descends (see solve_cg); the line search does the rest.
@@ -260,6 +267,7 @@ class Proxy {
  private:
   // Conjugate gradients (from detail::kMultigridUnknowns variables) stop early: any iterate is a
   // descent direction.
+  static constexpr int kParallelSolve = 8000;
   static constexpr double kDirectionTolerance = 1e-2;
   static constexpr int kDirectionIterations = 30;
 
