@@ -275,7 +275,8 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
     // The Poisson solve's factorization serves again where it was one (on the 590k-face torus's
     // coarse chart a factorization of 15k unknowns less).
     std::optional<UVs> harmonic;
-    if (factorization) harmonic = harmonic_interior(FactorizedLaplacian{factorization.get(), &unknown, &couplings}, fixed, corners);
+    if (factorization)
+      harmonic = harmonic_interior(FactorizedLaplacian{factorization.get(), &unknown, &couplings}, fixed, corners);
     if (!harmonic) harmonic = harmonic_interior(mesh, cotangent, fixed, corners);
     if (harmonic && oriented(*harmonic).injective()) {
       result.uv = std::move(*harmonic);

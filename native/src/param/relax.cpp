@@ -265,9 +265,10 @@ class Proxy {
   }
 
  private:
+  // From this many unknowns the factorization's two solves run one on each core.
+  static constexpr int kParallelSolve = 8000;
   // Conjugate gradients (from detail::kMultigridUnknowns variables) stop early: any iterate is a
   // descent direction.
-  static constexpr int kParallelSolve = 8000;
   static constexpr double kDirectionTolerance = 1e-2;
   static constexpr int kDirectionIterations = 30;
 
