@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "param/chart_detail.h"
+#include "mesh_from_lists.h"
 #include "paragraph/errors.h"
 #include "paragraph/mesh/io.h"
 #include "paragraph/mesh/shapes.h"
@@ -305,12 +306,7 @@ TriMesh midpoint_subdivision(const TriMesh& m) {
                                         Eigen::Vector3i(ca, bc, c), Eigen::Vector3i(ab, bc, ca)})
       faces.push_back(face);
   }
-  TriMesh out;
-  out.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
-  for (size_t v = 0; v < points.size(); ++v) out.positions.row(v) = points[v].transpose();
-  out.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
-  for (size_t f = 0; f < faces.size(); ++f) out.triangles.row(f) = faces[f].transpose();
-  return out;
+  return mesh_from_lists(points, faces);
 }
 
 TEST(LoopPaths, TiedShortestPathsGiveTheSamePathEveryRun) {

@@ -9,11 +9,12 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "param/flatten.h"
-#include <string>
 #include "param/chart_detail.h"
+#include "mesh_from_lists.h"
 #include "paragraph/segment/segmentation.h"
 #include "paragraph/mesh/io.h"
 #include "paragraph/mesh/shapes.h"
@@ -51,12 +52,7 @@ TriMesh grid(int nx, int ny, Keep keep) {
         faces.emplace_back(b, c, d);
       }
     }
-  TriMesh m;
-  m.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
-  for (size_t v = 0; v < points.size(); ++v) m.positions.row(v) = points[v].transpose();
-  m.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
-  for (size_t f = 0; f < faces.size(); ++f) m.triangles.row(f) = faces[f].transpose();
-  return m;
+  return mesh_from_lists(points, faces);
 }
 
 std::vector<int> boundary(const TriMesh& m) {

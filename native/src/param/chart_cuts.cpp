@@ -369,9 +369,12 @@ std::vector<int> two_loop_path(const TriMesh& m, const Topology& t, const std::v
     // The first phase settles every source, whatever their number, so that each side's reach is
     // positive from then on.
     while (!side.heap.empty() && (side.fresh.size() < phase || side.heap.top().first == 0)) {
+      if (stale()) {
+        side.heap.pop();
+        continue;
+      }
       const auto [d, v] = side.heap.top();
       side.heap.pop();
-      if (side.settled[v] || d > side.dist[v]) continue;
       side.settled[v] = 1;
       side.fresh.push_back(v);
       for_each_path_step(m, t, v, allow_diagonals, [&](int w) {

@@ -70,6 +70,15 @@ Eigen::SparseMatrix<double> cotangent_laplacian(const TriMesh& mesh, const std::
   return a;
 }
 
+// The right-hand side of the interior's Dirichlet problem, one row per unknown (and `extra` zero
+// columns after the two of uv): each coupling pulls its unknown towards its fixed vertex's corner.
+Eigen::MatrixXd coupled_rhs(const std::vector<Coupling>& couplings, const std::vector<int>& fixed,
+                            const Eigen::Matrix<double, Eigen::Dynamic, 2>& corners, int unknowns, int extra = 0) {
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(unknowns, 2 + extra);
+  for (const Coupling& c : couplings) rhs.row(c.unknown).head<2>() += c.weight * corners.row(fixed[c.other]);
+  return rhs;
+}
+
 // A Laplacian factorized already: rows are vertices (unknown[v], or -1), couplings its edges to
 // the vertices without a row.
 struct FactorizedLaplacian {
@@ -95,8 +104,7 @@ std::optional<UVs> harmonic_interior(const FactorizedLaplacian& system, const st
   }
   const int k = static_cast<int>(held.size());
   if (k > kMostHeld) return std::nullopt;
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 2 + k);
-  for (const Coupling& c : *system.couplings) rhs.row(c.unknown).head<2>() += c.weight * corners.row(fixed[c.other]);
+  Eigen::MatrixXd rhs = coupled_rhs(*system.couplings, fixed, corners, n, k);
   for (int i = 0; i < k; ++i) rhs(row[held[i]], 2 + i) = 1;
   const Eigen::MatrixXd z = system.factorization->solve(rhs);
   if (system.factorization->info() != Eigen::Success || !z.allFinite()) return std::nullopt;
@@ -135,8 +143,7 @@ std::optional<UVs> harmonic_interior(const TriMesh& mesh, const std::vector<std:
   if (ni == 0) return uv;
   std::vector<Coupling> couplings;
   const Eigen::SparseMatrix<double> a = cotangent_laplacian(mesh, cotangent, unknown, ni, couplings);
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(ni, 2);
-  for (const Coupling& c : couplings) rhs.row(c.unknown) += c.weight * corners.row(fixed[c.other]);
+  const Eigen::MatrixXd rhs = coupled_rhs(couplings, fixed, corners, ni);
   Eigen::MatrixXd x;
   if (!solve_dirichlet(a, rhs, x, 1e-10)) return std::nullopt;
   for (int v = 0; v < nv; ++v)
