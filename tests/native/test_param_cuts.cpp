@@ -1,8 +1,9 @@
 // Cutting charts open (param/chart_detail.h).
-// - Tip cuts (add_tip_cuts): the searches from the cone tips run on both cores against what was
-//   reached before any tip, and one is run again where an earlier tip's path may have changed
-//   it. The result must be exactly that of searching one tip after the other, each joining the
-//   nearest vertex reached so far, which this file computes the plain way.
+// - Tip cuts (add_tip_cuts): the A* searches from the cone tips run on both cores against what
+//   was reached before any tip, and one is run again where an earlier tip's path may have
+//   changed it. The result must be exactly that of searching one tip after the other, each
+//   joining the nearest vertex reached so far, which this file computes the plain way (Dijkstra,
+//   no heuristic): a heuristic that overestimated could give longer paths.
 // - Two loops are joined by a path searched from both ends at once on both cores: it must be a
 //   shortest path between them, and the same one on every run, whatever the timing.
 // - The topologies that extracting faces and cutting along edges derive from the mesh's own

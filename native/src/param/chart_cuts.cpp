@@ -854,80 +854,163 @@ bool mark_boundary(const Topology& topology, const std::vector<int>& faces, cons
   return any;
 }
 
-// Distances and predecessors of a Dijkstra search over seg.mesh, dense or hashed as
-// dense_search says (dense ones are reset only where a search went, so that many short searches
-// cost what they explore).
+// Euclidean distance from a point to the nearest of a set of points: a k-d tree (median splits
+// on the widest axis), searched nearest box first and pruned by box distance.
+class NearestPoint {
+ public:
+  explicit NearestPoint(std::vector<Eigen::Vector3d> points) : points_(std::move(points)) {
+    if (!points_.empty()) build(0, static_cast<int>(points_.size()), 0);
+  }
+  double distance(const Eigen::Vector3d& p) const {
+    double best = std::numeric_limits<double>::infinity();
+    if (nodes_.empty()) return best;
+    int stack[2 * kMaxDepth + 2];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& node = nodes_[stack[--top]];
+      if (node.box.squaredExteriorDistance(p) >= best) continue;
+      if (node.left < 0) {
+        for (int i = node.begin; i < node.end; ++i) best = std::min(best, (points_[i] - p).squaredNorm());
+        continue;
+      }
+      const double to_left = nodes_[node.left].box.squaredExteriorDistance(p);
+      const double to_right = nodes_[node.right].box.squaredExteriorDistance(p);
+      const bool left_first = to_left <= to_right;  // pushed last, popped first
+      stack[top++] = left_first ? node.right : node.left;
+      stack[top++] = left_first ? node.left : node.right;
+    }
+    return std::sqrt(best);
+  }
+
+ private:
+  static constexpr int kLeaf = 8;
+  static constexpr int kMaxDepth = 48;  // median splits: depth log2(n / kLeaf), far below
+  struct Node {
+    Eigen::AlignedBox3d box;
+    int begin, end, left = -1, right = -1;
+  };
+  int build(int begin, int end, int depth) {
+    const int id = static_cast<int>(nodes_.size());
+    nodes_.push_back({Eigen::AlignedBox3d(), begin, end});
+    for (int i = begin; i < end; ++i) nodes_[id].box.extend(points_[i]);
+    if (end - begin <= kLeaf || depth >= kMaxDepth) return id;
+    int axis = 0;
+    nodes_[id].box.sizes().maxCoeff(&axis);
+    const int mid = begin + (end - begin) / 2;
+    std::nth_element(points_.begin() + begin, points_.begin() + mid, points_.begin() + end,
+                     [axis](const Eigen::Vector3d& x, const Eigen::Vector3d& y) { return x[axis] < y[axis]; });
+    const int left = build(begin, mid, depth + 1);
+    const int right = build(mid, end, depth + 1);
+    nodes_[id].left = left;
+    nodes_[id].right = right;
+    return id;
+  }
+  std::vector<Eigen::Vector3d> points_;
+  std::vector<Node> nodes_;
+};
+
+// The positions of the vertices of `faces` that are reached.
+std::vector<Eigen::Vector3d> reached_points(const Segmentation& seg, const std::vector<int>& faces,
+                                            const std::vector<char>& reached) {
+  std::vector<int> vertices;
+  for (int f : faces)
+    for (int c = 0; c < 3; ++c)
+      if (reached[seg.mesh.triangles(f, c)]) vertices.push_back(seg.mesh.triangles(f, c));
+  std::sort(vertices.begin(), vertices.end());
+  vertices.erase(std::unique(vertices.begin(), vertices.end()), vertices.end());
+  std::vector<Eigen::Vector3d> points;
+  for (int v : vertices) points.push_back(point(seg.mesh, v));
+  return points;
+}
+
+// Distances, predecessors and heuristic values of an A* search over seg.mesh, dense or hashed
+// as dense_search says (dense ones are reset only where a search went, so that many short
+// searches cost what they explore).
 class PathSearch {
  public:
   PathSearch(int num_vertices, bool dense) : dense_(dense) {
     if (dense) {
       dist_.assign(num_vertices, std::numeric_limits<double>::infinity());
       from_.assign(num_vertices, -1);
+      bound_.assign(num_vertices, -1);
     }
   }
   double dist(int v) const {
     if (dense_) return dist_[v];
     const auto it = sparse_.find(v);
-    return it == sparse_.end() ? std::numeric_limits<double>::infinity() : it->second.first;
+    return it == sparse_.end() ? std::numeric_limits<double>::infinity() : it->second.dist;
   }
-  int from(int v) const { return dense_ ? from_[v] : sparse_.at(v).second; }
+  int from(int v) const { return dense_ ? from_[v] : sparse_.at(v).from; }
+  // The heuristic at v, computed by `compute` the first time v is asked about.
+  template <typename Compute>
+  double bound(int v, Compute&& compute) {
+    double& b = dense_ ? bound_[v] : sparse_[v].bound;
+    if (b < 0) b = compute();
+    return b;
+  }
   void set(int v, double d, int from) {
     if (!dense_) {
-      sparse_[v] = {d, from};
+      Entry& e = sparse_[v];
+      e.dist = d;
+      e.from = from;
       return;
     }
-    if (dist_[v] == std::numeric_limits<double>::infinity()) touched_.push_back(v);
+    if (dist_[v] == std::numeric_limits<double>::infinity() && bound_[v] < 0) touched_.push_back(v);
     dist_[v] = d;
     from_[v] = from;
-  }
-  // The vertices the search reached at a distance of at most `limit`.
-  std::vector<int> within(double limit) const {
-    std::vector<int> out;
-    if (dense_) {
-      for (int v : touched_)
-        if (dist_[v] <= limit) out.push_back(v);
-    } else {
-      for (const auto& [v, entry] : sparse_)
-        if (entry.first <= limit) out.push_back(v);
-    }
-    return out;
   }
   void reset() {
     sparse_.clear();
     for (int v : touched_) {
       dist_[v] = std::numeric_limits<double>::infinity();
       from_[v] = -1;
+      bound_[v] = -1;
     }
     touched_.clear();
   }
 
  private:
+  struct Entry {
+    double dist = std::numeric_limits<double>::infinity();
+    int from = -1;
+    double bound = -1;
+  };
   bool dense_;
-  std::vector<double> dist_;
+  std::vector<double> dist_, bound_;
   std::vector<int> from_, touched_;
-  std::unordered_map<int, std::pair<double, int>> sparse_;
+  std::unordered_map<int, Entry> sparse_;
 };
 
 // A shortest edge path from a tip to a reached vertex, as found (not yet cut).
 struct TipPath {
   std::vector<int> path;  // from the reached end to the tip; empty if none can be reached
-  // With explored asked for: every vertex the search reached at most as far as the path's end
-  // (every vertex, where no path was found).
-  std::vector<int> explored;
+  double length = std::numeric_limits<double>::infinity();
 };
 
 // Shortest edge path (3D length) from tip to a reached vertex, over edges of in_faces that are
-// not polygon diagonals.
+// not polygon diagonals. An A* search: the straight distance to the nearest reached vertex
+// (toward) never overestimates what is left and drops by at most an edge's length along an
+// edge, so the first reached vertex popped is a nearest one, as with Dijkstra's search, after
+// exploring far less (on the 590k-face torus a tip's search popped 192k vertices in Dijkstra's
+// order).
 TipPath path_from_tip(const Segmentation& seg, const Topology& topology, const std::vector<char>& in_faces, int tip,
-                      const std::vector<char>& reached, PathSearch& search, bool explored) {
+                      const std::vector<char>& reached, const NearestPoint& toward, PathSearch& search) {
   search.reset();
   search.set(tip, 0.0, -1);
-  using Item = std::pair<double, int>;
+  struct Item {
+    double key, dist;
+    int v;
+    bool operator>(const Item& o) const { return key > o.key || (key == o.key && v > o.v); }
+  };
+  auto key_of = [&](int v, double d) { return d + search.bound(v, [&]() { return toward.distance(point(seg.mesh, v)); }); };
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
-  heap.push({0.0, tip});
+  heap.push({key_of(tip, 0.0), 0.0, tip});
   int end = -1;
   while (!heap.empty()) {
-    const auto [d, u] = heap.top();
+    const Item item = heap.top();
+    const int u = item.v;
+    const double d = item.dist;
     heap.pop();
     if (d > search.dist(u)) continue;
     if (reached[u]) {
@@ -940,22 +1023,25 @@ TipPath path_from_tip(const Segmentation& seg, const Topology& topology, const s
       const double nd = d + (point(seg.mesh, w) - point(seg.mesh, u)).norm();
       if (nd < search.dist(w)) {
         search.set(w, nd, u);
-        heap.push({nd, w});
+        heap.push({key_of(w, nd), nd, w});
       }
     });
   }
   TipPath out;
-  if (explored) out.explored = search.within(end < 0 ? std::numeric_limits<double>::infinity() : search.dist(end));
   if (end < 0) return out;
+  out.length = search.dist(end);
   for (int v = end; v != tip; v = search.from(v)) out.path.push_back(v);
   out.path.push_back(tip);
   return out;
 }
 
-// Cuts a tip's path: its edges go into cut_edges, its vertices become reached.
-void cut_tip_path(const std::vector<int>& path, std::vector<char>& reached, std::unordered_set<long long>& cut_edges) {
+// Cuts a tip's path: its edges go into cut_edges, its vertices become reached (and those not
+// reached before join newly_reached).
+void cut_tip_path(const std::vector<int>& path, std::vector<char>& reached, std::unordered_set<long long>& cut_edges,
+                  std::vector<int>* newly_reached = nullptr) {
   for (size_t i = 0; i < path.size(); ++i) {
     if (i > 0) cut_edges.insert(edge_key(path[i - 1], path[i]));
+    if (!reached[path[i]] && newly_reached) newly_reached->push_back(path[i]);
     reached[path[i]] = 1;
   }
 }
@@ -980,34 +1066,37 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
   if (!mark_boundary(topology, faces, in_faces, cut_edges, reached)) reached[tips[first++]] = 1;  // closed genus-0: grow the tree from one tip
   const bool dense = dense_search(seg, faces);
   // Each tip joins the nearest vertex reached so far, earlier tips' paths included. The
-  // searches run on both cores against what was reached before any tip; a tip's search stands
-  // unless it came as far as a vertex an earlier tip's path reached since (the path may then
-  // end there), and is run again where it did. The searches pop their vertices in one order
-  // either way, so the paths are those of searching one tip after the other.
+  // searches run on both cores against what was reached before any tip; a tip's path stands
+  // unless a vertex an earlier tip's path reached since lies within the path's length of the
+  // tip as the crow flies (the path might then end there), and is searched again where one
+  // does. So the paths are as long as those of searching one tip after the other.
   const std::vector<char> reached_before = reached;
   std::vector<TipPath> found(tips.size());
   if (tips.size() - first >= 2) {
+    const NearestPoint toward(reached_points(seg, faces, reached_before));
     std::atomic<size_t> next{first};
     auto work = [&]() {
       PathSearch search(seg.mesh.num_vertices(), dense);
       for (size_t i; (i = next++) < tips.size();)
-        if (!reached_before[tips[i]]) found[i] = path_from_tip(seg, topology, in_faces, tips[i], reached_before, search, true);
+        if (!reached_before[tips[i]]) found[i] = path_from_tip(seg, topology, in_faces, tips[i], reached_before, toward, search);
     };
     run_both(work, work);
   }
   int joined = 0;
+  std::vector<int> newly_reached;
   PathSearch search(seg.mesh.num_vertices(), dense);
   for (size_t i = first; i < tips.size(); ++i) {
     if (reached[tips[i]]) continue;
     bool stands = tips.size() - first >= 2;
-    for (size_t k = 0; stands && k < found[i].explored.size(); ++k) {
-      const int v = found[i].explored[k];
-      stands = !(reached[v] && !reached_before[v]);
-    }
+    const Eigen::Vector3d at = point(seg.mesh, tips[i]);
+    for (size_t k = 0; stands && k < newly_reached.size(); ++k)
+      stands = (point(seg.mesh, newly_reached[k]) - at).norm() > found[i].length;
     const std::vector<int> path =
-        stands ? std::move(found[i].path) : path_from_tip(seg, topology, in_faces, tips[i], reached, search, false).path;
+        stands ? std::move(found[i].path)
+               : path_from_tip(seg, topology, in_faces, tips[i], reached, NearestPoint(reached_points(seg, faces, reached)),
+                               search).path;
     if (path.empty()) continue;
-    cut_tip_path(path, reached, cut_edges);
+    cut_tip_path(path, reached, cut_edges, &newly_reached);
     ++joined;
   }
   return joined;
@@ -1021,7 +1110,8 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
   mark_boundary(topology, faces, in_faces, cut_edges, reached);
   if (target < 0 || reached[target]) return {};
   PathSearch search(seg.mesh.num_vertices(), dense_search(seg, faces));
-  const std::vector<int> path = path_from_tip(seg, topology, in_faces, target, reached, search, false).path;
+  const std::vector<int> path =
+      path_from_tip(seg, topology, in_faces, target, reached, NearestPoint(reached_points(seg, faces, reached)), search).path;
   cut_tip_path(path, reached, cut_edges);
   return path;
 }
