@@ -374,6 +374,12 @@ TEST(WriteMesh, ObjRoundTripColoredPlyAndAtomicWrite) {
 TEST(Validate, BrokenSyntheticShapesAreRejectedWithTheDefectAndAnIndex) {
   std::string e = error_of(pinched_cones());
   EXPECT_NE(e.find("non-manifold vertex: 1 vertex (first: 0)"), std::string::npos) << e;
+  // The fans are walked without assuming an orientation: with every other face reversed the
+  // apex is still two fans (and nothing else is reported before it).
+  TriMesh mixed = pinched_cones();
+  for (int f = 0; f < mixed.num_faces(); f += 2) std::swap(mixed.triangles(f, 1), mixed.triangles(f, 2));
+  e = error_of(mixed);
+  EXPECT_NE(e.find("non-manifold vertex: 1 vertex (first: 0)"), std::string::npos) << e;
   e = error_of(with_degenerate_face());
   EXPECT_NE(e.find("degenerate face: 1 face (first: 2)"), std::string::npos) << e;
   e = error_of(with_non_manifold_edge());

@@ -187,39 +187,39 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
 
   // 8. Non-manifold vertices and 9. orientation read the pairing only: one on each core,
   // reported in this order.
-  // 8: count the edge-connected fans of faces around each vertex by a walk over corners
-  // (corner k = 3f + c sits at vertex T(f, c)).
+  // 8: a vertex is pinched where the fan walked from one of its corners (corner k = 3f + c sits
+  // at vertex T(f, c)) misses some of them. Each corner has two edges at its vertex; the walk
+  // leaves a corner by the edge it did not come in by, to the mate's corner at the vertex, in
+  // one direction until it closes or ends at a border, then in the other. No orientation is
+  // assumed: that is checked next. (A search over all corners at once, marking them seen, took
+  // twice as long on the 590k-face torus.)
   Findings pinched;
   auto find_pinched = [&]() {
-    std::vector<char> seen(static_cast<size_t>(nh), 0);
-    std::vector<int> fans(static_cast<size_t>(nv), 0);
-    std::vector<int> stack;
     // The corner of the face of half-edge o that sits at vertex v (v is o's tail or head).
     auto corner_at = [&](int o, int v) { return t[o] == v ? o : o - o % 3 + (o % 3 + 1) % 3; };
-    for (int k0 = 0; k0 < nh; ++k0) {
-      if (seen[k0]) continue;
-      const int v = t[k0];
-      ++fans[v];
-      seen[k0] = 1;
-      stack.push_back(k0);
-      while (!stack.empty()) {
-        const int k = stack.back();
-        stack.pop_back();
-        const int f = k / 3, c = k % 3;
-        const int edges[2] = {3 * f + c, 3 * f + (c + 2) % 3};  // out of v, into v
-        for (int h : edges) {
-          const int o = mate[h];
-          if (o < 0) continue;
-          const int kk = corner_at(o, v);
-          if (!seen[kk]) {
-            seen[kk] = 1;
-            stack.push_back(kk);
-          }
-        }
+    // The corners reached from corner k0 leaving by its edge `first` (one of its two at v).
+    auto walk = [&](int k0, int first, int v, int limit) {
+      int reached = 0, k = k0, leave = first;
+      while (reached < limit) {
+        const int o = mate[leave];
+        if (o < 0) return std::make_pair(reached, false);
+        k = corner_at(o, v);
+        if (k == k0) return std::make_pair(reached, true);
+        ++reached;
+        const int f = k / 3, c = k % 3, out = 3 * f + c, in = 3 * f + (c + 2) % 3;
+        leave = o == out ? in : out;
       }
+      return std::make_pair(reached, true);
+    };
+    for (int v = 0; v < nv; ++v) {
+      const int corners = start[v + 1] - start[v];
+      if (corners == 0) continue;
+      const int k0 = by_tail[start[v]].second;  // half-edge out of v: v's corner of its face
+      const int f = k0 / 3, c = k0 % 3;
+      const auto [ahead, closed] = walk(k0, 3 * f + c, v, corners);
+      const int fan = 1 + ahead + (closed ? 0 : walk(k0, 3 * f + (c + 2) % 3, v, corners).first);
+      if (fan < corners) pinched.add(v);
     }
-    for (int v = 0; v < nv; ++v)
-      if (fans[v] > 1) pinched.add(v);
   };
 
   // 9: propagate a flip bit over each component; two faces across an edge agree when they

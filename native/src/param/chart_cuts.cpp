@@ -52,9 +52,10 @@ Topology extract_faces(const Segmentation& seg, const Topology& t, const std::ve
   // the mesh boundary or at the edge of `faces`, are sorted into fans.
   std::vector<char> splits(dense ? seg.mesh.num_vertices() : 0, 0);
   std::unordered_set<int> sparse_splits;
+  std::vector<int> split_list;
   auto mark_split = [&](int v) {
+    if (dense ? splits[v] == 0 : sparse_splits.insert(v).second) split_list.push_back(v);
     if (dense) splits[v] = 1;
-    else sparse_splits.insert(v);
   };
   auto may_split = [&](int v) { return dense ? splits[v] != 0 : sparse_splits.count(v) > 0; };
   for (size_t i = 0; i < faces.size(); ++i)
@@ -66,22 +67,18 @@ Topology extract_faces(const Segmentation& seg, const Topology& t, const std::ve
         mark_split(v);
       }
     }
+  // Around each vertex that may split (few: on the 590k-face torus a pass over every edge took
+  // 24 ms), its corners on either side of an uncut edge between two of the faces are one fan.
   UnionFind fans(nc);
-  for (size_t i = 0; i < faces.size(); ++i)
-    for (int c = 0; c < 3; ++c) {
-      const int h = 3 * faces[i] + c, o = t.twin[h];
-      // Each edge between two of the faces once (from its lower half-edge).
-      const int lg = o < h ? -1 : local_face(he_face(o));
-      if (lg < 0) continue;
-      const int u = t.tail[h], v = he_head(t, h);
-      const bool split_u = may_split(u), split_v = may_split(v);
-      if ((!split_u && !split_v) || cut.contains(u, v)) continue;
-      // h runs u -> v in corner c of its face, its twin v -> u: u is the corner after the
-      // twin's, v the twin's own.
-      const int lf = static_cast<int>(i);
-      if (split_u) fans.unite(3 * lf + c, 3 * lg + (o % 3 + 1) % 3);
-      if (split_v) fans.unite(3 * lf + (c + 1) % 3, 3 * lg + o % 3);
-    }
+  for (int u : split_list)
+    for_each_outgoing(t, u, [&](int h) {
+      const int o = t.twin[h];
+      if (o < 0) return;
+      const int lf = local_face(he_face(h)), lg = local_face(he_face(o));
+      if (lf < 0 || lg < 0 || cut.contains(u, he_head(t, h))) return;
+      // h runs u -> v from u's corner of its face; its twin v -> u ends at u's corner there.
+      fans.unite(3 * lf + h % 3, 3 * lg + (o % 3 + 1) % 3);
+    });
   std::vector<int> vertex_of_class(nc, -1);
   // The chart vertex of a mesh vertex that does not split.
   std::vector<int> dense_vertex(dense ? seg.mesh.num_vertices() : 0, -1);
