@@ -498,34 +498,38 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
 Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<long long>& cut_edges) {
   const int nf = chart.mesh.num_faces(), nv = chart.mesh.num_vertices();
   // Only a vertex on a cut edge can fall apart (the chart is a manifold already): the corners
-  // of the others stay as they are.
-  UnionFind fans(3 * nf);
+  // of the others stay as they are. Around each such vertex (a pass over every edge and corner
+  // of the 590k-face torus took about 25 ms) its corners on either side of an uncut edge are one
+  // fan; a corner k = 3f + c is the tail of half-edge k.
   const EdgeLookup cut(cut_edges, nv);
-  for (int h = 0; h < 3 * nf; ++h) {
-    const int o = t.twin[h];
-    if (o < h) continue;  // each interior edge once; boundary edges have no twin
-    const int u = t.tail[h], v = he_head(t, h);
-    const bool cut_u = cut.touches(u), cut_v = cut.touches(v);
-    if ((!cut_u && !cut_v) || cut.contains(u, v)) continue;
-    // Corner k = 3f + c is the tail of half-edge k: u is h's and the one after o, v the one
-    // after h and o's.
-    if (cut_u) fans.unite(h, he_next(o));
-    if (cut_v) fans.unite(he_next(h), o);
-  }
+  std::vector<int> on_cut;
+  for (long long key : cut_edges)
+    for (int v : {static_cast<int>(key >> 32), static_cast<int>(key & 0xffffffffLL)}) on_cut.push_back(v);
+  std::sort(on_cut.begin(), on_cut.end());
+  on_cut.erase(std::unique(on_cut.begin(), on_cut.end()), on_cut.end());
+  UnionFind fans(3 * nf);
+  std::vector<int> corners;  // of the vertices on a cut
+  for (int u : on_cut)
+    for_each_outgoing(t, u, [&](int h) {
+      corners.push_back(h);
+      const int o = t.twin[h];
+      // o runs v -> u: u's corner in o's face is the one after o.
+      if (o >= 0 && !cut.contains(u, he_head(t, h))) fans.unite(h, he_next(o));
+    });
+  // New vertices in the order of their corners, as a pass over the faces meets them.
+  std::sort(corners.begin(), corners.end());
   std::vector<int> first_class(nv, -1);
   std::unordered_map<int, int> copy_of_class;
   std::vector<int> copies;  // source vertex of each new vertex
-  for (int f = 0; f < nf; ++f)
-    for (int c = 0; c < 3; ++c) {
-      const int v = chart.mesh.triangles(f, c);
-      if (!cut.touches(v)) continue;
-      const int cls = fans.find(3 * f + c);
-      if (first_class[v] < 0) first_class[v] = cls;
-      if (cls == first_class[v]) continue;
-      auto [it, added] = copy_of_class.emplace(cls, nv + static_cast<int>(copies.size()));
-      if (added) copies.push_back(v);
-      chart.mesh.triangles(f, c) = it->second;
-    }
+  for (int k : corners) {
+    const int f = k / 3, c = k % 3, v = chart.mesh.triangles(f, c);
+    const int cls = fans.find(k);
+    if (first_class[v] < 0) first_class[v] = cls;
+    if (cls == first_class[v]) continue;
+    auto [it, added] = copy_of_class.emplace(cls, nv + static_cast<int>(copies.size()));
+    if (added) copies.push_back(v);
+    chart.mesh.triangles(f, c) = it->second;
+  }
   chart.mesh.positions.conservativeResize(nv + static_cast<Eigen::Index>(copies.size()), 3);
   for (size_t i = 0; i < copies.size(); ++i) {
     const int v = copies[i], copy = nv + static_cast<int>(i);
