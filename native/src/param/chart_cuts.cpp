@@ -911,75 +911,57 @@ class NearestPoint {
   std::vector<Node> nodes_;
 };
 
-// The positions of the vertices of `faces` that are reached.
-std::vector<Eigen::Vector3d> reached_points(const Segmentation& seg, const std::vector<int>& faces,
-                                            const std::vector<char>& reached) {
-  std::vector<int> vertices;
-  for (int f : faces)
-    for (int c = 0; c < 3; ++c)
-      if (reached[seg.mesh.triangles(f, c)]) vertices.push_back(seg.mesh.triangles(f, c));
-  std::sort(vertices.begin(), vertices.end());
-  vertices.erase(std::unique(vertices.begin(), vertices.end()), vertices.end());
+// The positions of the reached vertices.
+std::vector<Eigen::Vector3d> reached_points(const Segmentation& seg, const std::vector<char>& reached) {
   std::vector<Eigen::Vector3d> points;
-  for (int v : vertices) points.push_back(point(seg.mesh, v));
+  for (size_t v = 0; v < reached.size(); ++v)
+    if (reached[v]) points.push_back(point(seg.mesh, static_cast<int>(v)));
   return points;
 }
 
 // Distances, predecessors and heuristic values of an A* search over seg.mesh, dense or hashed
 // as dense_search says (dense ones are reset only where a search went, so that many short
-// searches cost what they explore).
+// searches cost what they explore; a vertex's three side by side, one cache line).
 class PathSearch {
  public:
   PathSearch(int num_vertices, bool dense) : dense_(dense) {
-    if (dense) {
-      dist_.assign(num_vertices, std::numeric_limits<double>::infinity());
-      from_.assign(num_vertices, -1);
-      bound_.assign(num_vertices, -1);
-    }
+    if (dense) dense_entries_.assign(num_vertices, Entry());
   }
   double dist(int v) const {
-    if (dense_) return dist_[v];
+    if (dense_) return dense_entries_[v].dist;
     const auto it = sparse_.find(v);
     return it == sparse_.end() ? std::numeric_limits<double>::infinity() : it->second.dist;
   }
-  int from(int v) const { return dense_ ? from_[v] : sparse_.at(v).from; }
+  int from(int v) const { return dense_ ? dense_entries_[v].from : sparse_.at(v).from; }
   // The heuristic at v, computed by `compute` the first time v is asked about.
   template <typename Compute>
   double bound(int v, Compute&& compute) {
-    double& b = dense_ ? bound_[v] : sparse_[v].bound;
+    double& b = entry(v).bound;
     if (b < 0) b = compute();
     return b;
   }
   void set(int v, double d, int from) {
-    if (!dense_) {
-      Entry& e = sparse_[v];
-      e.dist = d;
-      e.from = from;
-      return;
-    }
-    if (dist_[v] == std::numeric_limits<double>::infinity() && bound_[v] < 0) touched_.push_back(v);
-    dist_[v] = d;
-    from_[v] = from;
+    Entry& e = entry(v);
+    if (dense_ && e.dist == std::numeric_limits<double>::infinity() && e.bound < 0) touched_.push_back(v);
+    e.dist = d;
+    e.from = from;
   }
   void reset() {
     sparse_.clear();
-    for (int v : touched_) {
-      dist_[v] = std::numeric_limits<double>::infinity();
-      from_[v] = -1;
-      bound_[v] = -1;
-    }
+    for (int v : touched_) dense_entries_[v] = Entry();
     touched_.clear();
   }
 
  private:
   struct Entry {
     double dist = std::numeric_limits<double>::infinity();
-    int from = -1;
     double bound = -1;
+    int from = -1;
   };
+  Entry& entry(int v) { return dense_ ? dense_entries_[v] : sparse_[v]; }
   bool dense_;
-  std::vector<double> dist_, bound_;
-  std::vector<int> from_, touched_;
+  std::vector<Entry> dense_entries_;
+  std::vector<int> touched_;
   std::unordered_map<int, Entry> sparse_;
 };
 
@@ -1074,7 +1056,7 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
   const std::vector<char> reached_before = reached;
   std::vector<TipPath> found(tips.size());
   if (tips.size() - first >= 2) {
-    const NearestPoint toward(reached_points(seg, faces, reached_before));
+    const NearestPoint toward(reached_points(seg, reached_before));
     std::atomic<size_t> next{first};
     auto work = [&]() {
       PathSearch search(seg.mesh.num_vertices(), dense);
@@ -1094,7 +1076,7 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
       stands = (point(seg.mesh, newly_reached[k]) - at).norm() > found[i].length;
     const std::vector<int> path =
         stands ? std::move(found[i].path)
-               : path_from_tip(seg, topology, in_faces, tips[i], reached, NearestPoint(reached_points(seg, faces, reached)),
+               : path_from_tip(seg, topology, in_faces, tips[i], reached, NearestPoint(reached_points(seg, reached)),
                                search).path;
     if (path.empty()) continue;
     cut_tip_path(path, reached, cut_edges, &newly_reached);
@@ -1112,7 +1094,7 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
   if (target < 0 || reached[target]) return {};
   PathSearch search(seg.mesh.num_vertices(), dense_search(seg, faces));
   const std::vector<int> path =
-      path_from_tip(seg, topology, in_faces, target, reached, NearestPoint(reached_points(seg, faces, reached)), search).path;
+      path_from_tip(seg, topology, in_faces, target, reached, NearestPoint(reached_points(seg, reached)), search).path;
   cut_tip_path(path, reached, cut_edges);
   return path;
 }
