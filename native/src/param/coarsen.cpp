@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 
 #include <Eigen/Dense>
 
@@ -269,14 +270,23 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
   out.triangles = chart.triangles;
   out.alive.assign(nf, 1);
   Triangles& tris = out.triangles;
-  Stars star(nv, tris);
   // The vertices next to a kept one stay too: the triangles on the boundary keep their shape,
   // so a flattening of the coarse chart has the fine chart's boundary corners to work with.
   std::vector<char> held(keep.begin(), keep.end());
-  for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k)
-      if (keep[tris(f, k)])
-        for (int j = 0; j < 3; ++j) held[tris(f, j)] = 1;
+  // The two threads take the two halves of the chart on either side of the median of its
+  // longest extent (see below). The stars are built here while the other core finds the held
+  // vertices and the halves (about 20 and 17 ms on the 590k-face torus).
+  std::optional<Stars> stars;
+  std::vector<char> side;
+  run_both([&]() { stars.emplace(nv, tris); },
+           [&]() {
+             for (int f = 0; f < nf; ++f)
+               for (int k = 0; k < 3; ++k)
+                 if (keep[tris(f, k)])
+                   for (int j = 0; j < 3; ++j) held[tris(f, j)] = 1;
+             side = halves(chart, held);
+           });
+  Stars& star = *stars;
   const int target = std::max<long long>(options.target_vertices,
                                          static_cast<long long>(options.held_multiple) * std::count(held.begin(), held.end(), 1));
   std::vector<char> removed(nv, 0);
@@ -412,11 +422,9 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
     record.corners.clear();
   };
 
-  // The two threads take the two halves of the chart on either side of the median of its
-  // longest extent. A collapse reads the stars of its vertex's neighbours and writes the stars
-  // of its vertex's neighbours, so a candidate whose two rings lie in its half never meets the
-  // other thread; the few within two rings of the other half are collapsed after, on one.
-  const std::vector<char> side = halves(chart, held);
+  // A collapse reads the stars of its vertex's neighbours and writes the stars of its vertex's
+  // neighbours, so a candidate whose two rings lie in its half never meets the other thread;
+  // the few within two rings of the other half are collapsed after, on one.
   // The triangles still alive and the vertices that may still go, in index order: later rounds
   // pass over what is left, not over the whole chart.
   std::vector<int> live_faces(nf), live_vertices;
@@ -498,11 +506,16 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
     const long long left = budget - static_cast<long long>(records[0].collapses.size() + records[1].collapses.size());
     collapse_greedily(candidates[2], round, left, scratch[0], records[2]);
     const int collapsed = static_cast<int>(records[0].collapses.size() + records[1].collapses.size() + records[2].collapses.size());
-    for (Record& record : records) merge(record);
-    live_faces.erase(std::remove_if(live_faces.begin(), live_faces.end(), [&](int f) { return !out.alive[f]; }),
-                     live_faces.end());
-    live_vertices.erase(std::remove_if(live_vertices.begin(), live_vertices.end(), [&](int v) { return removed[v] != 0; }),
-                        live_vertices.end());
+    // The merge writes the record; the compaction reads only the marks the collapses left: one
+    // on each core.
+    run_both([&]() { for (Record& record : records) merge(record); },
+             [&]() {
+               live_faces.erase(std::remove_if(live_faces.begin(), live_faces.end(), [&](int f) { return !out.alive[f]; }),
+                                live_faces.end());
+               live_vertices.erase(
+                   std::remove_if(live_vertices.begin(), live_vertices.end(), [&](int v) { return removed[v] != 0; }),
+                   live_vertices.end());
+             });
     if (collapsed > 0) out.rounds.push_back(static_cast<int>(out.collapses.size()));
     // A round that collapses almost nothing means the shape checks hold the rest.
     if (collapsed == 0 || 100LL * collapsed < static_cast<long long>(order.size())) break;
