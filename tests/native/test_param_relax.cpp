@@ -1,11 +1,13 @@
 // Free-boundary relaxation: the boundary barrier keeps a chart injective whose isometric
 // flattening overlaps itself, and a developable tube relaxes to an isometry once the translation
-// between its cut copies is free.
+// between its cut copies is free. A relaxation set up ahead on another thread is the same.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
+#include <thread>
 
+#include "paragraph/errors.h"
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
 #include "paragraph/param/barycentric.h"
@@ -78,6 +80,27 @@ TEST(Relax, BarrierKeepsAnOverlappingFlatteningInjective) {
   const double before = measure_distortion(m, start, false).l2_normalized;
   const double after = measure_distortion(m, r.uv, false).l2_normalized;
   EXPECT_LT(after, 0.8 * before);
+}
+
+// A setup prepared ahead (on another thread, as the coarse chart's is) gives the relaxation
+// relax_chart makes on its own, bit for bit; one prepared for another mesh, or with periodic
+// pairs, is refused.
+TEST(Relax, APreparedSetupGivesTheSameRelaxation) {
+  const TriMesh m = ramp(24, 120);
+  const std::vector<int> loop = mesh_boundary_loops(build_topology(m)).front();
+  const UVs start = tutte_on_circle(m, loop);
+  std::shared_ptr<RelaxSetup> setup;
+  std::thread prepare([&]() { setup = prepare_relax(m); });
+  prepare.join();
+  const RelaxResult own = relax_chart(m, start, loop);
+  const RelaxResult prepared = relax_chart(m, start, loop, {}, {}, {}, false, setup);
+  ASSERT_FALSE(own.kept_initial);
+  EXPECT_EQ(prepared.iterations, own.iterations);
+  EXPECT_TRUE(prepared.uv == own.uv) << "max difference " << (prepared.uv - own.uv).cwiseAbs().maxCoeff();
+  const TriMesh other = ramp(20, 100);
+  EXPECT_THROW(relax_chart(m, start, loop, {}, {}, {}, false, prepare_relax(other)), InvalidInputError);
+  const std::vector<PeriodicPair> tie{{loop[0], loop[1], Eigen::Vector2d(0.1, 0)}};
+  EXPECT_THROW(relax_chart(m, start, loop, tie, {}, {}, false, prepare_relax(m)), InvalidInputError);
 }
 
 // At 40 x 24 the proxy is factorized; at 400 x 110 (44,110 vertices) it is solved by

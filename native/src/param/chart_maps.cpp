@@ -2,6 +2,8 @@
 #include <cmath>
 #include <complex>
 #include <functional>
+#include <future>
+#include <memory>
 #include <numeric>
 #include <sstream>
 #include <unordered_map>
@@ -249,7 +251,8 @@ template <typename MapCoarse>
 std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
                                             const ChartOptions& options, const std::vector<std::pair<int, int>>& ties,
                                             const UVs* start, MapCoarse&& map_coarse,
-                                            const std::function<std::string(const UVs&)>& judge = {}) {
+                                            const std::function<std::string(const UVs&)>& judge = {},
+                                            const std::function<void(const TriMesh&)>& ahead = {}) {
   auto refuse = [&](const std::string& why) {
     chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
     return std::nullopt;
@@ -278,7 +281,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
       coarse_start.resize(coarse.mesh.num_vertices(), 2);
       for (size_t i = 0; i < coarse.to_fine.size(); ++i) coarse_start.row(i) = start->row(coarse.to_fine[i]);
     }
-    // The sweeps' plan needs only the chart: the other core makes it while this one maps.
+    // The sweeps' plan needs only the chart, `ahead` only the coarse chart's mesh: the other
+    // core does both while this one maps.
     std::optional<UVs> coarse_uv;
     SweepPlan plan;
     run_both(
@@ -286,7 +290,10 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
           coarse_uv = map_coarse(small, build_topology(small.mesh), coarse_loop, at_own_size,
                                  start ? &coarse_start : nullptr);
         },
-        [&]() { plan = plan_sweeps(chart.mesh, keep); });
+        [&]() {
+          if (ahead) ahead(coarse.mesh);
+          plan = plan_sweeps(chart.mesh, keep);
+        });
     if (!coarse_uv) return std::nullopt;  // map_coarse declined: the caller tries another way
     std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, *coarse_uv, 2, &plan);
     if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
@@ -330,10 +337,11 @@ FlattenOptions flatten_options(const Chart& chart, const std::vector<int>& loop,
 }
 
 // The chart relaxed from a conformal start (its domain then `conformal`, or `conformal+relaxed`
-// if the relaxation moved it); empty if the relaxation ran into an overlap.
+// if the relaxation moved it); empty if the relaxation ran into an overlap. setup: the
+// relaxation's, prepared for the chart's mesh, or null.
 std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
-                                         const UVs& start) {
-  RelaxResult relaxed = relax_chart(chart.mesh, start, loop, {}, options.relax_options);
+                                         const UVs& start, std::shared_ptr<RelaxSetup> setup = nullptr) {
+  RelaxResult relaxed = relax_chart(chart.mesh, start, loop, {}, options.relax_options, {}, false, std::move(setup));
   if (relaxed.stopped_by_overlap) return std::nullopt;
   chart.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
   return relaxed.kept_initial ? start : relaxed.uv;
@@ -350,6 +358,17 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
                                                  const FlattenOptions& flatten, const ChartOptions& options,
                                                  std::optional<FlattenResult>& full_start, bool trial) {
   bool own_start_refused = false, harmonic_folded = false;
+  // The coarse chart's relaxation is set up (its proxy's ordering above all) on the other core
+  // while this one computes the conformal start: on the 590k-face torus about 40 ms less.
+  std::promise<std::shared_ptr<RelaxSetup>> setup_made;
+  std::future<std::shared_ptr<RelaxSetup>> setup = setup_made.get_future();
+  auto prepare = [&](const TriMesh& coarse_mesh) {
+    try {
+      setup_made.set_value(prepare_relax(coarse_mesh));
+    } catch (...) {
+      setup_made.set_exception(std::current_exception());
+    }
+  };
   auto own_start = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
                        const UVs*) -> std::optional<UVs> {
     const FlattenResult start = flatten_boundary_first(coarse.mesh, ct, coarse_loop, flatten_options(coarse, coarse_loop, o));
@@ -358,10 +377,11 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
       own_start_refused = true;
       return std::nullopt;
     }
-    return relax_conformal_start(coarse, coarse_loop, o, *start.uv);
+    return relax_conformal_start(coarse, coarse_loop, o, *start.uv, setup.get());
   };
   // A disk's cut copies move apart freely, as at full size.
-  if (std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start)) return uv;
+  if (std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare))
+    return uv;
   if (!own_start_refused) return std::nullopt;
   // Where the coarse chart's harmonic interior folded, the chart's (of the same polygon, and
   // many times larger) is not worth its solve.

@@ -288,11 +288,71 @@ class Proxy {
   std::unique_ptr<detail::Multigrid> multigrid_;
 };
 
+// The triangles with their rest shapes; a scaffold's weights scale their areas (`real`: weight
+// at least 1/2). real_area: the unweighted 3D area of the real ones, which sets the scale.
+std::vector<Triangle> rest_triangles(const TriMesh& mesh, const Scaffold& scaffold, double& real_area) {
+  real_area = 0;
+  std::vector<Triangle> tris;
+  tris.reserve(mesh.num_faces());
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    Triangle t;
+    for (int k = 0; k < 3; ++k) t.v[k] = mesh.triangles(f, k);
+    const detail::RestFrame frame = detail::rest_frame(mesh.positions.row(t.v[0]), mesh.positions.row(t.v[1]),
+                                                       mesh.positions.row(t.v[2]));
+    t.area = frame.area;  // 0 for a flat triangle: no shape to preserve, but it must not flip
+    t.inverse_rest = frame.inverse;
+    const double weight = scaffold.face_weight.empty() ? 1.0 : scaffold.face_weight[f];
+    t.real = weight >= 0.5;
+    if (t.real) real_area += t.area;
+    t.area *= weight;
+    tris.push_back(t);
+  }
+  return tris;
+}
+
+// The variables, with periodic copies tied to their originals (the shifts come with the scale,
+// from the uv); the shared translation, if any, is the last variable.
+Variables tied_variables(int nv, const std::vector<PeriodicPair>& periodic, const Scaffold& scaffold,
+                         bool free_offset, int& translation) {
+  Variables vars;
+  vars.slot.assign(nv, -1);
+  vars.extra.assign(nv, -1);
+  vars.shift.assign(nv, Eigen::Vector2d::Zero());
+  std::vector<char> is_copy(nv, 0);
+  for (const auto& p : periodic) is_copy[p.copy] = 1;
+  for (int v = 0; v < nv; ++v)
+    if (!is_copy[v] && !(scaffold.fixed.size() && scaffold.fixed[v])) vars.slot[v] = vars.count++;
+  translation = free_offset && !periodic.empty() ? vars.count++ : -1;
+  for (const auto& p : periodic) {
+    vars.slot[p.copy] = vars.slot[p.original];
+    if (translation >= 0) vars.extra[p.copy] = translation;
+  }
+  return vars;
+}
+
 }  // namespace
+
+// The proxy refers to the problem: the two live together, in place.
+struct RelaxSetup {
+  int num_vertices = 0;
+  Problem problem;
+  double real_area = 0;
+  int translation = -1;
+  std::unique_ptr<Proxy> proxy;
+};
+
+std::shared_ptr<RelaxSetup> prepare_relax(const TriMesh& mesh) {
+  auto setup = std::make_shared<RelaxSetup>();
+  setup->num_vertices = mesh.num_vertices();
+  setup->problem.tris = rest_triangles(mesh, {}, setup->real_area);
+  setup->problem.vars = tied_variables(mesh.num_vertices(), {}, {}, false, setup->translation);
+  if (!setup->problem.tris.empty()) setup->proxy = std::make_unique<Proxy>(setup->problem);
+  return setup;
+}
 
 RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<int>& boundary,
                         const std::vector<PeriodicPair>& periodic, const RelaxOptions& options,
-                        const Scaffold& scaffold, bool free_offset) {
+                        const Scaffold& scaffold, bool free_offset, std::shared_ptr<RelaxSetup> setup) {
   const int nv = mesh.num_vertices();
   if (uv0.rows() != nv) throw InvalidInputError("relax_chart: expected one uv per vertex");
   if (options.max_iterations < 0 || options.check_every < 1 || options.refresh_every < 1 || !(options.tolerance >= 0))
@@ -313,47 +373,38 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   }
   for (int v : boundary)
     if (v < 0 || v >= nv) throw InvalidInputError("relax_chart: boundary vertex " + std::to_string(v) + " out of range");
-  Problem problem;
-  double area_3d = 0, area_uv = 0;
-  for (int f = 0; f < mesh.num_faces(); ++f) {
-    Triangle t;
-    for (int k = 0; k < 3; ++k) t.v[k] = mesh.triangles(f, k);
-    const detail::RestFrame frame = detail::rest_frame(mesh.positions.row(t.v[0]), mesh.positions.row(t.v[1]),
-                                                       mesh.positions.row(t.v[2]));
-    t.area = frame.area;  // 0 for a flat triangle: no shape to preserve, but it must not flip
-    t.inverse_rest = frame.inverse;
-    const double weight = scaffold.face_weight.empty() ? 1.0 : scaffold.face_weight[f];
-    t.real = weight >= 0.5;
-    if (t.real) {  // the chart's own triangles set the scale
-      area_3d += t.area;
-      area_uv += 0.5 * edge_matrix(uv0, t).determinant();
-    }
-    t.area *= weight;
-    problem.tris.push_back(t);
+  if (setup) {
+    if (setup->num_vertices != nv || !periodic.empty() || !scaffold.fixed.empty() || !scaffold.face_weight.empty())
+      throw InvalidInputError("relax_chart: a prepared setup is for a mesh of " + std::to_string(setup->num_vertices) +
+                              " vertices without periodic pairs or scaffold");
+  } else {
+    setup = std::make_shared<RelaxSetup>();
+    setup->num_vertices = nv;
+    setup->problem.tris = rest_triangles(mesh, scaffold, setup->real_area);
+    setup->problem.vars = tied_variables(nv, periodic, scaffold, free_offset, setup->translation);
   }
+  Problem& problem = setup->problem;
+  // The chart's own triangles set the scale.
+  const double area_3d = setup->real_area;
+  double area_uv = 0;
+  for (const Triangle& t : problem.tris)
+    if (t.real) area_uv += 0.5 * edge_matrix(uv0, t).determinant();
   RelaxResult result;
   result.uv = uv0;
   result.kept_initial = true;
   if (problem.tris.empty() || !(area_uv > 0) || !(area_3d > 0)) return result;
 
-  // Variables, with periodic copies tied to their originals.
+  // Fixed vertices sit at their scaled uv, copies at their originals' plus the scaled offset
+  // (or the shared translation).
   Variables& vars = problem.vars;
-  vars.slot.assign(nv, -1);
-  vars.extra.assign(nv, -1);
-  vars.shift.assign(nv, Eigen::Vector2d::Zero());
+  const int translation = setup->translation;
   const double scale = std::sqrt(area_3d / area_uv);
   std::vector<char> is_copy(nv, 0);
   for (const auto& p : periodic) is_copy[p.copy] = 1;
   for (int v = 0; v < nv; ++v)
-    if (!is_copy[v] && !(scaffold.fixed.size() && scaffold.fixed[v])) vars.slot[v] = vars.count++;
-  for (int v = 0; v < nv; ++v)
     if (vars.slot[v] < 0 && !is_copy[v]) vars.shift[v] = scale * uv0.row(v).transpose();
-  const int translation = free_offset && !periodic.empty() ? vars.count++ : -1;
-  for (const auto& p : periodic) {
-    vars.slot[p.copy] = vars.slot[p.original];
-    if (translation >= 0) vars.extra[p.copy] = translation;
-    else vars.shift[p.copy] = scale * p.offset;
-  }
+  if (translation < 0)
+    for (const auto& p : periodic) vars.shift[p.copy] = scale * p.offset;
   Eigen::VectorXd x(2 * vars.count);
   for (int v = 0; v < nv; ++v)
     if (vars.slot[v] >= 0 && !is_copy[v]) x.segment<2>(2 * vars.slot[v]) = scale * uv0.row(v).transpose();
@@ -386,7 +437,8 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   Eigen::VectorXd checkpoint = x, gradient;
   bool improved = false;
   int since_check = 0;  // accepted steps since the last exact check
-  Proxy proxy(problem);
+  if (!setup->proxy) setup->proxy = std::make_unique<Proxy>(problem);
+  Proxy& proxy = *setup->proxy;
   int stale = 0;           // steps since the proxy was refactorized
   bool fresh = false;      // this step uses a proxy refactorized at x
   double fresh_real = 0;   // the chart's own energy after the previous fresh step

@@ -6,6 +6,7 @@
 // chart without a scaffold has a barrier on its boundary (no vertex may come near an edge, and
 // no step may carry one across), a chart with one is kept inside it. An exact check of the
 // boundary every few steps backs both up: on an overlap the last overlap-free iterate is kept.
+#include <memory>
 #include <vector>
 
 #include "paragraph/mesh/mesh.h"
@@ -53,12 +54,23 @@ struct Scaffold {
   std::vector<double> face_weight;
 };
 
+// What relax_chart computes from the mesh alone, before it looks at the uv: the triangles'
+// rest shapes and the proxy's sparsity pattern with its fill-reducing ordering (about 40 ms
+// for a coarse chart of 18k vertices). For a chart relaxed with no periodic pairs and no
+// scaffold it can be built ahead, on a core that is free while the chart's start is computed,
+// and handed to relax_chart, which uses it up.
+struct RelaxSetup;
+std::shared_ptr<RelaxSetup> prepare_relax(const TriMesh& mesh);
+
 // uv: an injective map of mesh (one row per vertex) whose boundary loop is `boundary`. The
 // result is scaled to the 3D size of the weighted triangles (isometric units). free_offset:
 // the periodic pairs share one translation, optimized with the map (their offsets must be
-// equal; a free cylinder then picks its own circumference and shear).
+// equal; a free cylinder then picks its own circumference and shear). setup: from
+// prepare_relax(mesh), or null (InvalidInputError if it was prepared for another mesh size or
+// periodic pairs or a scaffold are given).
 RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv, const std::vector<int>& boundary,
                         const std::vector<PeriodicPair>& periodic = {}, const RelaxOptions& options = {},
-                        const Scaffold& scaffold = {}, bool free_offset = false);
+                        const Scaffold& scaffold = {}, bool free_offset = false,
+                        std::shared_ptr<RelaxSetup> setup = nullptr);
 
 }  // namespace paragraph::param
