@@ -83,8 +83,8 @@ TEST(Relax, BarrierKeepsAnOverlappingFlatteningInjective) {
 }
 
 // A setup prepared ahead (on another thread, as the coarse chart's is) gives the relaxation
-// relax_chart makes on its own, bit for bit; one prepared for another mesh, or with periodic
-// pairs, is refused.
+// relax_chart makes on its own, bit for bit; one used before, one prepared for another mesh, or
+// one with periodic pairs, is refused.
 TEST(Relax, APreparedSetupGivesTheSameRelaxation) {
   const TriMesh m = ramp(24, 120);
   const std::vector<int> loop = mesh_boundary_loops(build_topology(m)).front();
@@ -97,6 +97,7 @@ TEST(Relax, APreparedSetupGivesTheSameRelaxation) {
   ASSERT_FALSE(own.kept_initial);
   EXPECT_EQ(prepared.iterations, own.iterations);
   EXPECT_TRUE(prepared.uv == own.uv) << "max difference " << (prepared.uv - own.uv).cwiseAbs().maxCoeff();
+  EXPECT_THROW(relax_chart(m, start, loop, {}, {}, {}, false, setup), InvalidInputError);  // used up
   const TriMesh other = ramp(20, 100);
   EXPECT_THROW(relax_chart(m, start, loop, {}, {}, {}, false, prepare_relax(other)), InvalidInputError);
   const std::vector<PeriodicPair> tie{{loop[0], loop[1], Eigen::Vector2d(0.1, 0)}};

@@ -911,12 +911,23 @@ class NearestPoint {
   std::vector<Node> nodes_;
 };
 
-// The positions of the reached vertices.
-std::vector<Eigen::Vector3d> reached_points(const Segmentation& seg, const std::vector<char>& reached) {
+// The reached vertices among those of `faces`, in increasing order (a pass over the chart, not
+// the mesh: a small primitive's search costs what it explores).
+std::vector<int> reached_vertices(const Segmentation& seg, const std::vector<int>& faces, const std::vector<char>& reached) {
+  std::vector<int> vertices;
+  for (int f : faces)
+    for (int c = 0; c < 3; ++c)
+      if (reached[seg.mesh.triangles(f, c)]) vertices.push_back(seg.mesh.triangles(f, c));
+  std::sort(vertices.begin(), vertices.end());
+  vertices.erase(std::unique(vertices.begin(), vertices.end()), vertices.end());
+  return vertices;
+}
+
+NearestPoint nearest_of(const Segmentation& seg, const std::vector<int>& vertices) {
   std::vector<Eigen::Vector3d> points;
-  for (size_t v = 0; v < reached.size(); ++v)
-    if (reached[v]) points.push_back(point(seg.mesh, static_cast<int>(v)));
-  return points;
+  points.reserve(vertices.size());
+  for (int v : vertices) points.push_back(point(seg.mesh, v));
+  return NearestPoint(std::move(points));
 }
 
 // Distances, predecessors and heuristic values of an A* search over seg.mesh, dense or hashed
@@ -1051,12 +1062,15 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
   // Each tip joins the nearest vertex reached so far, earlier tips' paths included. The
   // searches run on both cores against what was reached before any tip; a tip's path stands
   // unless a vertex an earlier tip's path reached since lies within the path's length of the
-  // tip as the crow flies (the path might then end there), and is searched again where one
-  // does. So the paths are as long as those of searching one tip after the other.
+  // tip as the crow flies (the path might then end there; a relative 1e-9 more covers the
+  // rounding of the two lengths), and is searched again where one does. So the paths are as
+  // long as those of searching one tip after the other (among equally short paths A* may pick
+  // another than Dijkstra's search would).
   const std::vector<char> reached_before = reached;
+  std::vector<int> reached_list = reached_vertices(seg, faces, reached);
   std::vector<TipPath> found(tips.size());
   if (tips.size() - first >= 2) {
-    const NearestPoint toward(reached_points(seg, reached_before));
+    const NearestPoint toward = nearest_of(seg, reached_list);
     std::atomic<size_t> next{first};
     auto work = [&]() {
       PathSearch search(seg.mesh.num_vertices(), dense);
@@ -1073,13 +1087,14 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
     bool stands = tips.size() - first >= 2;
     const Eigen::Vector3d at = point(seg.mesh, tips[i]);
     for (size_t k = 0; stands && k < newly_reached.size(); ++k)
-      stands = (point(seg.mesh, newly_reached[k]) - at).norm() > found[i].length;
+      stands = (point(seg.mesh, newly_reached[k]) - at).norm() > found[i].length * (1 + 1e-9);
     const std::vector<int> path =
         stands ? std::move(found[i].path)
-               : path_from_tip(seg, topology, in_faces, tips[i], reached, NearestPoint(reached_points(seg, reached)),
-                               search).path;
+               : path_from_tip(seg, topology, in_faces, tips[i], reached, nearest_of(seg, reached_list), search).path;
     if (path.empty()) continue;
+    const size_t before = newly_reached.size();
     cut_tip_path(path, reached, cut_edges, &newly_reached);
+    reached_list.insert(reached_list.end(), newly_reached.begin() + static_cast<std::ptrdiff_t>(before), newly_reached.end());
     ++joined;
   }
   return joined;
@@ -1094,7 +1109,8 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
   if (target < 0 || reached[target]) return {};
   PathSearch search(seg.mesh.num_vertices(), dense_search(seg, faces));
   const std::vector<int> path =
-      path_from_tip(seg, topology, in_faces, target, reached, NearestPoint(reached_points(seg, reached)), search).path;
+      path_from_tip(seg, topology, in_faces, target, reached, nearest_of(seg, reached_vertices(seg, faces, reached)), search)
+          .path;
   cut_tip_path(path, reached, cut_edges);
   return path;
 }

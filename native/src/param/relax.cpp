@@ -332,8 +332,10 @@ Variables tied_variables(int nv, const std::vector<PeriodicPair>& periodic, cons
 
 }  // namespace
 
-// The proxy refers to the problem: the two live together, in place.
+// The proxy refers to the problem: the two live together, in place. One relaxation uses it up
+// (the proxy keeps its factorization's state).
 struct RelaxSetup {
+  bool used = false;
   int num_vertices = 0;
   Problem problem;
   double real_area = 0;
@@ -374,6 +376,7 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   for (int v : boundary)
     if (v < 0 || v >= nv) throw InvalidInputError("relax_chart: boundary vertex " + std::to_string(v) + " out of range");
   if (setup) {
+    if (setup->used) throw InvalidInputError("relax_chart: a prepared setup serves one relaxation");
     if (setup->num_vertices != nv || !periodic.empty() || !scaffold.fixed.empty() || !scaffold.face_weight.empty())
       throw InvalidInputError("relax_chart: a prepared setup is for a mesh of " + std::to_string(setup->num_vertices) +
                               " vertices without periodic pairs or scaffold");
@@ -383,6 +386,7 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
     setup->problem.tris = rest_triangles(mesh, scaffold, setup->real_area);
     setup->problem.vars = tied_variables(nv, periodic, scaffold, free_offset, setup->translation);
   }
+  setup->used = true;
   Problem& problem = setup->problem;
   // The chart's own triangles set the scale.
   const double area_3d = setup->real_area;

@@ -66,8 +66,8 @@ std::shared_ptr<RelaxSetup> prepare_relax(const TriMesh& mesh);
 // result is scaled to the 3D size of the weighted triangles (isometric units). free_offset:
 // the periodic pairs share one translation, optimized with the map (their offsets must be
 // equal; a free cylinder then picks its own circumference and shear). setup: from
-// prepare_relax(mesh), or null (InvalidInputError if it was prepared for another mesh size or
-// periodic pairs or a scaffold are given).
+// prepare_relax(mesh), for one relaxation, or null (InvalidInputError if it was used before,
+// was prepared for another mesh size, or periodic pairs or a scaffold are given).
 RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv, const std::vector<int>& boundary,
                         const std::vector<PeriodicPair>& periodic = {}, const RelaxOptions& options = {},
                         const Scaffold& scaffold = {}, bool free_offset = false,
