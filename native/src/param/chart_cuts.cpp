@@ -923,10 +923,12 @@ std::vector<int> reached_vertices(const Segmentation& seg, const std::vector<int
   return vertices;
 }
 
-NearestPoint nearest_of(const Segmentation& seg, const std::vector<int>& vertices) {
+// The nearest of the vertices in `vertices` and in `more`.
+NearestPoint nearest_of(const Segmentation& seg, const std::vector<int>& vertices, const std::vector<int>& more = {}) {
   std::vector<Eigen::Vector3d> points;
-  points.reserve(vertices.size());
-  for (int v : vertices) points.push_back(point(seg.mesh, v));
+  points.reserve(vertices.size() + more.size());
+  for (const std::vector<int>* list : {&vertices, &more})
+    for (int v : *list) points.push_back(point(seg.mesh, v));
   return NearestPoint(std::move(points));
 }
 
@@ -1067,10 +1069,10 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
   // long as those of searching one tip after the other (among equally short paths A* may pick
   // another than Dijkstra's search would).
   const std::vector<char> reached_before = reached;
-  std::vector<int> reached_list = reached_vertices(seg, faces, reached);
+  const std::vector<int> reached_first = reached_vertices(seg, faces, reached);
   std::vector<TipPath> found(tips.size());
   if (tips.size() - first >= 2) {
-    const NearestPoint toward = nearest_of(seg, reached_list);
+    const NearestPoint toward = nearest_of(seg, reached_first);
     std::atomic<size_t> next{first};
     auto work = [&]() {
       PathSearch search(seg.mesh.num_vertices(), dense);
@@ -1090,11 +1092,11 @@ int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::v
       stands = (point(seg.mesh, newly_reached[k]) - at).norm() > found[i].length * (1 + 1e-9);
     const std::vector<int> path =
         stands ? std::move(found[i].path)
-               : path_from_tip(seg, topology, in_faces, tips[i], reached, nearest_of(seg, reached_list), search).path;
+               : path_from_tip(seg, topology, in_faces, tips[i], reached, nearest_of(seg, reached_first, newly_reached),
+                               search)
+                     .path;
     if (path.empty()) continue;
-    const size_t before = newly_reached.size();
     cut_tip_path(path, reached, cut_edges, &newly_reached);
-    reached_list.insert(reached_list.end(), newly_reached.begin() + static_cast<std::ptrdiff_t>(before), newly_reached.end());
     ++joined;
   }
   return joined;
