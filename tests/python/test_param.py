@@ -255,7 +255,7 @@ def test_large_charts_go_through_a_coarse_chart_at_about_the_same_stretch():
     assert any(n.startswith("relaxed as a coarse chart") for n in notes)
     assert not any(n.startswith("relaxed as a coarse chart") for c in full.charts for n in c["notes"])
     assert coarse.total["l2_normalized"] < full.total["l2_normalized"] + 0.01
-    assert paragraph.DEFAULT_COARSE_CHART_VERTICES == 45000
+    assert paragraph.DEFAULT_COARSE_CHART_VERTICES == 15000
 
 
 def test_square_disk_domain():

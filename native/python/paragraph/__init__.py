@@ -83,7 +83,7 @@ CHART_LAYOUTS = ("auto", "primitives", "components")
 #: The normalized L2 stretch unwrap() aims at by default when it relaxes.
 DEFAULT_STRETCH_THRESHOLD = 1.1
 #: Relaxed charts from this many vertices on go through a coarse chart, unwrap(coarse_chart_vertices=...).
-DEFAULT_COARSE_CHART_VERTICES = 45000
+DEFAULT_COARSE_CHART_VERTICES = 15000
 
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 
@@ -406,9 +406,10 @@ def unwrap(
             DEFAULT_STRETCH_THRESHOLD (1.1) when relax is on, 0 with the fixed domains.
         margin: gap between packed charts and to the border, in [0, 0.25).
         coarse_chart_vertices: relaxed charts of at least this many vertices are mapped as a
-            coarse chart of a third as many first (interior vertices collapsed), then the
-            collapsed vertices are put back and relaxed locally: far faster on large charts at
-            about the same stretch. 0 relaxes every chart at full size.
+            coarse chart of a third as many, at most this many, first (interior vertices
+            collapsed), then the collapsed vertices are put back and relaxed locally: far
+            faster on large charts at about the same stretch. 0 relaxes every chart at full
+            size.
 
     Returns:
         An Unwrap (corner_uv, seam_edges, charts, total, segmentation, notes, timings).

@@ -278,7 +278,7 @@ UVs cut_map(const TriMesh& m, const Topology& t, const std::vector<int>& outer, 
 // chart, and the chart's other vertices, put back between, only guide the cut's search.
 UVs coarse_cut_map(const TriMesh& m, const std::vector<std::vector<int>>& loops, const ChartOptions& options) {
   const std::vector<char> keep = on_loops(m.num_vertices(), loops);
-  const CoarseChart coarse = coarsen_chart(m, keep, coarsen_options(options));
+  const CoarseChart coarse = coarsen_chart(m, keep, coarsen_options(options, m.num_vertices()));
   std::vector<int> outer;
   for (int v : loops[0]) outer.push_back(coarse.to_coarse[v]);
   return interpolate_chart(m, coarse, cut_map(coarse.mesh, build_topology(coarse.mesh), outer, options));

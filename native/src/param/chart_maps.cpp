@@ -260,7 +260,7 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
   // An optional speed-up: whatever goes wrong in it leaves the full-size map to do the work.
   try {
     const std::vector<char> keep = on_loops(chart.mesh.num_vertices(), {loop});
-    const CoarseChart coarse = coarsen_chart(chart.mesh, keep, coarsen_options(options), start);
+    const CoarseChart coarse = coarsen_chart(chart.mesh, keep, coarsen_options(options, chart.mesh.num_vertices()), start);
     if (2 * coarse.mesh.num_vertices() > chart.mesh.num_vertices())
       return refuse("collapses left " + std::to_string(coarse.mesh.num_vertices()) + " of its " +
                     std::to_string(chart.mesh.num_vertices()) + " vertices (the boundary and the vertices next to it stay)");

@@ -257,9 +257,9 @@ void mark_next_to_other_half(const Triangles& tris, const std::vector<char>& sid
 
 }  // namespace
 
-CoarsenOptions coarsen_options(const ChartOptions& options) {
+CoarsenOptions coarsen_options(const ChartOptions& options, int chart_vertices) {
   CoarsenOptions coarsen;
-  coarsen.target_vertices = std::max(options.coarse_chart_vertices / 3, 100);
+  coarsen.target_vertices = std::max(std::min(chart_vertices / 3, options.coarse_chart_vertices), 100);
   return coarsen;
 }
 

@@ -30,8 +30,8 @@ struct CoarsenOptions {
   double min_quality = 0.3;
 };
 
-// A third of options.coarse_chart_vertices (at least 100).
-CoarsenOptions coarsen_options(const ChartOptions& options);
+// A third of the chart's vertices, but at most options.coarse_chart_vertices (at least 100).
+CoarsenOptions coarsen_options(const ChartOptions& options, int chart_vertices);
 
 // The chart at its coarsest and the record of the collapses that led there.
 struct CoarseChart {

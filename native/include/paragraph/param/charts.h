@@ -39,11 +39,13 @@ struct ChartOptions {
   bool relax = false;
   RelaxOptions relax_options;
   // Relaxed charts of at least this many vertices (0: none; disks on the conformal start and
-  // cylinders) are mapped as a coarse chart of a third as many first, by collapsing interior
-  // vertices, and the collapsed vertices are then put back and relaxed locally; the cut maps
-  // of cylinders and bodies that large are computed on a coarse chart too, relaxed or not.
-  // Far faster on large charts, at about the same stretch.
-  int coarse_chart_vertices = 45000;
+  // cylinders) are mapped as a coarse chart of a third as many first, but of at most this
+  // many, by collapsing interior vertices, and the collapsed vertices are then put back and
+  // relaxed locally; the cut maps of cylinders and bodies that large are computed on a coarse
+  // chart too, relaxed or not. Far faster on large charts, at about the same stretch. (From
+  // 15,000 on rather than from 45,000: a chart of 20,000 to 45,000 vertices relaxed at full
+  // size took seconds on the subdivided horse, 34 s in all against 15 s now, same stretch.)
+  int coarse_chart_vertices = 15000;
   // Cone and body charts and one-chart components with normalized L2 stretch above this (0:
   // never) are slit open. A cone first from its tip (the extremum of f) to its boundary, then,
   // while it helps, from the vertex the chart stretches most (at most 4 slits); a body, on top
