@@ -8,9 +8,12 @@ UVs read back (for Blender, from the UV map of a triangle mesh), then paragraph.
 components of corners that share a triangle or a vertex and an identical uv.
 
     PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py [--max-faces N] [--full] [--repeat N]
+    PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py --subdivided [--max-faces N]
 
 The default atlas and Smart UV Project run --repeat times (3), taking turns, and their median
-times are reported; every other method runs once.
+times are reported; every other method runs once. --subdivided runs instead the meshes of
+tests/data subdivided 1-to-4 (midpoint rule) to at least SUBDIVIDED_FACES faces, with only
+those two methods: real shapes at the sizes of the speed target.
 """
 
 import argparse
@@ -28,7 +31,9 @@ DATA = ROOT / "tests" / "data"
 MESHES = ("torus.off", "eight.off", "fertility.off", "kitten.nf20k.off", "bob_tri.obj", "spot.obj")
 TORI = ((100, 50), (200, 100), (400, 200), (548, 274))  # 10k, 40k, 160k, ~300k faces
 BIG_TORUS = (768, 384)  # ~590k faces
+SUBDIVIDED_ONLY = ("horse_quad.obj",)  # cut into many primitives: mid-sized charts
 ABF_LIMIT = 150_000
+SUBDIVIDED_FACES = 140_000
 
 
 def torus(nu, nv, major=1.0, minor=0.35):
@@ -46,6 +51,22 @@ def torus(nu, nv, major=1.0, minor=0.35):
     quads = np.stack([a, b, c, d], axis=-1).reshape(-1, 4)
     tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]).astype(np.int32)
     return pos, tris
+
+
+def subdivide(positions, triangles):
+    """One 1-to-4 split of every triangle at its edges' midpoints (shared midpoints, so a
+    closed manifold stays one)."""
+    m = len(triangles)
+    edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+    edges.sort(axis=1)
+    unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    midpoint = len(positions) + np.arange(len(unique))
+    positions = np.concatenate([positions, 0.5 * (positions[unique[:, 0]] + positions[unique[:, 1]])])
+    ab, bc, ca = midpoint[inverse[:m]], midpoint[inverse[m:2 * m]], midpoint[inverse[2 * m:]]
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    triangles = np.concatenate([np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+    return positions, triangles.astype(np.int32)
 
 
 def islands(triangles, corner_uv):
@@ -144,7 +165,8 @@ class BlenderMesh:
         return seconds, uv.reshape(-1, 2).astype(np.float64)
 
 
-def bench(name, positions, triangles, polygon_ids, args, rows):
+def bench(name, positions, triangles, polygon_ids, args, rows, only_default=False):
+    """only_default: the default atlas and smart_project alone."""
     blender = None
     if not args.no_blender:
         import bpy
@@ -170,6 +192,11 @@ def bench(name, positions, triangles, polygon_ids, args, rows):
     if result is not None:
         rows.append(measure(name, "para-graph", float(np.median(times["para-graph"])), positions, triangles,
                             result.corner_uv_for(triangles)))
+    if only_default:
+        if times["smart_project"]:
+            rows.append(measure(name, "smart_project", float(np.median(times["smart_project"])), positions,
+                                triangles, smart_uv))
+        return
     start = time.perf_counter()
     try:
         prims = paragraph.unwrap(positions, triangles, polygon_ids, charts="primitives")
@@ -204,6 +231,9 @@ def main():
     parser.add_argument("--no-blender", action="store_true", help="only Para-Graph")
     parser.add_argument("--repeat", type=int, default=3,
                         help="runs of the default atlas and of smart_project, taking turns (medians reported)")
+    parser.add_argument("--subdivided", action="store_true",
+                        help=f"instead, the meshes subdivided to at least {SUBDIVIDED_FACES} faces (up to "
+                             "--max-faces), the default atlas and smart_project only")
     args = parser.parse_args()
     if args.repeat < 1:
         parser.error("--repeat must be at least 1")
@@ -212,27 +242,35 @@ def main():
 
         bpy.ops.wm.read_factory_settings(use_empty=True)
     rows = []
-    for file in MESHES:
+    for file in (*MESHES, *SUBDIVIDED_ONLY) if args.subdivided else MESHES:
         positions, triangles, ids = paragraph.read_mesh(DATA / file)
-        if len(triangles) <= args.max_faces:
+        if args.subdivided:
+            times = 0
+            while len(triangles) < SUBDIVIDED_FACES:
+                positions, triangles = subdivide(positions, triangles)
+                times += 1
+            if len(triangles) <= args.max_faces:
+                bench(f"{file} s{times}", positions, triangles, None, args, rows, only_default=True)
+        elif len(triangles) <= args.max_faces:
             bench(file, positions, triangles, ids, args, rows)
-    for nu, nv in (*TORI, BIG_TORUS):
+    for nu, nv in () if args.subdivided else (*TORI, BIG_TORUS):
         if 2 * nu * nv <= args.max_faces:
             positions, triangles = torus(nu, nv)
             bench(f"torus {nu}x{nv}", positions, triangles, None, args, rows)
     header = ("mesh", "faces", "method", "time ms", "L2 norm", "Linf norm", "flipped", "islands")
-    print(f"{header[0]:<18}{header[1]:>8}  {header[2]:<19}{header[3]:>10}{header[4]:>9}"
+    width = max([18] + [len(r[0]) + 1 for r in rows])  # the mesh column
+    print(f"{header[0]:<{width}}{header[1]:>8}  {header[2]:<19}{header[3]:>10}{header[4]:>9}"
           f"{header[5]:>11}{header[6]:>9}{header[7]:>9}")
     for r in rows:
         linf = f"{r[5]:.3f}" if math.isfinite(r[5]) else "inf"
         l2 = f"{r[4]:.3f}" if math.isfinite(r[4]) else "inf"
-        print(f"{r[0]:<18}{r[1]:>8}  {r[2]:<19}{r[3]:>10.1f}{l2:>9}{linf:>11}{r[6]:>9}{r[7]:>9}")
+        print(f"{r[0]:<{width}}{r[1]:>8}  {r[2]:<19}{r[3]:>10.1f}{l2:>9}{linf:>11}{r[6]:>9}{r[7]:>9}")
     if args.no_blender:
         return
     # The targets of the parameterization issue, for the default unwrap against smart_project:
     # no flips, normalized L2 <= 1.10, at most a quarter of the islands, no slower.
     print()
-    print(f"{'mesh':<18}{'L2<=1.10':>10}{'flips=0':>9}{'islands<=1/4':>14}{'time<=smart':>13}")
+    print(f"{'mesh':<{width}}{'L2<=1.10':>10}{'flips=0':>9}{'islands<=1/4':>14}{'time<=smart':>13}")
     by_mesh = {}
     for r in rows:
         by_mesh.setdefault(r[0], {})[r[2]] = r
@@ -241,7 +279,7 @@ def main():
         if not ours or not smart:
             continue
         marks = (ours[4] <= 1.10, ours[6] == 0, 4 * ours[7] <= smart[7], ours[3] <= smart[3])
-        print(f"{mesh:<18}" + "".join(f"{'yes' if m else 'no':>{w}}" for m, w in zip(marks, (10, 9, 14, 13))))
+        print(f"{mesh:<{width}}" + "".join(f"{'yes' if m else 'no':>{w}}" for m, w in zip(marks, (10, 9, 14, 13))))
 
 
 if __name__ == "__main__":

@@ -263,6 +263,10 @@ TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
   EXPECT_TRUE(std::any_of(chart.notes.begin(), chart.notes.end(), [](const std::string& n) {
     return n.rfind("relaxed as a coarse chart", 0) == 0;
   })) << "notes: " << [&] { std::string all; for (const auto& n : chart.notes) all += n + "; "; return all; }();
+  // Refused as soon as the polygon was closed, before any interior was solved.
+  EXPECT_TRUE(std::any_of(chart.notes.begin(), chart.notes.end(), [](const std::string& n) {
+    return n.find("the boundary polygon is not simple") != std::string::npos;
+  })) << "notes: " << [&] { std::string all; for (const auto& n : chart.notes) all += n + "; "; return all; }();
   EXPECT_LT(measure_distortion(chart.mesh, uv, false).l2_normalized, 1.06);  // 1.10 at full size
 }
 

@@ -286,9 +286,12 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
         ASSERT_EQ(first.uv.has_value(), barycentric.uv.has_value()) << what;
         if (first.uv) EXPECT_EQ(*first.uv, *barycentric.uv) << what;
         folded_then_barycentric += barycentric.uv.has_value();
-      } else {
-        EXPECT_TRUE(first.uv) << what;
+      } else if (first.uv) {
         harmonic_only += !barycentric.uv;
+      } else {
+        // Refused before either interior was solved (the polygon itself): alike either way.
+        EXPECT_FALSE(barycentric.uv) << what;
+        EXPECT_EQ(first.refused, barycentric.refused) << what;
       }
     }
   }

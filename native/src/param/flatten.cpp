@@ -3,6 +3,7 @@
 #include <array>
 #include <cmath>
 #include <memory>
+#include <numeric>
 
 #include <Eigen/Dense>
 #include <Eigen/Sparse>
@@ -262,6 +263,17 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
     }
     at += factor * length[i] * direction[i];
   }
+  // No interior map inside a polygon that crosses itself is injective: refused before either
+  // interior is solved (on the subdivided fertility, 144k faces as one chart, the two solves at
+  // full size cost about 1 s for a start that was then refused anyway).
+  {
+    std::vector<int> polygon(m);
+    std::iota(polygon.begin(), polygon.end(), 0);
+    if (!check_injective(Triangles(0, 3), corners, polygon).boundary_simple) {
+      result.refused = "the boundary polygon is not simple";
+      return result;
+    }
+  }
 
   // The interior: the conformal map's own (harmonic with the cotangent weights), or where that
   // folds a barycentric map inside the polygon, whose positive weights fold less readily (at
@@ -300,7 +312,7 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
   }
   const InjectivityReport check = oriented(uv);
   if (!check.injective()) {
-    result.refused = "the polygon is not simple or the interior map folds (" + std::to_string(check.flipped) +
+    result.refused = "the interior map folds (" + std::to_string(check.flipped) +
                      " flipped, " + std::to_string(check.degenerate) + " degenerate)";
     return result;
   }
