@@ -337,17 +337,35 @@ def midpoint_subdivision(pos, tris):
     return pos, tris.astype(np.int32)
 
 
-def test_a_dense_horse_is_split_until_within_the_threshold():
-    # The horse subdivided three times (307k faces): its large cylinders map with stretch in
-    # the thousands, and the contour at the centre of their stretch does not split them
-    # cleanly; other contours do, and the atlas ends within the threshold.
+@pytest.fixture(scope="module")
+def dense_horse():
+    """The horse subdivided three times (307k faces)."""
     pos, tris, _ = paragraph.read_mesh(DATA / "horse_quad.obj")
     for _ in range(3):
         pos, tris = midpoint_subdivision(pos, tris)
-    result = paragraph.unwrap(pos, tris)
+    return pos, tris
+
+
+def test_a_dense_horse_is_split_until_within_the_threshold(dense_horse):
+    # One chart per primitive: its large cylinders map with stretch in the thousands, and the
+    # contour at the centre of their stretch does not split them cleanly; other contours do,
+    # and the atlas ends within the threshold.
+    result = paragraph.unwrap(*dense_horse, charts="primitives")
     assert result.total["flipped"] == 0 and result.total["degenerate"] == 0
     assert result.total["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
     assert any(n.startswith("split primitive") for n in result.notes)
+
+
+def test_a_dense_horse_is_one_chart_once_slit(dense_horse):
+    # As one chart its stretch is far above the threshold (crowding at a protrusion): large as
+    # it is, it is slit open from its most stretched vertex, as the horse itself is, and kept
+    # whole.
+    result = paragraph.unwrap(*dense_horse)
+    assert len(result.charts) == 1
+    assert result.total["flipped"] == 0 and result.total["degenerate"] == 0
+    assert result.total["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
+    notes = result.charts[0]["notes"]
+    assert any(n.startswith("cut from its most stretched vertex") for n in notes), notes
 
 
 def test_margin_keeps_charts_apart():

@@ -379,11 +379,18 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
        << tip_cuts << " path(s) to cone tips" << (slit ? ", a slit along half a contour" : "") << " and "
        << chart.cuts.size() << " path(s) between loops";
   chart.notes.push_back(note.str());
-  // A slit maps the whole component again: two at most, and none on components so large that
-  // the per-primitive charts Auto falls back to are much cheaper than one more map.
-  constexpr int kMaxSlitFaces = 100000;
-  if (options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above &&
-      static_cast<int>(faces.size()) <= kMaxSlitFaces) {
+  // A slit maps the whole component again: two at most. Beyond kManySlitFaces, where the
+  // per-primitive charts Auto falls back to cost less than two more maps, only a stretch far
+  // above the threshold is worth it: crowding at a protrusion, which a slit undoes (the horse
+  // subdivided three times, 307k faces, went from 173,788 to 1.05 with one slit: one chart in
+  // 7 s instead of 11 charts in 15 s). A moderate excess spread over the chart is not (the
+  // cow subdivided three times, 375k faces at 1.22, was still above 1.1 after two slits, and
+  // they cost 6 s before the fallback).
+  constexpr int kManySlitFaces = 100000;
+  constexpr double kFarAbove = 2;  // times the threshold
+  const double l2 = chart.distortion.l2_normalized;
+  if (options.slit_above > 0 && l2 > options.slit_above &&
+      (static_cast<int>(faces.size()) <= kManySlitFaces || l2 > kFarAbove * options.slit_above)) {
     std::unordered_set<long long> edges = cut_edges;
     for (long long key : path_edges(chart.cuts)) edges.insert(key);
     slit_open(seg, topology, faces, std::move(edges), -1, 2, options, chart);

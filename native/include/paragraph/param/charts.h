@@ -50,10 +50,11 @@ struct ChartOptions {
   // never) are slit open. A cone first from its tip (the extremum of f) to its boundary, then,
   // while it helps, from the vertex the chart stretches most (at most 4 slits); a body, on top
   // of its loop cuts, from its most stretched vertices (at most 4); a component from its
-  // most stretched vertices (at most 2, on components of up to 100,000 faces: each slit maps
-  // the whole component again). Each slit is kept only if the chart stays injective
-  // and the slit takes 5% off its stretch above isometry. A long cone squeezed into a disk crowds its tip exponentially; slit
-  // open, it unrolls like a paper cone. build_atlas sets it to its stretch threshold.
+  // most stretched vertices (at most 2; above 100,000 faces, where each slit maps a large
+  // component again, only when its stretch is above twice this). Each slit is kept only if
+  // the chart stays injective and the slit takes 5% off its stretch above isometry. A long
+  // cone squeezed into a disk crowds its tip exponentially; slit open, it unrolls like a paper
+  // cone. build_atlas sets it to its stretch threshold.
   double slit_above = 0.0;
 };
 
