@@ -8,7 +8,7 @@ UVs read back (for Blender, from the UV map of a triangle mesh), then paragraph.
 components of corners that share a triangle or a vertex and an identical uv.
 
     PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py [--max-faces N] [--full] [--repeat N]
-    PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py --subdivided [--max-faces N]
+    PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py --subdivided [--max-faces N] [--repeat N]
 
 The default atlas and Smart UV Project run --repeat times (3), taking turns, and their median
 times are reported; every other method runs once. --subdivided runs instead the meshes of
@@ -193,7 +193,10 @@ def bench(name, positions, triangles, polygon_ids, args, rows, only_default=Fals
         rows.append(measure(name, "para-graph", float(np.median(times["para-graph"])), positions, triangles,
                             result.corner_uv_for(triangles)))
     if only_default:
-        if times["smart_project"]:
+        if blender and not times["smart_project"]:  # the default atlas failed before its first turn
+            seconds, smart_uv = blender.run(bpy.ops.uv.smart_project, island_margin=0.005)
+            times["smart_project"].append(seconds)
+        if blender:
             rows.append(measure(name, "smart_project", float(np.median(times["smart_project"])), positions,
                                 triangles, smart_uv))
         return

@@ -42,6 +42,17 @@ FlatChart flat_disk(int rings, int segments) {
 
 UVs planar_uv(const TriMesh& m) { return m.positions.leftCols(2); }
 
+TEST(Coarsen, TheCoarseChartIsAThirdOfTheChartUpToTheThreshold) {
+  ChartOptions options;  // coarse_chart_vertices 15,000
+  EXPECT_EQ(coarsen_options(options, 30000).target_vertices, 10000);
+  EXPECT_EQ(coarsen_options(options, 45000).target_vertices, 15000);
+  EXPECT_EQ(coarsen_options(options, 600000).target_vertices, 15000);
+  EXPECT_EQ(coarsen_options(options, 200).target_vertices, 100);  // never below 100
+  options.coarse_chart_vertices = 3000;
+  EXPECT_EQ(coarsen_options(options, 6000).target_vertices, 2000);
+  EXPECT_EQ(coarsen_options(options, 60000).target_vertices, 3000);
+}
+
 TEST(Coarsen, KeepsTheDiskItsWholeBoundaryAndItsOrientation) {
   const FlatChart fine = flat_disk(60, 120);  // 7,201 vertices
   CoarsenOptions options;

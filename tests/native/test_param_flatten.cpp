@@ -289,7 +289,8 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
       } else if (first.uv) {
         harmonic_only += !barycentric.uv;
       } else {
-        // Refused before either interior was solved (the polygon itself): alike either way.
+        // Refused before either interior was solved, for the polygon itself: alike either way.
+        EXPECT_EQ(first.refused, "the boundary polygon is not simple") << what;
         EXPECT_FALSE(barycentric.uv) << what;
         EXPECT_EQ(first.refused, barycentric.refused) << what;
       }

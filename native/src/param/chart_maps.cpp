@@ -272,8 +272,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
       small.cut_copies.emplace_back(coarse.to_coarse[original], coarse.to_coarse[copy]);
     std::vector<int> coarse_loop;
     for (int v : loop) coarse_loop.push_back(coarse.to_coarse[v]);
-    // The coarse chart is mapped at its own size, not through a coarser one yet (it can be as
-    // large as the threshold when the boundary holds many vertices).
+    // The coarse chart is mapped at its own size, not through a coarser one yet (it is as large
+    // as the threshold on a large chart, and larger where the boundary holds many vertices).
     ChartOptions at_own_size = options;
     at_own_size.coarse_chart_vertices = 0;
     UVs coarse_start;

@@ -312,8 +312,9 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
   }
   const InjectivityReport check = oriented(uv);
   if (!check.injective()) {
-    result.refused = "the interior map folds (" + std::to_string(check.flipped) +
-                     " flipped, " + std::to_string(check.degenerate) + " degenerate)";
+    result.refused = "the interior map folds (" + std::to_string(check.flipped) + " flipped, " +
+                     std::to_string(check.degenerate) + " degenerate" +
+                     (check.boundary_simple ? "" : ", the boundary crossing itself") + ")";
     return result;
   }
   result.uv = std::move(uv);
