@@ -322,4 +322,5 @@ TEST(EdgeLookup, AgreesWithTheSetWithAndWithoutItsVertexFilter) {
       EXPECT_EQ(filtered.contains(u, v), in_set) << u << " " << v;
       EXPECT_EQ(plain.contains(u, v), in_set) << u << " " << v;
     }
+  EXPECT_EQ(filtered.ends(), (std::vector<int>{0, 1, 2, 3, 7, 8, 9}));
 }

@@ -502,14 +502,9 @@ Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_se
   // of the 590k-face torus took about 25 ms) its corners on either side of an uncut edge are one
   // fan; a corner k = 3f + c is the tail of half-edge k.
   const EdgeLookup cut(cut_edges, nv);
-  std::vector<int> on_cut;
-  for (long long key : cut_edges)
-    for (int v : {static_cast<int>(key >> 32), static_cast<int>(key & 0xffffffffLL)}) on_cut.push_back(v);
-  std::sort(on_cut.begin(), on_cut.end());
-  on_cut.erase(std::unique(on_cut.begin(), on_cut.end()), on_cut.end());
   UnionFind fans(3 * nf);
   std::vector<int> corners;  // of the vertices on a cut
-  for (int u : on_cut)
+  for (int u : cut.ends())
     for_each_outgoing(t, u, [&](int h) {
       corners.push_back(h);
       const int o = t.twin[h];

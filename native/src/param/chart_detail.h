@@ -3,6 +3,7 @@
 // extracts primitives as meshes of their own and cuts them open (Sections 3.1.1-3.1.2, the
 // exact cuts of Figure 5, the tip cuts of one-chart components); chart_maps.cpp maps them onto
 // their domains (disk, square strip, annulus) and relaxes them.
+#include <algorithm>
 #include <unordered_set>
 #include <vector>
 
@@ -31,20 +32,26 @@ class EdgeLookup {
   EdgeLookup(const std::unordered_set<long long>& edges, int num_vertices, bool filter = true) : edges_(edges) {
     if (!filter) return;
     on_edge_.assign(num_vertices, 0);
-    for (long long key : edges) {
-      on_edge_[static_cast<size_t>(key >> 32)] = 1;
-      on_edge_[static_cast<size_t>(key & 0xffffffffLL)] = 1;
-    }
+    for (long long key : edges)
+      for (int v : {static_cast<int>(key >> 32), static_cast<int>(key & 0xffffffffLL)})
+        if (!on_edge_[v]) {
+          on_edge_[v] = 1;
+          ends_.push_back(v);
+        }
+    std::sort(ends_.begin(), ends_.end());
   }
   bool contains(int u, int v) const {
     return (on_edge_.empty() || (on_edge_[u] && on_edge_[v])) && edges_.count(edge_key(u, v));
   }
-  // Whether v is an end of some edge of the set (only with the filter).
+  // Whether v is an end of some edge of the set, and those ends in increasing order (only with
+  // the filter).
   bool touches(int v) const { return on_edge_[v] != 0; }
+  const std::vector<int>& ends() const { return ends_; }
 
  private:
   const std::unordered_set<long long>& edges_;
   std::vector<char> on_edge_;
+  std::vector<int> ends_;
 };
 
 // True when half-edge h runs inside a polygon (two triangles of one input face): cuts keep
