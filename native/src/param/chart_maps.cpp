@@ -242,8 +242,11 @@ void relax_boundary_band(const TriMesh& mesh, const Topology& t, UVs& uv, const 
 // any other (a Chart with the same domain and its vertices' sources and cut copies), or
 // declines (empty); the collapsed vertices are then put back. start: an injective map of the
 // chart, which the coarsening keeps valid and whose rows map_coarse gets. judge, if given, may
-// still refuse the refined map (it returns why, or nothing). Empty if map_coarse declined, or a
-// stage refused (a note says which): the caller then maps the chart otherwise.
+// still refuse the refined map (it returns why, or nothing). ahead, if given, runs on the other
+// core with the coarse chart's mesh while map_coarse maps it. coarse, if given and set, is the
+// coarse chart an earlier call without a start made of this chart (the coarsening depends on the
+// chart and the options alone), and is set to this call's otherwise. Empty if map_coarse
+// declined, or a stage refused (a note says which): the caller then maps the chart otherwise.
 // No relaxation at full size follows: on the 590k-face torus as one chart it took the
 // normalized L2 stretch from 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and
 // putting the vertices back cost about 0.7 s together.
@@ -252,7 +255,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
                                             const ChartOptions& options, const std::vector<std::pair<int, int>>& ties,
                                             const UVs* start, MapCoarse&& map_coarse,
                                             const std::function<std::string(const UVs&)>& judge = {},
-                                            const std::function<void(const TriMesh&)>& ahead = {}) {
+                                            const std::function<void(const TriMesh&)>& ahead = {},
+                                            std::shared_ptr<const CoarseChart>* made = nullptr) {
   auto refuse = [&](const std::string& why) {
     chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
     return std::nullopt;
@@ -260,7 +264,12 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
   // An optional speed-up: whatever goes wrong in it leaves the full-size map to do the work.
   try {
     const std::vector<char> keep = on_loops(chart.mesh.num_vertices(), {loop});
-    const CoarseChart coarse = coarsen_chart(chart.mesh, keep, coarsen_options(options, chart.mesh.num_vertices()), start);
+    std::shared_ptr<const CoarseChart> own;
+    if (!made || !*made || start)
+      own = std::make_shared<const CoarseChart>(
+          coarsen_chart(chart.mesh, keep, coarsen_options(options, chart.mesh.num_vertices()), start));
+    if (made && !start && !*made) *made = own;
+    const CoarseChart& coarse = own ? *own : **made;
     if (2 * coarse.mesh.num_vertices() > chart.mesh.num_vertices())
       return refuse("collapses left " + std::to_string(coarse.mesh.num_vertices()) + " of its " +
                     std::to_string(chart.mesh.num_vertices()) + " vertices (the boundary and the vertices next to it stay)");
@@ -379,8 +388,11 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
     }
     return relax_conformal_start(coarse, coarse_loop, o, *start.uv, setup.get());
   };
-  // A disk's cut copies move apart freely, as at full size.
-  if (std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare))
+  // A disk's cut copies move apart freely, as at full size. The circle's way below maps the same
+  // coarse chart again.
+  std::shared_ptr<const CoarseChart> coarse;
+  if (std::optional<UVs> uv =
+          map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare, &coarse))
     return uv;
   if (!own_start_refused) return std::nullopt;
   // Where the coarse chart's harmonic interior folded, the chart's (of the same polygon, and
@@ -406,7 +418,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
           << worst;
       return why.str();
     };
-    return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off);
+    return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off, {}, &coarse);
   }
   auto given_start = [&](Chart& coarse, const Topology&, const std::vector<int>& coarse_loop, const ChartOptions& o,
                          const UVs* start) { return relax_conformal_start(coarse, coarse_loop, o, *start); };
