@@ -277,6 +277,8 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
       const FlattenResult barycentric = flatten_boundary_first(chart.mesh, t, loop, options);
       const std::string what = file + " primitive " + std::to_string(prim.id);
       EXPECT_FALSE(barycentric.harmonic_folded) << what;
+      // A start or a folded interior means the polygon was simple.
+      if (first.uv || first.harmonic_folded) EXPECT_FALSE(first.polygon_crossed) << what;
       if (first.uv) {
         ++starts;
         EXPECT_TRUE(check_injective(chart.mesh.triangles, *first.uv, loop).injective()) << what;
@@ -291,6 +293,8 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
       } else {
         // Refused before either interior was solved, for the polygon itself: alike either way.
         EXPECT_EQ(first.refused, "the boundary polygon is not simple") << what;
+        EXPECT_TRUE(first.polygon_crossed) << what;
+        EXPECT_TRUE(barycentric.polygon_crossed) << what;
         EXPECT_FALSE(barycentric.uv) << what;
         EXPECT_EQ(first.refused, barycentric.refused) << what;
       }

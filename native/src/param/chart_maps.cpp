@@ -356,100 +356,10 @@ std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& l
   return relaxed.kept_initial ? start : relaxed.uv;
 }
 
-// A large relaxed disk chart through its coarse chart, from the coarse chart's own conformal
-// start. Where that is refused (a fold of its barycentric interior, likelier among large coarse
-// triangles) the chart's own conformal start is computed (into full_start) and, if it is not
-// refused, the chart is coarsened within it and the coarse chart relaxed from its rows.
-// Where both are refused the coarse chart goes the circle's way, kept if its worst triangle is
-// not far off, or always for a trial (map_disk). Empty otherwise: map_disk then maps the chart
-// at full size, as it would have.
-std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
-                                                 const FlattenOptions& flatten, const ChartOptions& options,
-                                                 std::optional<FlattenResult>& full_start, bool trial) {
-  bool own_start_refused = false, harmonic_folded = false;
-  // The coarse chart's relaxation is set up (its proxy's ordering above all) on the other core
-  // while this one computes the conformal start: on the 590k-face torus about 40 ms less.
-  std::promise<std::shared_ptr<RelaxSetup>> setup_made;
-  std::future<std::shared_ptr<RelaxSetup>> setup = setup_made.get_future();
-  auto prepare = [&](const TriMesh& coarse_mesh) {
-    try {
-      setup_made.set_value(prepare_relax(coarse_mesh));
-    } catch (...) {
-      setup_made.set_exception(std::current_exception());
-    }
-  };
-  auto own_start = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
-                       const UVs*) -> std::optional<UVs> {
-    const FlattenResult start = flatten_boundary_first(coarse.mesh, ct, coarse_loop, flatten_options(coarse, coarse_loop, o));
-    harmonic_folded = start.harmonic_folded;
-    if (!start.uv) {
-      own_start_refused = true;
-      return std::nullopt;
-    }
-    return relax_conformal_start(coarse, coarse_loop, o, *start.uv, setup.get());
-  };
-  // A disk's cut copies move apart freely, as at full size. The circle's way below maps the same
-  // coarse chart again.
-  std::shared_ptr<const CoarseChart> coarse;
-  if (std::optional<UVs> uv =
-          map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare, &coarse))
-    return uv;
-  if (!own_start_refused) return std::nullopt;
-  // Where the coarse chart's harmonic interior folded, the chart's (of the same polygon, and
-  // many times larger) is not worth its solve.
-  FlattenOptions full_size = flatten;
-  full_size.harmonic = !harmonic_folded;
-  full_start = flatten_boundary_first(chart.mesh, t, loop, full_size);
-  if (!full_start->uv) {
-    // Neither has a conformal start: the coarse chart from the circle, kept only if its worst
-    // triangle is not far off (it was better than full size on a subdivided torus with holes,
-    // L-infinity 2.1 against 7.5, and far worse on a subdivided camel head, 72 against 3.6).
-    constexpr double kWorstStretch = 10;
-    auto circle = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
-                      const UVs*) -> std::optional<UVs> {
-      return map_disk(coarse, ct, coarse_loop, DiskDomain::Circle, o, -1);
-    };
-    auto not_far_off = [&](const UVs& uv) {
-      const double worst = measure_distortion(chart.mesh, uv, false).linf_normalized;
-      if (worst <= kWorstStretch || trial) return std::string();
-      std::ostringstream why;
-      why << "neither the coarse chart nor the chart has a conformal start, and the coarse chart from the circle "
-             "left normalized L-infinity stretch "
-          << worst;
-      return why.str();
-    };
-    return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off, {}, &coarse);
-  }
-  auto given_start = [&](Chart& coarse, const Topology&, const std::vector<int>& coarse_loop, const ChartOptions& o,
-                         const UVs* start) { return relax_conformal_start(coarse, coarse_loop, o, *start); };
-  std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, &*full_start->uv, given_start);
-  if (uv) chart.notes.push_back("the coarse chart's own conformal start was refused: coarsened within the chart's");
-  return uv;
-}
-
-// Disk chart: the virtual ring pinned on the unit circle, or on the unit square with corners at
-// its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
-UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
-             const ChartOptions& options, int center, bool trial) {
-  if (options.relax && domain == DiskDomain::Circle) {
-    // A conformal start (flatten.h) leaves the relaxation a fraction of the steps the circle
-    // does, so it takes the default circle's place (a square asked for is kept). Should it be
-    // refused, or the relaxation from it end in an overlap, the circle's way below follows.
-    const FlattenOptions flatten = flatten_options(chart, loop, options);
-    std::optional<FlattenResult> full_start;  // the chart's own conformal start, computed once
-    if (map_through_coarse(chart, options)) {
-      if (std::optional<UVs> uv = map_disk_through_coarse_chart(chart, t, loop, flatten, options, full_start, trial))
-        return *uv;
-    }
-    if (!full_start) full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
-    const FlattenResult& start = *full_start;
-    if (start.uv) {
-      if (std::optional<UVs> uv = relax_conformal_start(chart, loop, options, *start.uv)) return *uv;
-      chart.notes.push_back("the relaxation from the conformal start ran into an overlap: relaxed from the circle");
-    } else {
-      chart.notes.push_back("no conformal start (" + start.refused + "): relaxed from the circle");
-    }
-  }
+// The disk chart without a conformal start: the virtual ring pinned on the domain, relaxed if
+// asked (map_disk).
+UVs map_disk_on_domain(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
+                       const ChartOptions& options, int center) {
   // With relaxation the rings widen outwards, so that the chart sits well inside the circle
   // and has room to take its own shape.
   Extension ext(chart.mesh);
@@ -501,6 +411,113 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
     }
   }
   return uv.topRows(ext.real_vertices);
+}
+
+// A large relaxed disk chart through its coarse chart, from the coarse chart's own conformal
+// start. Where that is refused for a fold of its barycentric interior (likelier among large
+// coarse triangles) the chart's own conformal start is computed (into full_start) and, if it is
+// not refused, the chart is coarsened within it and the coarse chart relaxed from its rows.
+// Where both are refused, or the coarse chart's polygon crossed itself, the coarse chart goes
+// the circle's way, kept if its worst triangle is not far off, or always for a trial (map_disk).
+// Empty otherwise: map_disk then maps the chart at full size, as it would have.
+std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
+                                                 const FlattenOptions& flatten, const ChartOptions& options,
+                                                 std::optional<FlattenResult>& full_start, bool trial) {
+  bool own_start_refused = false, harmonic_folded = false, polygon_crossed = false;
+  std::string coarse_refused;  // why the coarse chart has no conformal start
+  // The coarse chart's relaxation is set up (its proxy's ordering above all) on the other core
+  // while this one computes the conformal start: on the 590k-face torus about 40 ms less.
+  std::promise<std::shared_ptr<RelaxSetup>> setup_made;
+  std::future<std::shared_ptr<RelaxSetup>> setup = setup_made.get_future();
+  auto prepare = [&](const TriMesh& coarse_mesh) {
+    try {
+      setup_made.set_value(prepare_relax(coarse_mesh));
+    } catch (...) {
+      setup_made.set_exception(std::current_exception());
+    }
+  };
+  auto own_start = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
+                       const UVs*) -> std::optional<UVs> {
+    const FlattenResult start = flatten_boundary_first(coarse.mesh, ct, coarse_loop, flatten_options(coarse, coarse_loop, o));
+    harmonic_folded = start.harmonic_folded;
+    polygon_crossed = start.polygon_crossed;
+    coarse_refused = start.refused;
+    if (!start.uv) {
+      own_start_refused = true;
+      return std::nullopt;
+    }
+    return relax_conformal_start(coarse, coarse_loop, o, *start.uv, setup.get());
+  };
+  // A disk's cut copies move apart freely, as at full size. The circle's way below maps the same
+  // coarse chart again.
+  std::shared_ptr<const CoarseChart> coarse;
+  if (std::optional<UVs> uv =
+          map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare, &coarse))
+    return uv;
+  if (!own_start_refused) return std::nullopt;
+  // Where the coarse chart's polygon crossed itself, so did the chart's wherever it was tried
+  // (the same boundary, its curvature from a finer interior: fertility and the horse with holes
+  // subdivided twice, where the chart's Poisson solve cost 0.6 s of 3.4): the circle's way
+  // follows at once. Should that be refused too, map_disk still tries the chart's own start.
+  // Where the coarse chart's harmonic interior folded, the chart's (of the same polygon, and
+  // many times larger) is not worth its solve.
+  if (!polygon_crossed) {
+    FlattenOptions full_size = flatten;
+    full_size.harmonic = !harmonic_folded;
+    full_start = flatten_boundary_first(chart.mesh, t, loop, full_size);
+  }
+  if (!full_start || !full_start->uv) {
+    // No conformal start to coarsen within: the coarse chart from the circle, kept only if its worst
+    // triangle is not far off (it was better than full size on a subdivided torus with holes,
+    // L-infinity 2.1 against 7.5, and far worse on a subdivided camel head, 72 against 3.6).
+    constexpr double kWorstStretch = 10;
+    auto circle = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
+                      const UVs*) -> std::optional<UVs> {
+      coarse.notes.push_back("no conformal start (" + coarse_refused + "): relaxed from the circle");
+      return map_disk_on_domain(coarse, ct, coarse_loop, DiskDomain::Circle, o, -1);
+    };
+    auto not_far_off = [&](const UVs& uv) {
+      const double worst = measure_distortion(chart.mesh, uv, false).linf_normalized;
+      if (worst <= kWorstStretch || trial) return std::string();
+      std::ostringstream why;
+      why << "neither the coarse chart nor the chart has a conformal start, and the coarse chart from the circle "
+             "left normalized L-infinity stretch "
+          << worst;
+      return why.str();
+    };
+    return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off, {}, &coarse);
+  }
+  auto given_start = [&](Chart& coarse, const Topology&, const std::vector<int>& coarse_loop, const ChartOptions& o,
+                         const UVs* start) { return relax_conformal_start(coarse, coarse_loop, o, *start); };
+  std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, &*full_start->uv, given_start);
+  if (uv) chart.notes.push_back("the coarse chart's own conformal start was refused: coarsened within the chart's");
+  return uv;
+}
+
+// Disk chart: the virtual ring pinned on the unit circle, or on the unit square with corners at
+// its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
+UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
+             const ChartOptions& options, int center, bool trial) {
+  if (options.relax && domain == DiskDomain::Circle) {
+    // A conformal start (flatten.h) leaves the relaxation a fraction of the steps the circle
+    // does, so it takes the default circle's place (a square asked for is kept). Should it be
+    // refused, or the relaxation from it end in an overlap, the circle's way below follows.
+    const FlattenOptions flatten = flatten_options(chart, loop, options);
+    std::optional<FlattenResult> full_start;  // the chart's own conformal start, computed once
+    if (map_through_coarse(chart, options)) {
+      if (std::optional<UVs> uv = map_disk_through_coarse_chart(chart, t, loop, flatten, options, full_start, trial))
+        return *uv;
+    }
+    if (!full_start) full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
+    const FlattenResult& start = *full_start;
+    if (start.uv) {
+      if (std::optional<UVs> uv = relax_conformal_start(chart, loop, options, *start.uv)) return *uv;
+      chart.notes.push_back("the relaxation from the conformal start ran into an overlap: relaxed from the circle");
+    } else {
+      chart.notes.push_back("no conformal start (" + start.refused + "): relaxed from the circle");
+    }
+  }
+  return map_disk_on_domain(chart, t, loop, domain, options, center);
 }
 
 // Cylinder chart on [0, width] x [0, 1]: beta_1 along the bottom, beta_2 along the top (each

@@ -271,6 +271,7 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
     std::iota(polygon.begin(), polygon.end(), 0);
     if (!check_injective(Triangles(0, 3), corners, polygon).boundary_simple) {
       result.refused = "the boundary polygon is not simple";
+      result.polygon_crossed = true;
       return result;
     }
   }

@@ -34,6 +34,7 @@ struct FlattenOptions {
 struct FlattenResult {
   std::optional<UVs> uv;  // one row per vertex, injective; empty when refused
   bool harmonic_folded = false;  // the harmonic interior was tried and not injective
+  bool polygon_crossed = false;  // refused because the boundary polygon crosses itself
   std::string refused;    // why there is no start (a closing that collapses an edge, a solve, an overlap)
 };
 
