@@ -1,6 +1,7 @@
 // Free-boundary relaxation: the boundary barrier keeps a chart injective whose isometric
 // flattening overlaps itself, and a developable tube relaxes to an isometry once the translation
-// between its cut copies is free. A relaxation set up ahead on another thread is the same.
+// between its cut copies is free. A relaxation set up ahead on another thread is the same, and a
+// start crowded beyond reach is kept as it is.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -80,6 +81,32 @@ TEST(Relax, BarrierKeepsAnOverlappingFlatteningInjective) {
   const double before = measure_distortion(m, start, false).l2_normalized;
   const double after = measure_distortion(m, r.uv, false).l2_normalized;
   EXPECT_LT(after, 0.8 * before);
+}
+
+// A start more crowded than max_start_energy is handed back as it is, flagged, without a step;
+// the same start below the limit is relaxed. Non-positive limits are refused.
+TEST(Relax, AStartBeyondReachIsKeptAsItIs) {
+  const TriMesh m = ramp(24, 120);
+  const std::vector<int> loop = mesh_boundary_loops(build_topology(m)).front();
+  const UVs start = tutte_on_circle(m, loop);
+  const RelaxResult relaxed = relax_chart(m, start, loop);
+  ASSERT_FALSE(relaxed.kept_initial);
+  EXPECT_FALSE(relaxed.out_of_reach);
+  ASSERT_GT(relaxed.energy_before, 4);
+  RelaxOptions options;
+  options.max_start_energy = 0.5 * relaxed.energy_before;
+  const RelaxResult kept = relax_chart(m, start, loop, {}, options);
+  EXPECT_TRUE(kept.out_of_reach);
+  EXPECT_TRUE(kept.kept_initial);
+  EXPECT_EQ(kept.iterations, 0);
+  EXPECT_DOUBLE_EQ(kept.energy_before, relaxed.energy_before);
+  EXPECT_TRUE(kept.uv == start);
+  options.max_start_energy = 2 * relaxed.energy_before;
+  const RelaxResult below = relax_chart(m, start, loop, {}, options);
+  EXPECT_FALSE(below.out_of_reach);
+  EXPECT_TRUE(below.uv == relaxed.uv);
+  options.max_start_energy = 0;
+  EXPECT_THROW(relax_chart(m, start, loop, {}, options), InvalidInputError);
 }
 
 // A setup prepared ahead (on another thread, as the coarse chart's is) gives the relaxation

@@ -352,6 +352,12 @@ std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& l
                                          const UVs& start, std::shared_ptr<RelaxSetup> setup = nullptr) {
   RelaxResult relaxed = relax_chart(chart.mesh, start, loop, {}, options.relax_options, {}, false, std::move(setup));
   if (relaxed.stopped_by_overlap) return std::nullopt;
+  if (relaxed.out_of_reach) {
+    std::ostringstream note;
+    note << "not relaxed: the conformal start is crowded beyond what the relaxation undoes (energy "
+         << relaxed.energy_before << " per unit area, 4 is isometric)";
+    chart.notes.push_back(note.str());
+  }
   chart.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
   return relaxed.kept_initial ? start : relaxed.uv;
 }

@@ -357,8 +357,11 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
                         const Scaffold& scaffold, bool free_offset, std::shared_ptr<RelaxSetup> setup) {
   const int nv = mesh.num_vertices();
   if (uv0.rows() != nv) throw InvalidInputError("relax_chart: expected one uv per vertex");
-  if (options.max_iterations < 0 || options.check_every < 1 || options.refresh_every < 1 || !(options.tolerance >= 0))
-    throw InvalidInputError("relax_chart: max_iterations must be >= 0, check_every and refresh_every >= 1, tolerance >= 0");
+  if (options.max_iterations < 0 || options.check_every < 1 || options.refresh_every < 1 || !(options.tolerance >= 0) ||
+      !(options.max_start_energy > 0))
+    throw InvalidInputError(
+        "relax_chart: max_iterations must be >= 0, check_every and refresh_every >= 1, tolerance >= 0, "
+        "max_start_energy > 0");
   {
     // A copy follows its original, so an original may be neither a copy itself nor fixed.
     std::vector<char> copy(nv, 0);
@@ -437,6 +440,10 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   double e = problem.evaluate(x, &e_real, nullptr);
   result.energy_before = e_real / area_3d;
   if (!std::isfinite(e)) return result;
+  if (result.energy_before > options.max_start_energy) {
+    result.out_of_reach = true;
+    return result;
+  }
 
   Eigen::VectorXd checkpoint = x, gradient;
   bool improved = false;

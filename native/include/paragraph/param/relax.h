@@ -22,6 +22,13 @@ struct RelaxOptions {
   double tolerance = 1e-4;    // >= 0
   int check_every = 10;       // exact injectivity check every this many accepted steps (>= 1)
   int refresh_every = 10;     // at most this many steps between refactorizations of the proxy (>= 1)
+  // A start whose energy per unit 3D area (4 is isometric) is above this is kept as it is: its
+  // triangles are crowded beyond what hundreds of steps undo (a protrusion shrunk by a conformal
+  // factor exponential in its length; a slit, not the relaxation, undoes that). The horse
+  // subdivided three times as one chart started at 6e13 and ended at 4e10 after 300 steps
+  // (3.7 s); starts the relaxation did bring back reached 6e6 (the decimated knight's charts,
+  // to 13). > 0.
+  double max_start_energy = 1e9;
 };
 
 // Vertices tied by a translation: uv[copy] = uv[original] + offset throughout (a cylinder's
@@ -39,6 +46,7 @@ struct RelaxResult {
   // isometric), before and after; the barrier and a scaffold's virtual triangles not counted.
   double energy_before = 0, energy_after = 0;
   bool kept_initial = false;        // no overlap-free improvement: the initial map is kept
+  bool out_of_reach = false;        // kept because energy_before is above max_start_energy
   double scale = 1;                 // uv is the input's frame scaled by this (1 if kept_initial)
   bool stopped_by_overlap = false;  // stopped early because the boundary ran into itself
 };
