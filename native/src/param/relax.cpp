@@ -33,6 +33,7 @@ struct Triangle {
 struct Variables {
   std::vector<int> slot;   // vertex -> variable, -1 for a fixed vertex (at shift)
   std::vector<int> extra;  // vertex -> the translation variable added to it, or -1
+  std::vector<char> copy;  // vertex -> 1 if it follows an original
   std::vector<Eigen::Vector2d> shift;
   int count = 0;
 };
@@ -318,10 +319,10 @@ Variables tied_variables(int nv, const std::vector<PeriodicPair>& periodic, cons
   vars.slot.assign(nv, -1);
   vars.extra.assign(nv, -1);
   vars.shift.assign(nv, Eigen::Vector2d::Zero());
-  std::vector<char> is_copy(nv, 0);
-  for (const auto& p : periodic) is_copy[p.copy] = 1;
+  vars.copy.assign(nv, 0);
+  for (const auto& p : periodic) vars.copy[p.copy] = 1;
   for (int v = 0; v < nv; ++v)
-    if (!is_copy[v] && !(scaffold.fixed.size() && scaffold.fixed[v])) vars.slot[v] = vars.count++;
+    if (!vars.copy[v] && !(scaffold.fixed.size() && scaffold.fixed[v])) vars.slot[v] = vars.count++;
   translation = free_offset && !periodic.empty() ? vars.count++ : -1;
   for (const auto& p : periodic) {
     vars.slot[p.copy] = vars.slot[p.original];
@@ -333,7 +334,7 @@ Variables tied_variables(int nv, const std::vector<PeriodicPair>& periodic, cons
 }  // namespace
 
 // The proxy refers to the problem: the two live together, in place. One relaxation uses it up
-// (the proxy keeps its factorization's state).
+// (the proxy keeps its factorization's state) and releases both.
 struct RelaxSetup {
   bool used = false;
   int num_vertices = 0;
@@ -390,6 +391,15 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
     setup->problem.vars = tied_variables(nv, periodic, scaffold, free_offset, setup->translation);
   }
   setup->used = true;
+  // Used up: the proxy's factors and the problem (which points at this call's barrier) go when
+  // the relaxation returns, not when the last holder of the setup lets it go.
+  struct UseUp {
+    RelaxSetup& setup;
+    ~UseUp() {
+      setup.proxy.reset();
+      setup.problem = Problem{};
+    }
+  } use_up{*setup};
   Problem& problem = setup->problem;
   // The chart's own triangles set the scale.
   const double area_3d = setup->real_area;
@@ -406,15 +416,13 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   Variables& vars = problem.vars;
   const int translation = setup->translation;
   const double scale = std::sqrt(area_3d / area_uv);
-  std::vector<char> is_copy(nv, 0);
-  for (const auto& p : periodic) is_copy[p.copy] = 1;
   for (int v = 0; v < nv; ++v)
-    if (vars.slot[v] < 0 && !is_copy[v]) vars.shift[v] = scale * uv0.row(v).transpose();
+    if (vars.slot[v] < 0 && !vars.copy[v]) vars.shift[v] = scale * uv0.row(v).transpose();
   if (translation < 0)
     for (const auto& p : periodic) vars.shift[p.copy] = scale * p.offset;
   Eigen::VectorXd x(2 * vars.count);
   for (int v = 0; v < nv; ++v)
-    if (vars.slot[v] >= 0 && !is_copy[v]) x.segment<2>(2 * vars.slot[v]) = scale * uv0.row(v).transpose();
+    if (vars.slot[v] >= 0 && !vars.copy[v]) x.segment<2>(2 * vars.slot[v]) = scale * uv0.row(v).transpose();
   if (translation >= 0) {
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
     for (const auto& p : periodic) mean += p.offset;
