@@ -305,6 +305,45 @@ TEST(Charts, RelaxationLowersStretchAndKeepsCylindersSeamless) {
   EXPECT_LT(atlas.total.l2_normalized, build_atlas(seg).total.l2_normalized);
 }
 
+// A start the relaxation would not bring back (RelaxOptions::max_start_energy; here any start
+// that is not an isometry, as 4 per unit area is) is kept as it is, injective, and the chart
+// says so: a cone's conformal start, a cylinder's and a square disk's barycentric maps. No
+// scaffold follows, and the domain does not claim a relaxation.
+TEST(Charts, StartsBeyondReachAreKeptAndSaidSo) {
+  Segmentation seg = segment_mesh(torus(1.0, 0.4, 48, 24), height_z(16));
+  const Topology topology = build_topology(seg.mesh);
+  auto has_note = [](const Chart& chart, const std::string& text) {
+    return std::any_of(chart.notes.begin(), chart.notes.end(),
+                       [&](const std::string& n) { return n.find(text) != std::string::npos; });
+  };
+  for (DiskDomain disk : {DiskDomain::Circle, DiskDomain::Square}) {
+    ChartOptions options;
+    options.relax = true;
+    options.disk = disk;
+    options.relax_options.max_start_energy = 4;
+    int cones = 0, cylinders = 0;
+    for (const auto& prim : seg.primitives) {
+      const Chart chart = parameterize_primitive(seg, topology, prim.id, options);
+      const std::string what = "primitive " + std::to_string(prim.id) + " (" + chart.domain + ")";
+      EXPECT_TRUE(chart.injectivity.injective()) << what;
+      EXPECT_EQ(chart.domain.find("+relaxed"), std::string::npos) << what;
+      if (prim.type == PrimitiveType::Cone) {
+        ++cones;
+        const bool conformal = disk == DiskDomain::Circle;
+        EXPECT_EQ(chart.domain, conformal ? "conformal" : "square") << what;
+        EXPECT_TRUE(has_note(chart, conformal ? "not relaxed: the conformal start is crowded"
+                                              : "not relaxed: the barycentric map is crowded"))
+            << what;
+      } else if (prim.type == PrimitiveType::Cylinder) {
+        ++cylinders;
+        EXPECT_TRUE(has_note(chart, "not relaxed: the barycentric map is crowded")) << what;
+      }
+    }
+    EXPECT_GT(cones, 0);
+    EXPECT_GT(cylinders, 0);
+  }
+}
+
 TEST(Charts, SingleChartPerComponent) {
   // Figure 15: handles cut along contours, the rest like a body, one disk per component.
   for (const char* name : {"torus.off", "eight.off", "fertility.off", "eight.hole.off", "spot.obj", "suzanne.obj"}) {

@@ -256,7 +256,7 @@ TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
   // Cut one loop at a time, later cuts start on the copies earlier ones made: copies of copies,
   // which the boundary band once handed the relaxation as ties (it threw, and the unwrap
   // failed). The coarse chart's conformal start is refused here (the cut plate's flattened
-  // boundary is not simple, and so is the chart's): the coarse chart goes the circle's way.
+  // boundary is not simple, nor would the chart's be): the coarse chart goes the circle's way.
   Chart chart = plate_with_holes(160);
   ChartOptions options;
   options.relax = true;

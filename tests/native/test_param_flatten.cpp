@@ -262,7 +262,7 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
   }
   // The primitives of real meshes, cut to disks: where the harmonic interior folds the
   // barycentric one is the start, and each can succeed where the other folds.
-  int folded_then_barycentric = 0, harmonic_only = 0, starts = 0;
+  int folded_then_barycentric = 0, harmonic_only = 0, starts = 0, crossed = 0;
   for (const std::string file : {"decimated-knight.off", "camelhead.off", "horse_quad.holes.off", "fertility.off"}) {
     const Segmentation seg = segment_mesh(read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/" + file));
     for (const Primitive& prim : seg.primitives) {
@@ -295,6 +295,7 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
         EXPECT_EQ(first.refused, "the boundary polygon is not simple") << what;
         EXPECT_TRUE(first.polygon_crossed) << what;
         EXPECT_TRUE(barycentric.polygon_crossed) << what;
+        ++crossed;
         EXPECT_FALSE(barycentric.uv) << what;
         EXPECT_EQ(first.refused, barycentric.refused) << what;
       }
@@ -302,6 +303,7 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
   }
   EXPECT_GE(starts, 20);
   EXPECT_GE(folded_then_barycentric, 1);
+  EXPECT_GE(crossed, 1);
   EXPECT_GE(harmonic_only, 1);
 }
 

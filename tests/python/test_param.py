@@ -359,7 +359,8 @@ def test_a_dense_horse_is_split_until_within_the_threshold(dense_horse):
 def test_a_dense_horse_is_one_chart_once_slit(dense_horse):
     # As one chart its stretch is far above the threshold (crowding at a protrusion, beyond what
     # the relaxation undoes, so its conformal start is left as it is): large as it is, it is
-    # slit open from its most stretched vertex, as the horse itself is, and kept whole.
+    # slit open from its most stretched vertex, as the horse itself is, and kept whole. A slit
+    # chart's notes begin with those of the chart it replaced, the unrelaxed one among them.
     result = paragraph.unwrap(*dense_horse)
     assert len(result.charts) == 1
     assert result.total["flipped"] == 0 and result.total["degenerate"] == 0

@@ -153,9 +153,11 @@ Pinned pin_on_circle(const TriMesh& m, const std::vector<int>& loop);
 UVs solve(const TriMesh& m, const Topology& t, const Pinned& pinned, const ChartOptions& options,
           int real_faces = -1);
 // Disk chart of the boundary loop (circle or square), relaxed if asked; center: a vertex to
-// move to the centre, or -1. May append "+relaxed" to chart.domain. A trial (a slit's chart,
-// kept only if it beats the chart it would replace) keeps a large chart's coarse circle route
-// whatever its worst triangle instead of relaxing it at full size.
+// move to the centre, or -1. Relaxed on the circle it starts from a conformal map where there
+// is one (chart.domain then "conformal", or "conformal+relaxed" if the relaxation moved it);
+// otherwise "+relaxed" is appended to the domain if the relaxation moved the map. A trial (a
+// slit's chart, kept only if it beats the chart it would replace) keeps a large chart's coarse
+// circle route whatever its worst triangle instead of relaxing it at full size.
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
              const ChartOptions& options, int center, bool trial = false);
 // Cylinder chart on [0, width] x [0, 1] of the cut-open boundary loop, its four corners at

@@ -321,8 +321,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
     const bool relaxed = small.domain.size() >= 8 && small.domain.compare(small.domain.size() - 8, 8, "+relaxed") == 0;
     chart.domain = relaxed ? small.domain : small.domain + "+relaxed";
     for (const std::string& note : small.notes) chart.notes.push_back("coarse chart: " + note);
-    chart.notes.push_back("relaxed as a coarse chart of " + std::to_string(coarse.mesh.num_vertices()) +
-                          " vertices, then refined");
+    chart.notes.push_back((relaxed ? "relaxed as a coarse chart of " : "mapped as a coarse chart (not relaxed) of ") +
+                          std::to_string(coarse.mesh.num_vertices()) + " vertices, then refined");
     return uv;
   } catch (const Error& e) {
     return refuse(e.what());
@@ -348,24 +348,29 @@ FlattenOptions flatten_options(const Chart& chart, const std::vector<int>& loop,
 // The chart relaxed from a conformal start (its domain then `conformal`, or `conformal+relaxed`
 // if the relaxation moved it); empty if the relaxation ran into an overlap. setup: the
 // relaxation's, prepared for the chart's mesh, or null.
+// The note of a start the relaxation left as it was (RelaxOptions::max_start_energy).
+std::string beyond_reach_note(double energy, const char* start) {
+  std::ostringstream note;
+  note << "not relaxed: the " << start << " is crowded beyond what the relaxation undoes (energy " << energy
+       << " per unit area, 4 is isometric)";
+  return note.str();
+}
+
 std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
                                          const UVs& start, std::shared_ptr<RelaxSetup> setup = nullptr) {
   RelaxResult relaxed = relax_chart(chart.mesh, start, loop, {}, options.relax_options, {}, false, std::move(setup));
   if (relaxed.stopped_by_overlap) return std::nullopt;
-  if (relaxed.out_of_reach) {
-    std::ostringstream note;
-    note << "not relaxed: the conformal start is crowded beyond what the relaxation undoes (energy "
-         << relaxed.energy_before << " per unit area, 4 is isometric)";
-    chart.notes.push_back(note.str());
-  }
+  if (relaxed.out_of_reach) chart.notes.push_back(beyond_reach_note(relaxed.energy_before, "conformal start"));
   chart.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
   return relaxed.kept_initial ? start : relaxed.uv;
 }
 
-// The disk chart without a conformal start: the virtual ring pinned on the domain, relaxed if
-// asked (map_disk).
+// Disk chart without a conformal start: the virtual ring pinned on the unit circle, or on the
+// unit square with corners at its quarter points by chord length; relaxed if asked, with setup
+// (prepare_relax of the chart's mesh) if given. center: a chart vertex to move to the disk's
+// centre, or -1.
 UVs map_disk_on_domain(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
-                       const ChartOptions& options, int center) {
+                       const ChartOptions& options, int center, std::shared_ptr<RelaxSetup> setup) {
   // With relaxation the rings widen outwards, so that the chart sits well inside the circle
   // and has room to take its own shape.
   Extension ext(chart.mesh);
@@ -400,10 +405,15 @@ UVs map_disk_on_domain(Chart& chart, const Topology& t, const std::vector<int>& 
     // in an overlap (the exact check caught what the barrier did not), the chart is relaxed
     // again inside its virtual rings, the outermost ring fixed (relax.h, Scaffold).
     const UVs real = uv.topRows(ext.real_vertices);
-    RelaxResult free = relax_chart(chart.mesh, real, loop, {}, options.relax_options);
+    RelaxResult free = relax_chart(chart.mesh, real, loop, {}, options.relax_options, {}, false, std::move(setup));
     if (!free.stopped_by_overlap && !free.kept_initial) {
       chart.domain += "+relaxed";
       return free.uv;
+    }
+    if (free.out_of_reach) {
+      // The scaffold's real triangles are as crowded: it would be refused too.
+      chart.notes.push_back(beyond_reach_note(free.energy_before, "barycentric map"));
+      return real;
     }
     Scaffold scaffold;
     scaffold.fixed.assign(m.num_vertices(), 0);
@@ -420,11 +430,12 @@ UVs map_disk_on_domain(Chart& chart, const Topology& t, const std::vector<int>& 
 }
 
 // A large relaxed disk chart through its coarse chart, from the coarse chart's own conformal
-// start. Where that is refused for a fold of its barycentric interior (likelier among large
-// coarse triangles) the chart's own conformal start is computed (into full_start) and, if it is
-// not refused, the chart is coarsened within it and the coarse chart relaxed from its rows.
-// Where both are refused, or the coarse chart's polygon crossed itself, the coarse chart goes
-// the circle's way, kept if its worst triangle is not far off, or always for a trial (map_disk).
+// start. Where that is refused for any reason but a polygon that crosses itself (a fold of its
+// barycentric interior above all, likelier among large coarse triangles) the chart's own
+// conformal start is computed (into full_start) and, if it is not refused, the chart is
+// coarsened within it and the coarse chart relaxed from its rows. Where both are refused, or the
+// coarse chart's polygon crossed itself (full_start then stays empty), the coarse chart goes the
+// circle's way, kept if its worst triangle is not far off, or always for a trial (map_disk).
 // Empty otherwise: map_disk then maps the chart at full size, as it would have.
 std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
                                                  const FlattenOptions& flatten, const ChartOptions& options,
@@ -473,22 +484,23 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
     full_start = flatten_boundary_first(chart.mesh, t, loop, full_size);
   }
   if (!full_start || !full_start->uv) {
-    // No conformal start to coarsen within: the coarse chart from the circle, kept only if its worst
-    // triangle is not far off (it was better than full size on a subdivided torus with holes,
-    // L-infinity 2.1 against 7.5, and far worse on a subdivided camel head, 72 against 3.6).
+    // No conformal start to coarsen within: the coarse chart from the circle, kept only if its
+    // worst triangle is not far off (it was better than full size on a subdivided torus with
+    // holes, L-infinity 2.1 against 7.5, and far worse on a subdivided camel head, 72 against
+    // 3.6). Its relaxation takes the setup made for the conformal start's.
     constexpr double kWorstStretch = 10;
     auto circle = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
                       const UVs*) -> std::optional<UVs> {
       coarse.notes.push_back("no conformal start (" + coarse_refused + "): relaxed from the circle");
-      return map_disk_on_domain(coarse, ct, coarse_loop, DiskDomain::Circle, o, -1);
+      return map_disk_on_domain(coarse, ct, coarse_loop, DiskDomain::Circle, o, -1, setup.valid() ? setup.get() : nullptr);
     };
     auto not_far_off = [&](const UVs& uv) {
       const double worst = measure_distortion(chart.mesh, uv, false).linf_normalized;
       if (worst <= kWorstStretch || trial) return std::string();
       std::ostringstream why;
-      why << "neither the coarse chart nor the chart has a conformal start, and the coarse chart from the circle "
-             "left normalized L-infinity stretch "
-          << worst;
+      why << (polygon_crossed ? "the coarse chart's boundary polygon crosses itself (the chart's own start is tried next)"
+                              : "neither the coarse chart nor the chart has a conformal start")
+          << ", and the coarse chart from the circle left normalized L-infinity stretch " << worst;
       return why.str();
     };
     return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off, {}, &coarse);
@@ -500,8 +512,9 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
   return uv;
 }
 
-// Disk chart: the virtual ring pinned on the unit circle, or on the unit square with corners at
-// its quarter points by chord length. center: a chart vertex to move to the disk's centre, or -1.
+// Disk chart: relaxed on the circle, from a conformal start where there is one (through a coarse
+// chart if large), else map_disk_on_domain. center: a chart vertex to move to the disk's centre,
+// or -1.
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
              const ChartOptions& options, int center, bool trial) {
   if (options.relax && domain == DiskDomain::Circle) {
@@ -523,7 +536,7 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
       chart.notes.push_back("no conformal start (" + start.refused + "): relaxed from the circle");
     }
   }
-  return map_disk_on_domain(chart, t, loop, domain, options, center);
+  return map_disk_on_domain(chart, t, loop, domain, options, center, nullptr);
 }
 
 // Cylinder chart on [0, width] x [0, 1]: beta_1 along the bottom, beta_2 along the top (each
@@ -599,6 +612,11 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
     if (!free.stopped_by_overlap && !free.kept_initial) {
       chart.domain += "+relaxed";
       return free.uv;
+    }
+    if (free.out_of_reach) {
+      // The scaffold's real triangles are as crowded: it would be refused too.
+      chart.notes.push_back(beyond_reach_note(free.energy_before, "barycentric map"));
+      return real;
     }
     // Else inside the virtual rings: their outermost chains stay on the bottom and top lines,
     // the two sides (cut copies and virtual columns) stay tied by the translation between

@@ -33,7 +33,7 @@ struct Triangle {
 struct Variables {
   std::vector<int> slot;   // vertex -> variable, -1 for a fixed vertex (at shift)
   std::vector<int> extra;  // vertex -> the translation variable added to it, or -1
-  std::vector<char> copy;  // vertex -> 1 if it follows an original
+  std::vector<char> is_copy;  // vertex -> 1 if it follows an original
   std::vector<Eigen::Vector2d> shift;
   int count = 0;
 };
@@ -319,10 +319,10 @@ Variables tied_variables(int nv, const std::vector<PeriodicPair>& periodic, cons
   vars.slot.assign(nv, -1);
   vars.extra.assign(nv, -1);
   vars.shift.assign(nv, Eigen::Vector2d::Zero());
-  vars.copy.assign(nv, 0);
-  for (const auto& p : periodic) vars.copy[p.copy] = 1;
+  vars.is_copy.assign(nv, 0);
+  for (const auto& p : periodic) vars.is_copy[p.copy] = 1;
   for (int v = 0; v < nv; ++v)
-    if (!vars.copy[v] && !(scaffold.fixed.size() && scaffold.fixed[v])) vars.slot[v] = vars.count++;
+    if (!vars.is_copy[v] && !(scaffold.fixed.size() && scaffold.fixed[v])) vars.slot[v] = vars.count++;
   translation = free_offset && !periodic.empty() ? vars.count++ : -1;
   for (const auto& p : periodic) {
     vars.slot[p.copy] = vars.slot[p.original];
@@ -358,11 +358,11 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
                         const Scaffold& scaffold, bool free_offset, std::shared_ptr<RelaxSetup> setup) {
   const int nv = mesh.num_vertices();
   if (uv0.rows() != nv) throw InvalidInputError("relax_chart: expected one uv per vertex");
-  if (options.max_iterations < 0 || options.check_every < 1 || options.refresh_every < 1 || !(options.tolerance >= 0) ||
-      !(options.max_start_energy > 0))
-    throw InvalidInputError(
-        "relax_chart: max_iterations must be >= 0, check_every and refresh_every >= 1, tolerance >= 0, "
-        "max_start_energy > 0");
+  if (options.max_iterations < 0 || options.check_every < 1 || options.refresh_every < 1 || !(options.tolerance >= 0))
+    throw InvalidInputError("relax_chart: max_iterations must be >= 0, check_every and refresh_every >= 1, tolerance >= 0");
+  if (!(options.max_start_energy > 0))
+    throw InvalidInputError("relax_chart: max_start_energy must be > 0 (got " + std::to_string(options.max_start_energy) +
+                            "); infinity relaxes every start");
   {
     // A copy follows its original, so an original may be neither a copy itself nor fixed.
     std::vector<char> copy(nv, 0);
@@ -417,12 +417,12 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
   const int translation = setup->translation;
   const double scale = std::sqrt(area_3d / area_uv);
   for (int v = 0; v < nv; ++v)
-    if (vars.slot[v] < 0 && !vars.copy[v]) vars.shift[v] = scale * uv0.row(v).transpose();
+    if (vars.slot[v] < 0 && !vars.is_copy[v]) vars.shift[v] = scale * uv0.row(v).transpose();
   if (translation < 0)
     for (const auto& p : periodic) vars.shift[p.copy] = scale * p.offset;
   Eigen::VectorXd x(2 * vars.count);
   for (int v = 0; v < nv; ++v)
-    if (vars.slot[v] >= 0 && !vars.copy[v]) x.segment<2>(2 * vars.slot[v]) = scale * uv0.row(v).transpose();
+    if (vars.slot[v] >= 0 && !vars.is_copy[v]) x.segment<2>(2 * vars.slot[v]) = scale * uv0.row(v).transpose();
   if (translation >= 0) {
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
     for (const auto& p : periodic) mean += p.offset;

@@ -22,12 +22,12 @@ struct RelaxOptions {
   double tolerance = 1e-4;    // >= 0
   int check_every = 10;       // exact injectivity check every this many accepted steps (>= 1)
   int refresh_every = 10;     // at most this many steps between refactorizations of the proxy (>= 1)
-  // A start whose energy per unit 3D area (4 is isometric) is above this is kept as it is: its
-  // triangles are crowded beyond what hundreds of steps undo (a protrusion shrunk by a conformal
-  // factor exponential in its length; a slit, not the relaxation, undoes that). The horse
-  // subdivided three times as one chart started at 6e13 and ended at 4e10 after 300 steps
+  // > 0. A start whose energy per unit 3D area (4 is isometric) is above this is kept as it is:
+  // its triangles are crowded beyond what hundreds of steps undo (a protrusion shrunk by a
+  // conformal factor exponential in its length; a slit, not the relaxation, undoes that). The
+  // horse subdivided three times as one chart started at 6e13 and ended at 4e10 after 300 steps
   // (3.7 s); starts the relaxation did bring back reached 6e6 (the decimated knight's charts,
-  // to 13). > 0.
+  // to 13).
   double max_start_energy = 1e9;
 };
 
@@ -46,7 +46,8 @@ struct RelaxResult {
   // isometric), before and after; the barrier and a scaffold's virtual triangles not counted.
   double energy_before = 0, energy_after = 0;
   bool kept_initial = false;        // no overlap-free improvement: the initial map is kept
-  bool out_of_reach = false;        // kept because energy_before is above max_start_energy
+  // Kept because energy_before is above max_start_energy (kept_initial too, no iterations).
+  bool out_of_reach = false;
   double scale = 1;                 // uv is the input's frame scaled by this (1 if kept_initial)
   bool stopped_by_overlap = false;  // stopped early because the boundary ran into itself
 };
@@ -71,7 +72,8 @@ struct RelaxSetup;
 std::shared_ptr<RelaxSetup> prepare_relax(const TriMesh& mesh);
 
 // uv: an injective map of mesh (one row per vertex) whose boundary loop is `boundary`. The
-// result is scaled to the 3D size of the weighted triangles (isometric units). free_offset:
+// result is scaled to the 3D size of the weighted triangles (isometric units); a start above
+// options.max_start_energy comes back as it is (out_of_reach). free_offset:
 // the periodic pairs share one translation, optimized with the map (their offsets must be
 // equal; a free cylinder then picks its own circumference and shear). setup: from
 // prepare_relax(mesh), for one relaxation, or null (InvalidInputError if it was used before,
