@@ -214,33 +214,6 @@ std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, co
   throw TopologyError(msg.str());
 }
 
-// Cuts the chart mesh open along a vertex path whose ends lie on boundary loops: every path
-// vertex gets a second copy, which the faces on one side of the path take over.
-void cut_open(Chart& chart, const Topology& t, const std::vector<int>& path) {
-  const int n = static_cast<int>(path.size());
-  std::vector<std::pair<int, int>> retarget;  // (corner 3f + c, new vertex)
-  const int nv0 = chart.mesh.num_vertices();
-  for (int i = 0; i < n; ++i) {
-    const int v = path[i];
-    std::unordered_set<int> cut_heads;
-    if (i > 0) cut_heads.insert(path[i - 1]);
-    if (i + 1 < n) cut_heads.insert(path[i + 1]);
-    // Clockwise star; consecutive faces share the edge of star[k], so crossing a cut edge
-    // switches side. Around an interior vertex the two cut edges close the cycle again.
-    const int copy = nv0 + i;
-    chart.vertex_source.push_back(chart.vertex_source[v]);
-    chart.cut_copies.emplace_back(v, copy);
-    int side = 0;
-    for_each_outgoing(t, v, [&](int h) {
-      if (side == 1) retarget.emplace_back(h, copy);  // h = 3f + c is v's corner in face f
-      if (cut_heads.count(he_head(t, h))) side ^= 1;
-    });
-  }
-  chart.mesh.positions.conservativeResize(nv0 + n, 3);
-  for (int i = 0; i < n; ++i) chart.mesh.positions.row(nv0 + i) = chart.mesh.positions.row(path[i]);
-  for (const auto& [corner, vertex] : retarget) chart.mesh.triangles(corner / 3, corner % 3) = vertex;
-}
-
 // Boundary loops of a chart mesh: (loop vertices), longest (3D) first.
 std::vector<std::vector<int>> loops_by_length(const TriMesh& m, const Topology& t) {
   std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
@@ -579,8 +552,7 @@ Topology cut_to_disk(Chart& chart, Topology t, const ChartOptions& options, bool
     std::vector<int> cut;
     for (int v : path) cut.push_back(chart.vertex_source[v]);
     chart.cuts.push_back(std::move(cut));
-    cut_open(chart, t, path);
-    t = build_topology(chart.mesh);
+    t = cut_open_edges(chart, t, path_edges({path}));
   }
 }
 
