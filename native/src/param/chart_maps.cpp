@@ -2,6 +2,7 @@
 #include <cmath>
 #include <complex>
 #include <functional>
+#include <initializer_list>
 #include <future>
 #include <memory>
 #include <numeric>
@@ -345,9 +346,6 @@ FlattenOptions flatten_options(const Chart& chart, const std::vector<int>& loop,
   return flatten;
 }
 
-// The chart relaxed from a conformal start (its domain then `conformal`, or `conformal+relaxed`
-// if the relaxation moved it); empty if the relaxation ran into an overlap. setup: the
-// relaxation's, prepared for the chart's mesh, or null.
 // The note of a start the relaxation left as it was (RelaxOptions::max_start_energy).
 std::string beyond_reach_note(double energy, const char* start) {
   std::ostringstream note;
@@ -356,6 +354,14 @@ std::string beyond_reach_note(double energy, const char* start) {
   return note.str();
 }
 
+// The note of a disk relaxed from the circle because it has no conformal start.
+std::string no_conformal_start_note(const std::string& refused) {
+  return "no conformal start (" + refused + "): relaxed from the circle";
+}
+
+// The chart relaxed from a conformal start (its domain then `conformal`, or `conformal+relaxed`
+// if the relaxation moved it); empty if the relaxation ran into an overlap. setup: the
+// relaxation's, prepared for the chart's mesh, or null.
 std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
                                          const UVs& start, std::shared_ptr<RelaxSetup> setup = nullptr) {
   RelaxResult relaxed = relax_chart(chart.mesh, start, loop, {}, options.relax_options, {}, false, std::move(setup));
@@ -363,6 +369,37 @@ std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& l
   if (relaxed.out_of_reach) chart.notes.push_back(beyond_reach_note(relaxed.energy_before, "conformal start"));
   chart.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
   return relaxed.kept_initial ? start : relaxed.uv;
+}
+
+// The chart alone relaxed from start (its boundary free behind the barrier, relax.h), "+relaxed"
+// appended to its domain; or the start itself, noted, if it is beyond reach (a scaffold's real
+// triangles would be as crowded). Empty if the relaxation ran into an overlap or could not
+// improve the start: the caller then relaxes the chart inside its virtual rings.
+std::optional<UVs> relaxed_free(Chart& chart, const UVs& start, const std::vector<int>& loop,
+                                const std::vector<PeriodicPair>& ties, const ChartOptions& options, bool free_offset,
+                                std::shared_ptr<RelaxSetup> setup = nullptr) {
+  RelaxResult free = relax_chart(chart.mesh, start, loop, ties, options.relax_options, {}, free_offset, std::move(setup));
+  if (!free.stopped_by_overlap && !free.kept_initial) {
+    chart.domain += "+relaxed";
+    return std::move(free.uv);
+  }
+  if (free.out_of_reach) {
+    chart.notes.push_back(beyond_reach_note(free.energy_before, "barycentric map"));
+    return start;
+  }
+  return std::nullopt;
+}
+
+// The virtual rings as a scaffold (relax.h): the chains given fixed, the virtual triangles (all
+// but the first real_faces) weighted lightly.
+Scaffold virtual_ring_scaffold(const TriMesh& extended, int real_faces, std::initializer_list<const std::vector<int>*> fixed) {
+  Scaffold scaffold;
+  scaffold.fixed.assign(extended.num_vertices(), 0);
+  for (const std::vector<int>* chain : fixed)
+    for (int v : *chain) scaffold.fixed[v] = 1;
+  scaffold.face_weight.assign(extended.num_faces(), 1e-3);
+  std::fill(scaffold.face_weight.begin(), scaffold.face_weight.begin() + real_faces, 1.0);
+  return scaffold;
 }
 
 // Disk chart without a conformal start: the virtual ring pinned on the unit circle, or on the
@@ -404,23 +441,11 @@ UVs map_disk_on_domain(Chart& chart, const Topology& t, const std::vector<int>& 
     // The chart alone, its boundary free behind the barrier (relax.h). Should that still end
     // in an overlap (the exact check caught what the barrier did not), the chart is relaxed
     // again inside its virtual rings, the outermost ring fixed (relax.h, Scaffold).
-    const UVs real = uv.topRows(ext.real_vertices);
-    RelaxResult free = relax_chart(chart.mesh, real, loop, {}, options.relax_options, {}, false, std::move(setup));
-    if (!free.stopped_by_overlap && !free.kept_initial) {
-      chart.domain += "+relaxed";
-      return free.uv;
-    }
-    if (free.out_of_reach) {
-      // The scaffold's real triangles are as crowded: it would be refused too.
-      chart.notes.push_back(beyond_reach_note(free.energy_before, "barycentric map"));
-      return real;
-    }
-    Scaffold scaffold;
-    scaffold.fixed.assign(m.num_vertices(), 0);
-    for (int v : outer) scaffold.fixed[v] = 1;
-    scaffold.face_weight.assign(m.num_faces(), 1e-3);
-    std::fill(scaffold.face_weight.begin(), scaffold.face_weight.begin() + chart.mesh.num_faces(), 1.0);
-    RelaxResult relaxed = relax_chart(m, uv, outer, {}, options.relax_options, scaffold);
+    if (std::optional<UVs> free = relaxed_free(chart, uv.topRows(ext.real_vertices), loop, {}, options, false,
+                                               std::move(setup)))
+      return *free;
+    RelaxResult relaxed =
+        relax_chart(m, uv, outer, {}, options.relax_options, virtual_ring_scaffold(m, chart.mesh.num_faces(), {&outer}));
     if (!relaxed.kept_initial) {
       uv = std::move(relaxed.uv);
       chart.domain += "+relaxed";
@@ -491,7 +516,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
     constexpr double kWorstStretch = 10;
     auto circle = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
                       const UVs*) -> std::optional<UVs> {
-      coarse.notes.push_back("no conformal start (" + coarse_refused + "): relaxed from the circle");
+      coarse.notes.push_back(no_conformal_start_note(coarse_refused));
       return map_disk_on_domain(coarse, ct, coarse_loop, DiskDomain::Circle, o, -1, setup.valid() ? setup.get() : nullptr);
     };
     auto not_far_off = [&](const UVs& uv) {
@@ -533,7 +558,7 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
       if (std::optional<UVs> uv = relax_conformal_start(chart, loop, options, *start.uv)) return *uv;
       chart.notes.push_back("the relaxation from the conformal start ran into an overlap: relaxed from the circle");
     } else {
-      chart.notes.push_back("no conformal start (" + start.refused + "): relaxed from the circle");
+      chart.notes.push_back(no_conformal_start_note(start.refused));
     }
   }
   return map_disk_on_domain(chart, t, loop, domain, options, center, nullptr);
@@ -607,26 +632,13 @@ UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, 
       const int left = copy_right ? original : copy, right = copy_right ? copy : original;
       free_ties.push_back({left, right, (uv.row(right) - uv.row(left)).transpose()});
     }
-    const UVs real = uv.topRows(ext.real_vertices);
-    RelaxResult free = relax_chart(chart.mesh, real, loop, free_ties, options.relax_options, {}, true);
-    if (!free.stopped_by_overlap && !free.kept_initial) {
-      chart.domain += "+relaxed";
-      return free.uv;
-    }
-    if (free.out_of_reach) {
-      // The scaffold's real triangles are as crowded: it would be refused too.
-      chart.notes.push_back(beyond_reach_note(free.energy_before, "barycentric map"));
-      return real;
-    }
+    if (std::optional<UVs> free = relaxed_free(chart, uv.topRows(ext.real_vertices), loop, free_ties, options, true))
+      return *free;
     // Else inside the virtual rings: their outermost chains stay on the bottom and top lines,
     // the two sides (cut copies and virtual columns) stay tied by the translation between
     // them, so the strip keeps closing seamlessly and cannot overlap itself.
-    Scaffold scaffold;
-    scaffold.fixed.assign(m.num_vertices(), 0);
-    for (int v : bottom_layers.back()) scaffold.fixed[v] = 1;
-    for (int v : top_layers.back()) scaffold.fixed[v] = 1;
-    scaffold.face_weight.assign(m.num_faces(), 1e-3);
-    std::fill(scaffold.face_weight.begin(), scaffold.face_weight.begin() + chart.mesh.num_faces(), 1.0);
+    const Scaffold scaffold =
+        virtual_ring_scaffold(m, chart.mesh.num_faces(), {&bottom_layers.back(), &top_layers.back()});
     std::vector<PeriodicPair> periodic;
     auto tie = [&](int a, int b) { periodic.push_back({a, b, (uv.row(b) - uv.row(a)).transpose()}); };
     for (const auto& [original, copy] : chart.cut_copies) tie(original, copy);
