@@ -542,8 +542,42 @@ TEST(Charts, LongConesAreCutFromTheirTips) {
       EXPECT_NEAR(std::abs(seg.mesh.positions(cut.back(), 2)), 10.0, 1e-9);
       EXPECT_LT(chart.distortion.l2_normalized, 1.02);
       ASSERT_FALSE(chart.notes.empty());
-      EXPECT_NE(chart.notes.back().find("cut from its tip"), std::string::npos) << chart.notes.back();
+      EXPECT_TRUE(has_note(chart, "cut from its tip")) << chart.notes.back();
     }
+  }
+}
+
+// The same cigar, finer, with coarse charts scaled down to it: each cone's own map is left on
+// its coarse chart, measured there above the threshold, and replaced by its slit's, which is
+// the one refined. The chart kept is whole and measured at full size all the same.
+TEST(Charts, AChartItsSlitReplacesIsLeftOnItsCoarseChart) {
+  TriMesh cigar = uv_sphere(96, 64);
+  cigar.positions.col(2) *= 10.0;
+  SegmentOptions so;
+  so.field.axis = Eigen::Vector3d(0, 0, 1);
+  Segmentation seg = segment_mesh(cigar, so);
+  ASSERT_EQ(seg.primitives.size(), 2u);
+  AtlasOptions o;
+  o.chart.relax = true;
+  o.chart.coarse_chart_vertices = 800;
+  o.layout = ChartLayout::Primitives;
+  o.stretch_threshold = 1.1;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "fine cigar");
+  ASSERT_EQ(atlas.charts.size(), 2u);
+  for (const Chart& chart : atlas.charts) {
+    ASSERT_GT(chart.mesh.num_vertices(), 2 * o.chart.coarse_chart_vertices) << "the test needs cones with a coarse chart";
+    EXPECT_EQ(chart.cuts.size(), 1u);
+    EXPECT_TRUE(has_note(chart, "cut from its tip to its boundary")) << chart.notes.back();
+    // Before the slit: the coarse chart's stretch; after it: the chart's, refined from its own.
+    EXPECT_TRUE(has_note(chart, "(on its coarse chart) -> ")) << chart.notes.back();
+    EXPECT_TRUE(has_note(chart, "relaxed as a coarse chart")) << chart.notes.back();
+    ASSERT_EQ(chart.uv.rows(), chart.mesh.num_vertices());
+    const DistortionReport again = measure_distortion(chart.mesh, chart.uv, false);
+    EXPECT_EQ(again.l2_normalized, chart.distortion.l2_normalized);
+    EXPECT_EQ(again.flipped + again.degenerate, 0);
+    EXPECT_TRUE(chart.injectivity.injective());
+    EXPECT_LT(chart.distortion.l2_normalized, 1.1);
   }
 }
 
@@ -583,7 +617,7 @@ TEST(Charts, ASecondSlitOpensWhatTheTipCutLeftCrowded) {
   ASSERT_NE(same, nullptr);
   const Chart& chart = *same;
   ASSERT_EQ(chart.cuts.size(), 2u);
-  EXPECT_NE(chart.notes.back().find("most stretched vertex"), std::string::npos) << chart.notes.back();
+  EXPECT_TRUE(has_note(chart, "most stretched vertex")) << chart.notes.back();
   const int target = chart.cuts.back().back();
   EXPECT_GT(std::hypot(seg.mesh.positions(target, 0), seg.mesh.positions(target, 1)), 1.5) << "the slit ends on the finger";
   EXPECT_LT(chart.distortion.l2_normalized, 1.05);
@@ -612,7 +646,7 @@ TEST(Charts, ASlitKeepsAComponentWhole) {
   EXPECT_STREQ(chart_kind(chart), "component");
   EXPECT_LT(chart.distortion.l2_normalized, 1.05);
   EXPECT_NE(chart.notes.front().find("path(s) to cone tips"), std::string::npos) << chart.notes.front();
-  EXPECT_NE(chart.notes.back().find("most stretched vertex"), std::string::npos) << chart.notes.back();
+  EXPECT_TRUE(has_note(chart, "most stretched vertex")) << chart.notes.back();
 }
 
 // A body is cut to a disk along paths between its loops; on the knight seen along z with 8
@@ -640,7 +674,7 @@ TEST(Charts, SlitsOpenABodyOnTopOfItsCuts) {
   ASSERT_NE(same, nullptr);
   EXPECT_GT(same->cuts.size(), worst->cuts.size()) << "slits come on top of the body's cuts";
   EXPECT_LE(same->distortion.l2_normalized, 1.1);
-  EXPECT_NE(same->notes.back().find("most stretched vertex"), std::string::npos) << same->notes.back();
+  EXPECT_TRUE(has_note(*same, "most stretched vertex")) << same->notes.back();
 }
 
 // A gently bent plate with a row of 12 square holes across the height direction: one body with

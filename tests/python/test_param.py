@@ -360,7 +360,8 @@ def test_a_dense_horse_is_one_chart_once_slit(dense_horse):
     # As one chart its stretch is far above the threshold (crowding at a protrusion, beyond what
     # the relaxation undoes, so its conformal start is left as it is): large as it is, it is
     # slit open from its most stretched vertex, as the horse itself is, and kept whole. A slit
-    # chart's notes begin with those of the chart it replaced, the unrelaxed one among them.
+    # chart's notes begin with those of the chart it replaced: its coarse chart's, left
+    # unrelaxed, among them (that chart was not refined, the slit replacing it).
     result = paragraph.unwrap(*dense_horse)
     assert len(result.charts) == 1
     assert result.total["flipped"] == 0 and result.total["degenerate"] == 0
@@ -368,6 +369,32 @@ def test_a_dense_horse_is_one_chart_once_slit(dense_horse):
     notes = result.charts[0]["notes"]
     assert any("not relaxed: the conformal start is crowded" in n for n in notes), notes
     assert any(n.startswith("cut from its most stretched vertex") for n in notes), notes
+
+
+def test_a_dense_cow_is_charted_per_primitive_from_its_coarse_chart():
+    # The cow subdivided three times (375k faces): as one chart it is above the threshold, which
+    # its coarse chart already tells, so that chart is not refined; nor is a cone's map that a
+    # slit replaces. Every chart kept is whole and valid, and measured at full size.
+    pos, tris, _ = paragraph.read_mesh(DATA / "spot.obj")
+    for _ in range(3):
+        pos, tris = midpoint_subdivision(pos, tris)
+    result = paragraph.unwrap(pos, tris)
+    # assert_valid_atlas's checks that vectorize (its per-face loops take a minute here).
+    uv = result.corner_uv
+    assert uv.shape == (3 * len(tris), 2) and uv.min() >= 0.0 and uv.max() <= 1.0
+    assert all(c["flipped"] == 0 and c["injective"] for c in result.charts)
+    assert not paragraph.atlas_overlaps(uv, result.chart_faces)
+    again = paragraph.measure_distortion(result.segmentation.positions, result.segmentation.triangles, uv)
+    assert again["flipped"] == 0 and again["degenerate"] == 0
+    assert again["l2_normalized"] == pytest.approx(result.total["l2_normalized"], rel=1e-9)
+    assert all(c["type"] == "cone" for c in result.charts)
+    summary = next(n for n in result.notes if "charted per primitive" in n)
+    assert "(on its coarse chart)" in summary, summary
+    assert result.total["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
+    for c in result.charts:
+        assert any(n.startswith("cut from its tip") and "(on its coarse chart) -> " in n for n in c["notes"]), c["notes"]
+        assert c["notes"][-1].startswith("relaxed as a coarse chart"), c["notes"]
+        assert c["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
 
 
 def test_margin_keeps_charts_apart():

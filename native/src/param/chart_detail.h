@@ -4,6 +4,9 @@
 // exact cuts of Figure 5, the tip cuts of one-chart components); chart_maps.cpp maps them onto
 // their domains (disk, square strip, annulus) and relaxes them.
 #include <algorithm>
+#include <functional>
+#include <optional>
+#include <string>
 #include <unordered_set>
 #include <vector>
 
@@ -152,14 +155,33 @@ Pinned pin_on_circle(const TriMesh& m, const std::vector<int>& loop);
 // The barycentric map with the chart's weights (stretch reduction on the first real_faces).
 UVs solve(const TriMesh& m, const Topology& t, const Pinned& pinned, const ChartOptions& options,
           int real_faces = -1);
+// A disk chart mapped as far as its coarse chart. Putting the vertices back and relaxing the
+// band along the boundary take a fifth to a third of a large chart's map, wasted on a chart
+// whose stretch is already known to be above a threshold (a slit's chart that another slit
+// replaces, a component that Auto charts per primitive). The coarse chart's stretch is a
+// little below the chart's (normalized L2 0.1-1.7% lower on the subdivided cow, horse, kitten
+// and bob).
+struct DeferredDisk {
+  double l2_normalized = 0;  // the coarse chart's
+  int most_stretched = -1;   // Segmentation::mesh vertex of the coarse chart's most stretched inner vertex
+  std::vector<std::string> notes;  // what the coarse chart's map said, as refine() adds it
+  // The chart's uv (notes added as map_disk would), or nullopt if refused (a note says why):
+  // map the chart again without `deferred`.
+  std::function<std::optional<UVs>(Chart& chart, const Topology& t)> refine;
+};
 // Disk chart of the boundary loop (circle or square), relaxed if asked; center: a vertex to
 // move to the centre, or -1. Relaxed on the circle it starts from a conformal map where there
 // is one (chart.domain then "conformal", or "conformal+relaxed" if the relaxation moved it);
 // otherwise "+relaxed" is appended to the domain if the relaxation moved the map. A trial (a
 // slit's chart, kept only if it beats the chart it would replace) keeps a large chart's coarse
 // circle route whatever its worst triangle instead of relaxing it at full size.
+//
+// With `deferred`, a large chart may be mapped no further than its coarse chart: map_disk then
+// returns no rows and fills *deferred, whose refine() puts the chart's vertices back when the
+// chart is wanted after all (its stretch, measured on the coarse chart, decides that).
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
-             const ChartOptions& options, int center, bool trial = false);
+             const ChartOptions& options, int center, bool trial = false,
+             std::optional<DeferredDisk>* deferred = nullptr);
 // Cylinder chart on [0, width] x [0, 1] of the cut-open boundary loop, its four corners at
 // corner_at (bottom first), relaxed if asked.
 UVs map_cylinder(Chart& chart, const Topology& t, const std::vector<int>& loop, const std::vector<size_t>& corner_at,

@@ -238,6 +238,53 @@ void relax_boundary_band(const TriMesh& mesh, const Topology& t, UVs& uv, const 
   for (size_t i = 0; i < global.size(); ++i) uv.row(global[i]) = relaxed.uv.row(i) / relaxed.scale;
 }
 
+// What a coarse chart's map needs to be put back onto the chart it came from.
+struct CoarseMapped {
+  std::shared_ptr<const CoarseChart> coarse;
+  std::vector<char> keep;  // the chart's boundary loop, which the coarsening kept
+  Chart small;             // the coarse chart as mapped: its domain and notes
+  UVs uv;                  // its map
+  SweepPlan plan;
+};
+
+// The chart's uv from its coarse chart's map: the collapsed vertices put back, the band along
+// the boundary relaxed (kept only if that leaves the map injective), then the judge's say.
+// Empty if a stage refused (a note says why).
+std::optional<UVs> refine_from_coarse(Chart& chart, const Topology& t, const std::vector<int>& loop,
+                                      const CoarseMapped& mapped, const std::vector<std::pair<int, int>>& ties,
+                                      const RelaxOptions& relax_options,
+                                      const std::function<std::string(const UVs&)>& judge) {
+  auto refuse = [&](const std::string& why) {
+    chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
+    return std::nullopt;
+  };
+  try {
+    std::optional<UVs> uv = prolong_chart(chart.mesh, mapped.keep, *mapped.coarse, mapped.uv, 2, &mapped.plan);
+    if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
+    UVs banded = *uv;
+    relax_boundary_band(chart.mesh, t, banded, loop, ties, relax_options);
+    InjectivityReport check = check_injective(chart.mesh.triangles, banded, loop);
+    if (check.injective()) uv = std::move(banded);
+    else check = check_injective(chart.mesh.triangles, *uv, loop);
+    if (!check.injective())
+      return refuse("the refined map has " + std::to_string(check.flipped) + " flipped and " +
+                    std::to_string(check.degenerate) + " degenerate triangles" +
+                    (check.boundary_simple ? "" : " and a self-intersecting boundary"));
+    if (judge)
+      if (const std::string why = judge(*uv); !why.empty()) return refuse(why);
+    // Putting the vertices back relaxes them, whether or not the coarse chart was.
+    const std::string& domain = mapped.small.domain;
+    const bool relaxed = domain.size() >= 8 && domain.compare(domain.size() - 8, 8, "+relaxed") == 0;
+    chart.domain = relaxed ? domain : domain + "+relaxed";
+    for (const std::string& note : mapped.small.notes) chart.notes.push_back("coarse chart: " + note);
+    chart.notes.push_back((relaxed ? "relaxed as a coarse chart of " : "mapped as a coarse chart (not relaxed) of ") +
+                          std::to_string(mapped.small.mesh.num_vertices()) + " vertices, then refined");
+    return uv;
+  } catch (const Error& e) {
+    return refuse(e.what());
+  }
+}
+
 // The relaxed map of a large chart through its coarse chart (coarsen.h): map_coarse(coarse
 // chart, its topology, its boundary loop, options, its start or null) maps the coarse chart as
 // any other (a Chart with the same domain and its vertices' sources and cut copies), or
@@ -246,8 +293,10 @@ void relax_boundary_band(const TriMesh& mesh, const Topology& t, UVs& uv, const 
 // still refuse the refined map (it returns why, or nothing). ahead, if given, runs on the other
 // core with the coarse chart's mesh while map_coarse maps it. coarse, if given and set, is the
 // coarse chart an earlier call without a start made of this chart (the coarsening depends on the
-// chart and the options alone), and is set to this call's otherwise. Empty if map_coarse
-// declined, or a stage refused (a note says which): the caller then maps the chart otherwise.
+// chart and the options alone), and is set to this call's otherwise. deferred, if given, gets
+// the coarse chart's map and its stretch instead of the refined map, which is then returned
+// with no rows (map_disk). Empty if map_coarse declined, or a stage refused (a note says
+// which): the caller then maps the chart otherwise.
 // No relaxation at full size follows: on the 590k-face torus as one chart it took the
 // normalized L2 stretch from 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and
 // putting the vertices back cost about 0.7 s together.
@@ -257,24 +306,28 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
                                             const UVs* start, MapCoarse&& map_coarse,
                                             const std::function<std::string(const UVs&)>& judge = {},
                                             const std::function<void(const TriMesh&)>& ahead = {},
-                                            std::shared_ptr<const CoarseChart>* made = nullptr) {
+                                            std::shared_ptr<const CoarseChart>* made = nullptr,
+                                            std::optional<DeferredDisk>* deferred = nullptr) {
   auto refuse = [&](const std::string& why) {
     chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
     return std::nullopt;
   };
   // An optional speed-up: whatever goes wrong in it leaves the full-size map to do the work.
   try {
-    const std::vector<char> keep = on_loops(chart.mesh.num_vertices(), {loop});
-    std::shared_ptr<const CoarseChart> own;
+    auto mapped = std::make_shared<CoarseMapped>();
+    mapped->keep = on_loops(chart.mesh.num_vertices(), {loop});
+    const std::vector<char>& keep = mapped->keep;
     if (!made || !*made || start)
-      own = std::make_shared<const CoarseChart>(
+      mapped->coarse = std::make_shared<const CoarseChart>(
           coarsen_chart(chart.mesh, keep, coarsen_options(options, chart.mesh.num_vertices()), start));
-    if (made && !start && !*made) *made = own;
-    const CoarseChart& coarse = own ? *own : **made;
+    else
+      mapped->coarse = *made;
+    if (made && !start && !*made) *made = mapped->coarse;
+    const CoarseChart& coarse = *mapped->coarse;
     if (2 * coarse.mesh.num_vertices() > chart.mesh.num_vertices())
       return refuse("collapses left " + std::to_string(coarse.mesh.num_vertices()) + " of its " +
                     std::to_string(chart.mesh.num_vertices()) + " vertices (the boundary and the vertices next to it stay)");
-    Chart small;
+    Chart& small = mapped->small;
     small.domain = chart.domain;
     small.mesh = coarse.mesh;
     for (int v : coarse.to_fine) small.vertex_source.push_back(chart.vertex_source[v]);
@@ -294,7 +347,6 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
     // The sweeps' plan needs only the chart, `ahead` only the coarse chart's mesh: the other
     // core does both while this one maps.
     std::optional<UVs> coarse_uv;
-    SweepPlan plan;
     run_both(
         [&]() {
           coarse_uv = map_coarse(small, build_topology(small.mesh), coarse_loop, at_own_size,
@@ -302,29 +354,26 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
         },
         [&]() {
           if (ahead) ahead(coarse.mesh);
-          plan = plan_sweeps(chart.mesh, keep);
+          mapped->plan = plan_sweeps(chart.mesh, keep);
         });
     if (!coarse_uv) return std::nullopt;  // map_coarse declined: the caller tries another way
-    std::optional<UVs> uv = prolong_chart(chart.mesh, keep, coarse, *coarse_uv, 2, &plan);
-    if (!uv) return refuse("a collapsed vertex could not be put back without flipping a triangle");
-    UVs banded = *uv;
-    relax_boundary_band(chart.mesh, t, banded, loop, ties, options.relax_options);
-    InjectivityReport check = check_injective(chart.mesh.triangles, banded, loop);
-    if (check.injective()) uv = std::move(banded);
-    else check = check_injective(chart.mesh.triangles, *uv, loop);
-    if (!check.injective())
-      return refuse("the refined map has " + std::to_string(check.flipped) + " flipped and " +
-                    std::to_string(check.degenerate) + " degenerate triangles" +
-                    (check.boundary_simple ? "" : " and a self-intersecting boundary"));
-    if (judge)
-      if (const std::string why = judge(*uv); !why.empty()) return refuse(why);
-    // Putting the vertices back relaxes them, whether or not the coarse chart was.
-    const bool relaxed = small.domain.size() >= 8 && small.domain.compare(small.domain.size() - 8, 8, "+relaxed") == 0;
-    chart.domain = relaxed ? small.domain : small.domain + "+relaxed";
-    for (const std::string& note : small.notes) chart.notes.push_back("coarse chart: " + note);
-    chart.notes.push_back((relaxed ? "relaxed as a coarse chart of " : "mapped as a coarse chart (not relaxed) of ") +
-                          std::to_string(coarse.mesh.num_vertices()) + " vertices, then refined");
-    return uv;
+    mapped->uv = std::move(*coarse_uv);
+    if (!deferred) return refine_from_coarse(chart, t, loop, *mapped, ties, options.relax_options, judge);
+    DeferredDisk& out = deferred->emplace();
+    out.l2_normalized = measure_distortion(small.mesh, mapped->uv, false).l2_normalized;
+    for (const std::string& note : small.notes) out.notes.push_back("coarse chart: " + note);
+    const Eigen::VectorXd stretch = vertex_stretch(small.mesh, mapped->uv);
+    const std::vector<char> on_boundary = on_loops(small.mesh.num_vertices(), {coarse_loop});
+    double worst = 0;
+    for (int v = 0; v < small.mesh.num_vertices(); ++v)
+      if (!on_boundary[v] && std::isfinite(stretch[v]) && stretch[v] > worst) {
+        worst = stretch[v];
+        out.most_stretched = small.vertex_source[v];
+      }
+    out.refine = [mapped, loop, ties, relax_options = options.relax_options, judge](Chart& c, const Topology& ct) {
+      return refine_from_coarse(c, ct, loop, *mapped, ties, relax_options, judge);
+    };
+    return UVs(0, 2);
   } catch (const Error& e) {
     return refuse(e.what());
   }
@@ -461,10 +510,13 @@ UVs map_disk_on_domain(Chart& chart, const Topology& t, const std::vector<int>& 
 // coarsened within it and the coarse chart relaxed from its rows. Where both are refused, or the
 // coarse chart's polygon crossed itself (full_start then stays empty), the coarse chart goes the
 // circle's way, kept if its worst triangle is not far off, or always for a trial (map_disk).
-// Empty otherwise: map_disk then maps the chart at full size, as it would have.
+// Empty otherwise: map_disk then maps the chart at full size, as it would have. deferred (see
+// map_disk) waits on the coarse chart from its own start, or a trial's from the circle; the
+// route through the chart's own start does not wait (it is rare).
 std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t, const std::vector<int>& loop,
                                                  const FlattenOptions& flatten, const ChartOptions& options,
-                                                 std::optional<FlattenResult>& full_start, bool trial) {
+                                                 std::optional<FlattenResult>& full_start, bool trial,
+                                                 std::optional<DeferredDisk>* deferred) {
   bool own_start_refused = false, harmonic_folded = false, polygon_crossed = false;
   std::string coarse_refused;  // why the coarse chart has no conformal start
   // The coarse chart's relaxation is set up (its proxy's ordering above all) on the other core
@@ -494,7 +546,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
   // coarse chart again.
   std::shared_ptr<const CoarseChart> coarse;
   if (std::optional<UVs> uv =
-          map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare, &coarse))
+          map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare, &coarse, deferred))
     return uv;
   if (!own_start_refused) return std::nullopt;
   // Where the coarse chart's polygon crossed itself, so did the chart's wherever it was tried
@@ -528,7 +580,9 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
           << ", and the coarse chart from the circle left normalized L-infinity stretch " << worst;
       return why.str();
     };
-    return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off, {}, &coarse);
+    // Only a trial's map is kept whatever its worst triangle, and so may wait.
+    return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off, {}, &coarse,
+                                    trial ? deferred : nullptr);
   }
   auto given_start = [&](Chart& coarse, const Topology&, const std::vector<int>& coarse_loop, const ChartOptions& o,
                          const UVs* start) { return relax_conformal_start(coarse, coarse_loop, o, *start); };
@@ -541,7 +595,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
 // chart if large), else map_disk_on_domain. center: a chart vertex to move to the disk's centre,
 // or -1.
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
-             const ChartOptions& options, int center, bool trial) {
+             const ChartOptions& options, int center, bool trial, std::optional<DeferredDisk>* deferred) {
   if (options.relax && domain == DiskDomain::Circle) {
     // A conformal start (flatten.h) leaves the relaxation a fraction of the steps the circle
     // does, so it takes the default circle's place (a square asked for is kept). Should it be
@@ -549,7 +603,8 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
     const FlattenOptions flatten = flatten_options(chart, loop, options);
     std::optional<FlattenResult> full_start;  // the chart's own conformal start, computed once
     if (map_through_coarse(chart, options)) {
-      if (std::optional<UVs> uv = map_disk_through_coarse_chart(chart, t, loop, flatten, options, full_start, trial))
+      if (std::optional<UVs> uv =
+              map_disk_through_coarse_chart(chart, t, loop, flatten, options, full_start, trial, deferred))
         return *uv;
     }
     if (!full_start) full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);

@@ -4,6 +4,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <memory>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <unordered_map>
@@ -39,6 +41,13 @@ InjectivityReport measured_injectivity(const Chart& chart, const std::vector<int
 // A primitive's chart; in exact mode the cuts inserted into the mesh come in exact_cuts.
 Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
                                  const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts);
+
+// parameterize_component, except that with `estimated` a chart that its coarse chart measures
+// above ChartOptions::slit_above, and that no slit follows, is left there (Auto charts such a
+// component per primitive): its uv has no rows, distortion.l2_normalized is the coarse chart's
+// and *estimated is set.
+Chart chart_of_component(const Segmentation& seg, const Topology& topology, int component, const ChartOptions& options,
+                         bool* estimated);
 
 // Chart vertices that share a mesh vertex, each paired with the first of them: the cut copies
 // of a chart extracted with cut edges.
@@ -80,13 +89,55 @@ void cut_handles(const Segmentation& seg, const Topology& topology, const std::v
                           std::to_string(cut) + " handle cycle(s)" + (genus(t) == 0 ? "" : ", not enough"));
 }
 
+// A disk chart mapped no further than its coarse chart (its uv has no rows yet), and what
+// finishing it takes.
+struct DeferredChart {
+  DeferredDisk disk;
+  Topology topology;
+  std::vector<int> loop;
+  int center = -1;     // map_disk's, should the chart be mapped again
+  bool trial = false;  // likewise
+};
+
+// Finishes a deferred chart: refined from its coarse chart, or mapped again without waiting
+// if that is refused; then measured. Nothing to do for a chart that is not deferred.
+void finish(Chart& chart, std::optional<DeferredChart>& deferred, const ChartOptions& options) {
+  if (!deferred) return;
+  DeferredChart d = std::move(*deferred);
+  deferred.reset();
+  std::optional<UVs> uv = d.disk.refine(chart, d.topology);
+  chart.uv = uv ? std::move(*uv) : map_disk(chart, d.topology, d.loop, options.disk, options, d.center, d.trial);
+  chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
+  chart.injectivity = measured_injectivity(chart, d.loop);
+}
+
+// Maps a disk chart, deferred (as far as its coarse chart) if `may_wait` and the chart is large
+// enough to go through one and is then measured above ChartOptions::slit_above there: its slits
+// will replace it. Otherwise finished and measured.
+std::optional<DeferredChart> map_disk_or_defer(Chart& chart, Topology t, const std::vector<int>& loop,
+                                               const ChartOptions& options, int center, bool trial, bool may_wait) {
+  std::optional<DeferredDisk> disk;
+  chart.uv = map_disk(chart, t, loop, options.disk, options, center, trial, may_wait ? &disk : nullptr);
+  std::optional<DeferredChart> deferred;
+  if (disk) deferred = DeferredChart{std::move(*disk), std::move(t), loop, center, trial};
+  if (deferred && !(deferred->disk.l2_normalized > options.slit_above)) finish(chart, deferred, options);
+  if (!deferred) {
+    chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
+    chart.injectivity = measured_injectivity(chart, loop);
+  }
+  return deferred;
+}
+
 // Slits a disk chart made of `faces` (cut open along `edges`) from first_target (if >= 0),
 // then from its most stretched vertices, at most max_slits times, while it is above
 // ChartOptions::slit_above. A slit is kept only if the chart stays injective and it takes at
-// least 5% off the stretch above isometry; the chart's notes say what each slit did.
+// least 5% off the stretch above isometry; the chart's notes say what each slit did. The chart
+// may come deferred, and the charts of the slits are: their stretch on their coarse charts
+// decides, and only the chart kept is refined (measured again at full size, it may still be
+// above the threshold, and the slits go on from there).
 void slit_open(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
                std::unordered_set<long long> edges, int first_target, int max_slits, const ChartOptions& options,
-               Chart& chart);
+               Chart& chart, std::optional<DeferredChart> deferred);
 
 }  // namespace
 
@@ -173,6 +224,11 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     chart.notes.push_back(std::to_string(exact_cuts.size()) + " cut(s) inserted into the mesh (exact mode)");
     t = build_topology(chart.mesh);
   }
+  // Slits: a cone's from its tip, then its most stretched vertices; a body's (already cut to a
+  // disk along chart.cuts) from its most stretched vertices. Their disk map may wait for them.
+  const bool cone = k == 1 && !handles_cut, body = k >= 3 || handles_cut;
+  const bool slits = (cone || body) && options.slit_above > 0;
+  std::optional<DeferredChart> deferred;
   std::vector<int> boundary;
   if (k == 1 && !handles_cut) {
     boundary = loops[0];
@@ -184,12 +240,14 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
       for (int v = 0; v < chart.mesh.num_vertices() && center < 0; ++v)
         if (chart.vertex_source[v] == tip) center = v;
     }
-    chart.uv = map_disk(chart, t, boundary, options.disk, options, center);
+    deferred = map_disk_or_defer(chart, std::move(t), boundary, options, center, false, slits);
   } else if (k == 2 && options.cylinder == CylinderDomain::Annulus && !handles_cut) {
     chart.domain = "annulus";
     boundary = loops[0];
     chart.uv = map_annulus(chart, t, loops, options);
     if (options.relax) chart.notes.push_back("not relaxed: the annulus is the paper's fixed domain, kept for comparison");
+    chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
+    chart.injectivity = measured_injectivity(chart, boundary);
   } else if (k == 2 && !handles_cut) {
     t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
@@ -219,35 +277,45 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     const double width = rectangle && cut_length > 0 ? circumference / cut_length : 1.0;
     chart.domain = to_string(rectangle ? CylinderDomain::Rectangle : options.cylinder);
     chart.uv = map_cylinder(chart, t, boundary, corner_at, width, options);
+    chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
+    chart.injectivity = measured_injectivity(chart, boundary);
   } else {
     t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
     chart.domain = to_string(options.disk);
-    chart.uv = map_disk(chart, t, boundary, options.disk, options, -1);
+    deferred = map_disk_or_defer(chart, std::move(t), boundary, options, -1, false, slits);
   }
-  chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
-  chart.injectivity = measured_injectivity(chart, boundary);
-  // Slits: a cone's from its tip, then its most stretched vertices; a body's (already cut to a
-  // disk along chart.cuts) from its most stretched vertices.
-  const bool cone = k == 1 && !handles_cut, body = k >= 3 || handles_cut;
-  if ((cone || body) && options.slit_above > 0 && chart.distortion.l2_normalized > options.slit_above) {
+  if (slits && (deferred || chart.distortion.l2_normalized > options.slit_above)) {
     const Primitive& p = seg.primitives[prim];
-    if (cone) slit_open(seg, topology, p.faces, {}, cone_tip(seg, p), 4, options, chart);
-    else slit_open(seg, topology, p.faces, path_edges(chart.cuts), -1, 4, options, chart);
+    if (cone) slit_open(seg, topology, p.faces, {}, cone_tip(seg, p), 4, options, chart, std::move(deferred));
+    else slit_open(seg, topology, p.faces, path_edges(chart.cuts), -1, 4, options, chart, std::move(deferred));
   }
   return chart;
 }
 
 void slit_open(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
                std::unordered_set<long long> edges, int first_target, int max_slits, const ChartOptions& options,
-               Chart& chart) {
+               Chart& chart, std::optional<DeferredChart> deferred) {
   const std::vector<std::vector<int>> earlier_cuts = chart.cuts;
   std::vector<std::vector<int>> paths;
   std::unordered_set<int> tried;
-  for (int slit = 0; slit < max_slits && chart.distortion.l2_normalized > options.slit_above; ++slit) {
+  auto l2_of_chart = [&]() { return deferred ? deferred->disk.l2_normalized : chart.distortion.l2_normalized; };
+  auto shown = [](double l2, bool coarse) {
+    std::ostringstream out;
+    out << l2 << (coarse ? " (on its coarse chart)" : "");
+    return out.str();
+  };
+  for (int slit = 0; slit < max_slits; ++slit) {
+    if (!(l2_of_chart() > options.slit_above)) {
+      if (!deferred) break;
+      finish(chart, deferred, options);
+      if (!(chart.distortion.l2_normalized > options.slit_above)) break;
+    }
     const bool from_tip = slit == 0 && first_target >= 0;
     int target = first_target;
-    if (!from_tip) {
+    if (!from_tip && deferred) {
+      target = deferred->disk.most_stretched;
+    } else if (!from_tip) {
       const Eigen::VectorXd stretch = vertex_stretch(chart.mesh, chart.uv);
       const std::vector<char> on_boundary =
           on_loops(chart.mesh.num_vertices(), mesh_boundary_loops(build_topology(chart.mesh)));
@@ -267,36 +335,41 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     cut.primitive = chart.primitive;
     cut.type = chart.type;
     cut.component = chart.component;
-    const Topology t = extract_faces(seg, topology, faces, trial_edges, cut);
+    Topology t = extract_faces(seg, topology, faces, trial_edges, cut);
     const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
     if (loops.size() != 1) break;
     cut.domain = to_string(options.disk);
-    cut.uv = map_disk(cut, t, loops.front(), options.disk, options, -1, true);
-    cut.distortion = measure_distortion(cut.mesh, cut.uv, false);
-    cut.injectivity = measured_injectivity(cut, loops.front());
+    std::optional<DeferredChart> cut_deferred = map_disk_or_defer(cut, std::move(t), loops.front(), options, -1, true, true);
+    const double before = l2_of_chart(), after = cut_deferred ? cut_deferred->disk.l2_normalized : cut.distortion.l2_normalized;
+    // A coarse chart's map is injective; the chart's is checked when finished (or mapped again).
+    const bool injective = cut_deferred || cut.injectivity.injective();
     std::ostringstream note;
     const char* from = from_tip ? "its tip" : "its most stretched vertex";
     // A seam has a cost too: a slit must take at least 5% off the stretch above isometry.
-    const double excess = chart.distortion.l2_normalized - 1, cut_excess = cut.distortion.l2_normalized - 1;
-    if (!cut.injectivity.injective() || !(cut_excess < 0.95 * excess)) {
-      note << "a cut from " << from << " would not lower its normalized L2 stretch " << chart.distortion.l2_normalized
-           << " enough"
-           << " (it gives " << cut.distortion.l2_normalized << (cut.injectivity.injective() ? "" : ", not injective")
-           << ")";
+    if (!injective || !(after - 1 < 0.95 * (before - 1))) {
+      note << "a cut from " << from << " would not lower its normalized L2 stretch " << shown(before, deferred.has_value())
+           << " enough (it gives " << shown(after, cut_deferred.has_value()) << (injective ? "" : ", not injective") << ")";
       chart.notes.push_back(note.str());
       continue;
     }
     note << "cut from " << from << " to its boundary (" << path.size() - 1 << " edges): normalized L2 stretch "
-         << chart.distortion.l2_normalized << " -> " << cut.distortion.l2_normalized;
+         << shown(before, deferred.has_value()) << " -> " << shown(after, cut_deferred.has_value());
     edges = std::move(trial_edges);
     paths.push_back(path);
+    // The chart's history (with what its coarse chart said, if it was not finished), the slit,
+    // then what mapping the slit's chart said (a deferred one says it when finished).
+    if (deferred) chart.notes.insert(chart.notes.end(), deferred->disk.notes.begin(), deferred->disk.notes.end());
+    std::vector<std::string> own_notes = std::move(cut.notes);
     cut.notes = std::move(chart.notes);
     cut.notes.push_back(note.str());
+    cut.notes.insert(cut.notes.end(), own_notes.begin(), own_notes.end());
     cut.cuts = earlier_cuts;
     cut.cuts.insert(cut.cuts.end(), paths.begin(), paths.end());
     cut.cut_copies = copies_of(cut);
     chart = std::move(cut);
+    deferred = std::move(cut_deferred);
   }
+  finish(chart, deferred, options);
 }
 
 }  // namespace
@@ -305,6 +378,13 @@ const char* chart_kind(const Chart& chart) { return chart.primitive < 0 ? "compo
 
 Chart parameterize_component(const Segmentation& seg, const Topology& topology, int component,
                              const ChartOptions& options) {
+  return chart_of_component(seg, topology, component, options, nullptr);
+}
+
+namespace {
+
+Chart chart_of_component(const Segmentation& seg, const Topology& topology, int component, const ChartOptions& options,
+                         bool* estimated) {
   Chart chart;
   chart.component = component;
   chart.type = PrimitiveType::Body;
@@ -371,9 +451,8 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
   }
   const std::vector<int> boundary = mesh_boundary_loops(t).front();
   chart.domain = to_string(options.disk);
-  chart.uv = map_disk(chart, t, boundary, options.disk, options, -1);
-  chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
-  chart.injectivity = measured_injectivity(chart, boundary);
+  std::optional<DeferredChart> deferred =
+      map_disk_or_defer(chart, std::move(t), boundary, options, -1, false, options.slit_above > 0);
   std::ostringstream note;
   note << "one chart for component " << component << ": cut " << cut_loops.size() << " contour(s), "
        << tip_cuts << " path(s) to cone tips" << (slit ? ", a slit along half a contour" : "") << " and "
@@ -388,17 +467,20 @@ Chart parameterize_component(const Segmentation& seg, const Topology& topology, 
   // they cost 6 s before the fallback).
   constexpr int kManySlitFaces = 100000;
   constexpr double kFarAbove = 2;  // times the threshold
-  const double l2 = chart.distortion.l2_normalized;
+  const double l2 = deferred ? deferred->disk.l2_normalized : chart.distortion.l2_normalized;
   if (options.slit_above > 0 && l2 > options.slit_above &&
       (static_cast<int>(faces.size()) <= kManySlitFaces || l2 > kFarAbove * options.slit_above)) {
     std::unordered_set<long long> edges = cut_edges;
     for (long long key : path_edges(chart.cuts)) edges.insert(key);
-    slit_open(seg, topology, faces, std::move(edges), -1, 2, options, chart);
+    slit_open(seg, topology, faces, std::move(edges), -1, 2, options, chart, std::move(deferred));
+  } else if (deferred && estimated) {
+    chart.distortion.l2_normalized = l2;
+    *estimated = true;
+  } else {
+    finish(chart, deferred, options);
   }
   return chart;
 }
-
-namespace {
 
 // count charts made by make(i), computed on both cores. A chart that fails throws, naming what
 // failed, unless `errors` is given: it then gets the message (and the chart stays empty).
@@ -539,8 +621,10 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   if (try_whole) {
     std::vector<std::string> errors;
     const bool strict = options.layout == ChartLayout::Components;
+    // Auto may stop where a component's coarse chart is already above the threshold.
+    std::unique_ptr<bool[]> estimated(new bool[components]());
     std::vector<Chart> charts = chart_all(components, [&](size_t c) {
-      return parameterize_component(seg, topology, static_cast<int>(c), chart_options);
+      return chart_of_component(seg, topology, static_cast<int>(c), chart_options, strict ? nullptr : &estimated[c]);
     }, strict ? nullptr : &errors);
     for (int c = 0; c < components; ++c) {
       Chart& chart = charts[c];
@@ -551,8 +635,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         note << "component " << c << " charted per primitive: no single chart (" << errors[c] << ")";
       } else if (!chart.injectivity.injective() || chart.distortion.l2_normalized > options.stretch_threshold) {
         note << "component " << c << " charted per primitive: one chart would have normalized L2 stretch "
-             << chart.distortion.l2_normalized << (chart.injectivity.injective() ? "" : " and not be injective")
-             << " (threshold " << options.stretch_threshold << ")";
+             << chart.distortion.l2_normalized << (estimated[c] ? " (on its coarse chart)" : "")
+             << (chart.injectivity.injective() ? "" : " and not be injective") << " (threshold "
+             << options.stretch_threshold << ")";
       } else {
         whole[c] = 1;
         note << "component " << c << " kept as one chart: normalized L2 stretch " << chart.distortion.l2_normalized
