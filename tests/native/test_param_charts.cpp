@@ -9,10 +9,12 @@
 #include <set>
 #include <string>
 
+#include "param/flatten.h"
 #include "paragraph/mesh/io.h"
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
 #include "paragraph/param/charts.h"
+#include "paragraph/param/relax.h"
 #include "paragraph/segment/segmentation.h"
 
 using namespace paragraph;
@@ -37,6 +39,13 @@ const Chart& most_stretched(const Atlas& atlas) {
 }
 
 // True when one of the chart's notes contains `fragment`.
+// Every note of a chart, one per line (for failure messages).
+std::string all_notes(const Chart& chart) {
+  std::string out;
+  for (const std::string& note : chart.notes) out += note + "\n";
+  return out;
+}
+
 bool has_note(const Chart& chart, const std::string& fragment) {
   return std::any_of(chart.notes.begin(), chart.notes.end(),
                      [&](const std::string& note) { return note.find(fragment) != std::string::npos; });
@@ -542,42 +551,80 @@ TEST(Charts, LongConesAreCutFromTheirTips) {
       EXPECT_NEAR(std::abs(seg.mesh.positions(cut.back(), 2)), 10.0, 1e-9);
       EXPECT_LT(chart.distortion.l2_normalized, 1.02);
       ASSERT_FALSE(chart.notes.empty());
-      EXPECT_TRUE(has_note(chart, "cut from its tip")) << chart.notes.back();
+      EXPECT_TRUE(has_note(chart, "cut from its tip")) << all_notes(chart);
     }
   }
+}
+
+// The cigar above, nu x nv, segmented along z (two long cones) and charted per primitive,
+// relaxed, with coarse charts of coarse_chart_vertices (0: none) and that stretch threshold;
+// the atlas checked valid, of two charts.
+struct CigarAtlas {
+  Segmentation seg;
+  AtlasOptions options;
+  Atlas atlas;
+};
+CigarAtlas fine_cigar_atlas(int nu, int nv, int coarse_chart_vertices, double stretch_threshold) {
+  TriMesh cigar = uv_sphere(nu, nv);
+  cigar.positions.col(2) *= 10.0;
+  SegmentOptions so;
+  so.field.axis = Eigen::Vector3d(0, 0, 1);
+  CigarAtlas out;
+  out.seg = segment_mesh(cigar, so);
+  out.options.chart.relax = true;
+  out.options.chart.coarse_chart_vertices = coarse_chart_vertices;
+  out.options.layout = ChartLayout::Primitives;
+  out.options.stretch_threshold = stretch_threshold;
+  out.atlas = build_atlas(out.seg, out.options);
+  expect_atlas_valid(out.seg, out.atlas, "cigar " + std::to_string(nu) + "x" + std::to_string(nv));
+  EXPECT_EQ(out.atlas.charts.size(), 2u) << "no split was needed";
+  return out;
 }
 
 // The same cigar, finer, with coarse charts scaled down to it: each cone's own map is left on
 // its coarse chart, measured there above the threshold, and replaced by its slit's, which is
 // the one refined. The chart kept is whole and measured at full size all the same.
 TEST(Charts, AChartItsSlitReplacesIsLeftOnItsCoarseChart) {
-  TriMesh cigar = uv_sphere(96, 64);
-  cigar.positions.col(2) *= 10.0;
-  SegmentOptions so;
-  so.field.axis = Eigen::Vector3d(0, 0, 1);
-  Segmentation seg = segment_mesh(cigar, so);
-  ASSERT_EQ(seg.primitives.size(), 2u);
-  AtlasOptions o;
-  o.chart.relax = true;
-  o.chart.coarse_chart_vertices = 800;
-  o.layout = ChartLayout::Primitives;
-  o.stretch_threshold = 1.1;
-  const Atlas atlas = build_atlas(seg, o);
-  expect_atlas_valid(seg, atlas, "fine cigar");
-  ASSERT_EQ(atlas.charts.size(), 2u);
-  for (const Chart& chart : atlas.charts) {
+  const CigarAtlas cigar = fine_cigar_atlas(96, 64, 800, 1.1);
+  const AtlasOptions& o = cigar.options;
+  for (const Chart& chart : cigar.atlas.charts) {
     ASSERT_GT(chart.mesh.num_vertices(), 2 * o.chart.coarse_chart_vertices) << "the test needs cones with a coarse chart";
     EXPECT_EQ(chart.cuts.size(), 1u);
-    EXPECT_TRUE(has_note(chart, "cut from its tip to its boundary")) << chart.notes.back();
+    EXPECT_TRUE(has_note(chart, "cut from its tip to its boundary")) << all_notes(chart);
     // Before the slit: the coarse chart's stretch; after it: the chart's, refined from its own.
-    EXPECT_TRUE(has_note(chart, "(on its coarse chart) -> ")) << chart.notes.back();
-    EXPECT_TRUE(has_note(chart, "relaxed as a coarse chart")) << chart.notes.back();
+    EXPECT_TRUE(has_note(chart, "(on its coarse chart) -> ")) << all_notes(chart);
+    EXPECT_TRUE(has_note(chart, "relaxed as a coarse chart")) << all_notes(chart);
     ASSERT_EQ(chart.uv.rows(), chart.mesh.num_vertices());
     const DistortionReport again = measure_distortion(chart.mesh, chart.uv, false);
     EXPECT_EQ(again.l2_normalized, chart.distortion.l2_normalized);
     EXPECT_EQ(again.flipped + again.degenerate, 0);
     EXPECT_TRUE(chart.injectivity.injective());
     EXPECT_LT(chart.distortion.l2_normalized, 1.1);
+  }
+}
+
+// A finer cigar without slits, mapped at full size: each cone's conformal start crowds its tip
+// and is relaxed first as a coarser chart, its vertices then put back. The chart relaxes from
+// there to a valid map, and one of lower energy than the relaxation straight from that start
+// gives (with the threshold at 0 neither undoes the crowding: L2 about 500-800 against
+// 1100-1500).
+TEST(Charts, ACrowdedStartRelaxesFirstAsACoarserChart) {
+  const CigarAtlas cigar = fine_cigar_atlas(140, 96, 0, 0);
+  const AtlasOptions& o = cigar.options;
+  for (const Chart& chart : cigar.atlas.charts) {
+    EXPECT_TRUE(has_note(chart, "relaxed first as a coarser chart")) << all_notes(chart);
+    EXPECT_EQ(chart.domain, "conformal+relaxed");
+    EXPECT_TRUE(chart.injectivity.injective());
+    const Topology t = build_topology(chart.mesh);
+    const std::vector<int> loop = mesh_boundary_loops(t).front();
+    detail::FlattenOptions flatten;
+    flatten.weights = o.chart.weights;
+    const detail::FlattenResult start = detail::flatten_boundary_first(chart.mesh, t, loop, flatten);
+    ASSERT_TRUE(start.uv.has_value()) << start.refused;
+    const double start_energy = relax_energy(chart.mesh, *start.uv);
+    EXPECT_GE(start_energy, 20) << "the test needs a crowded start";
+    const RelaxResult direct = relax_chart(chart.mesh, *start.uv, loop, {}, o.chart.relax_options);
+    EXPECT_LT(relax_energy(chart.mesh, chart.uv), direct.kept_initial ? start_energy : direct.energy_after);
   }
 }
 
@@ -617,7 +664,7 @@ TEST(Charts, ASecondSlitOpensWhatTheTipCutLeftCrowded) {
   ASSERT_NE(same, nullptr);
   const Chart& chart = *same;
   ASSERT_EQ(chart.cuts.size(), 2u);
-  EXPECT_TRUE(has_note(chart, "most stretched vertex")) << chart.notes.back();
+  EXPECT_TRUE(has_note(chart, "most stretched vertex")) << all_notes(chart);
   const int target = chart.cuts.back().back();
   EXPECT_GT(std::hypot(seg.mesh.positions(target, 0), seg.mesh.positions(target, 1)), 1.5) << "the slit ends on the finger";
   EXPECT_LT(chart.distortion.l2_normalized, 1.05);
@@ -646,7 +693,7 @@ TEST(Charts, ASlitKeepsAComponentWhole) {
   EXPECT_STREQ(chart_kind(chart), "component");
   EXPECT_LT(chart.distortion.l2_normalized, 1.05);
   EXPECT_NE(chart.notes.front().find("path(s) to cone tips"), std::string::npos) << chart.notes.front();
-  EXPECT_TRUE(has_note(chart, "most stretched vertex")) << chart.notes.back();
+  EXPECT_TRUE(has_note(chart, "most stretched vertex")) << all_notes(chart);
 }
 
 // A body is cut to a disk along paths between its loops; on the knight seen along z with 8
@@ -674,7 +721,7 @@ TEST(Charts, SlitsOpenABodyOnTopOfItsCuts) {
   ASSERT_NE(same, nullptr);
   EXPECT_GT(same->cuts.size(), worst->cuts.size()) << "slits come on top of the body's cuts";
   EXPECT_LE(same->distortion.l2_normalized, 1.1);
-  EXPECT_TRUE(has_note(*same, "most stretched vertex")) << same->notes.back();
+  EXPECT_TRUE(has_note(*same, "most stretched vertex")) << all_notes(*same);
 }
 
 // A gently bent plate with a row of 12 square holes across the height direction: one body with

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <thread>
 
@@ -107,6 +108,27 @@ TEST(Relax, AStartBeyondReachIsKeptAsItIs) {
   EXPECT_TRUE(below.uv == relaxed.uv);
   options.max_start_energy = 0;
   EXPECT_THROW(relax_chart(m, start, loop, {}, options), InvalidInputError);
+}
+
+// relax_energy is the relaxation's own measure of a start: the same as energy_before, 4 for a
+// flat mesh's own (isometric) map at any scale, infinity once a triangle is flipped.
+TEST(Relax, EnergyOfAStartIsTheRelaxationsOwn) {
+  const TriMesh m = ramp(24, 120);
+  const std::vector<int> loop = mesh_boundary_loops(build_topology(m)).front();
+  const UVs start = tutte_on_circle(m, loop);
+  const RelaxResult relaxed = relax_chart(m, start, loop);
+  EXPECT_NEAR(relax_energy(m, start), relaxed.energy_before, 1e-9 * relaxed.energy_before);
+  EXPECT_GT(relax_energy(m, start), 4.0);
+  TriMesh flat = m;  // the start's own surface: its map is isometric
+  flat.positions.leftCols(2) = start;
+  flat.positions.col(2).setZero();
+  const UVs own = start;
+  EXPECT_NEAR(relax_energy(flat, own), 4.0, 1e-9);
+  EXPECT_NEAR(relax_energy(flat, 0.01 * own), 4.0, 1e-9);
+  UVs flipped = own;
+  flipped.col(0) *= -1;
+  EXPECT_EQ(relax_energy(flat, flipped), std::numeric_limits<double>::infinity());
+  EXPECT_THROW(relax_energy(flat, own.topRows(3)), InvalidInputError);
 }
 
 // A setup prepared ahead (on another thread, as the coarse chart's is) gives the relaxation

@@ -408,16 +408,60 @@ std::string no_conformal_start_note(const std::string& refused) {
   return "no conformal start (" + refused + "): relaxed from the circle";
 }
 
+// A crowded start relaxes in small steps, each held back short of the nearest flip: the horse
+// subdivided three times, slit open, went from 369 to 4.28 in 140 steps on its coarse chart of
+// 15,000 vertices. From kCrowdedStart (per unit area, 4 is isometric) on a chart of at least
+// kCoarserVertices, the start is first relaxed on a coarse chart of its own, a sixth of the
+// chart's size, coarsened within the start (the boundary's neighbours may go too: this coarse
+// chart only gives the start its shape), and the vertices are put back. That horse chart then
+// took 31 steps at 4,303 vertices and 57 at full size, from 7.8 (relaxation work, vertices times
+// steps, over the whole unwrap: horse 2.15 -> 1.04 million, cow subdivided three times 6.55 ->
+// 4.96; stretch 1.0466 either way on the horse, L-infinity 8.10 -> 8.36; the cow 1.081 -> 1.079,
+// 2.68 -> 2.55). From 10 the cow needed a third chart. Empty where this does not apply or a
+// stage refused; a note says when it did.
+std::optional<UVs> relaxed_coarser(Chart& chart, const std::vector<int>& loop, const UVs& start,
+                                   const RelaxOptions& relax_options) {
+  constexpr double kCrowdedStart = 20;
+  constexpr int kCoarserVertices = 6000;
+  const TriMesh& mesh = chart.mesh;
+  const int nv = mesh.num_vertices();
+  if (nv < kCoarserVertices) return std::nullopt;
+  const double energy = relax_energy(mesh, start);
+  if (!(energy >= kCrowdedStart && energy <= relax_options.max_start_energy)) return std::nullopt;
+  const std::vector<char> keep = on_loops(nv, {loop});
+  CoarsenOptions coarsen;
+  coarsen.target_vertices = nv / 6;
+  coarsen.held_multiple = 1;
+  const CoarseChart coarse = coarsen_chart(mesh, keep, coarsen, &start);
+  if (2 * coarse.mesh.num_vertices() > nv) return std::nullopt;
+  UVs coarse_start(coarse.mesh.num_vertices(), 2);
+  for (size_t i = 0; i < coarse.to_fine.size(); ++i) coarse_start.row(i) = start.row(coarse.to_fine[i]);
+  std::vector<int> coarse_loop;
+  for (int v : loop) coarse_loop.push_back(coarse.to_coarse[v]);
+  const RelaxResult relaxed = relax_chart(coarse.mesh, coarse_start, coarse_loop, {}, relax_options);
+  if (relaxed.kept_initial) return std::nullopt;
+  std::optional<UVs> uv = prolong_chart(mesh, keep, coarse, relaxed.uv, 2);
+  if (!uv || !check_injective(mesh.triangles, *uv, loop).injective()) return std::nullopt;
+  std::ostringstream note;
+  note << "the conformal start (energy " << energy << " per unit area) relaxed first as a coarser chart of "
+       << coarse.mesh.num_vertices() << " vertices";
+  chart.notes.push_back(note.str());
+  return uv;
+}
+
 // The chart relaxed from a conformal start (its domain then `conformal`, or `conformal+relaxed`
-// if the relaxation moved it); empty if the relaxation ran into an overlap. setup: the
-// relaxation's, prepared for the chart's mesh, or null.
+// if the relaxation moved it), a crowded one relaxed first as a coarser chart; empty if the
+// relaxation ran into an overlap. setup: the relaxation's, prepared for the chart's mesh, or
+// null.
 std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
                                          const UVs& start, std::shared_ptr<RelaxSetup> setup = nullptr) {
-  RelaxResult relaxed = relax_chart(chart.mesh, start, loop, {}, options.relax_options, {}, false, std::move(setup));
+  const std::optional<UVs> coarser = relaxed_coarser(chart, loop, start, options.relax_options);
+  const UVs& from = coarser ? *coarser : start;
+  RelaxResult relaxed = relax_chart(chart.mesh, from, loop, {}, options.relax_options, {}, false, std::move(setup));
   if (relaxed.stopped_by_overlap) return std::nullopt;
   if (relaxed.out_of_reach) chart.notes.push_back(beyond_reach_note(relaxed.energy_before, "conformal start"));
-  chart.domain = relaxed.kept_initial ? "conformal" : "conformal+relaxed";
-  return relaxed.kept_initial ? start : relaxed.uv;
+  chart.domain = relaxed.kept_initial && !coarser ? "conformal" : "conformal+relaxed";
+  return relaxed.kept_initial ? from : relaxed.uv;
 }
 
 // The chart alone relaxed from start (its boundary free behind the barrier, relax.h), "+relaxed"

@@ -353,6 +353,28 @@ std::shared_ptr<RelaxSetup> prepare_relax(const TriMesh& mesh) {
   return setup;
 }
 
+double relax_energy(const TriMesh& mesh, const UVs& uv) {
+  if (uv.rows() != mesh.num_vertices()) throw InvalidInputError("relax_energy: expected one uv per vertex");
+  double area_3d = 0;
+  const std::vector<Triangle> tris = rest_triangles(mesh, {}, area_3d);
+  // At scale s the energy of a triangle is |sJ|^2 + |sJ|^2 / (s^2 det J)^2: the two sums apart.
+  double area_uv = 0, stretch = 0, shrink = 0;
+  for (const Triangle& t : tris) {
+    const Eigen::Matrix2d e = edge_matrix(uv, t);
+    const double twice = e.determinant();
+    if (!(twice > 0)) return std::numeric_limits<double>::infinity();
+    area_uv += 0.5 * twice;
+    if (!(t.area > 0)) continue;
+    const Eigen::Matrix2d j = e * t.inverse_rest;
+    const double n2 = j.squaredNorm(), d = j.determinant();
+    stretch += t.area * n2;
+    shrink += t.area * n2 / (d * d);
+  }
+  if (!(area_3d > 0)) return std::numeric_limits<double>::infinity();
+  const double s2 = area_3d / area_uv;
+  return (s2 * stretch + shrink / s2) / area_3d;
+}
+
 RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<int>& boundary,
                         const std::vector<PeriodicPair>& periodic, const RelaxOptions& options,
                         const Scaffold& scaffold, bool free_offset, std::shared_ptr<RelaxSetup> setup) {

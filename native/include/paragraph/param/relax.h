@@ -71,6 +71,11 @@ struct Scaffold {
 struct RelaxSetup;
 std::shared_ptr<RelaxSetup> prepare_relax(const TriMesh& mesh);
 
+// The symmetric Dirichlet energy per unit 3D area of uv (one row per vertex) at the scale
+// relax_chart gives it (4 is isometric), as RelaxResult::energy_before reports it; infinity if a
+// triangle is flipped or flat in uv.
+double relax_energy(const TriMesh& mesh, const UVs& uv);
+
 // uv: an injective map of mesh (one row per vertex) whose boundary loop is `boundary`. The
 // result is scaled to the 3D size of the weighted triangles (isometric units); a start above
 // options.max_start_energy comes back as it is (out_of_reach). free_offset:
