@@ -360,15 +360,18 @@ def test_a_dense_horse_is_one_chart_once_slit(dense_horse):
     # As one chart its stretch is far above the threshold (crowding at a protrusion, beyond what
     # the relaxation undoes, so its conformal start is left as it is): large as it is, it is
     # slit open from its most stretched vertex, as the horse itself is, and kept whole. A slit
-    # chart's notes begin with those of the chart it replaced: its coarse chart's, left
-    # unrelaxed, among them (that chart was not refined, the slit replacing it).
+    # chart's notes begin with those of the chart it replaced, what that chart's map said marked
+    # as such: here its coarse chart's, left unrelaxed (that chart was not refined, the slit
+    # replacing it).
     result = paragraph.unwrap(*dense_horse)
     assert len(result.charts) == 1
     assert result.total["flipped"] == 0 and result.total["degenerate"] == 0
     assert result.total["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
     notes = result.charts[0]["notes"]
-    assert any("not relaxed: the conformal start is crowded" in n for n in notes), notes
-    assert any(n.startswith("cut from its most stretched vertex") for n in notes), notes
+    replaced = [i for i, n in enumerate(notes) if "not relaxed: the conformal start is crowded" in n]
+    slit = [i for i, n in enumerate(notes) if n.startswith("cut from its most stretched vertex")]
+    assert len(replaced) == 1 and len(slit) == 1 and replaced[0] < slit[0], notes
+    assert notes[replaced[0]].startswith("before this slit: coarse chart: "), notes
 
 
 def test_a_dense_cow_is_charted_per_primitive_from_its_coarse_chart():

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstddef>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -134,10 +135,11 @@ std::optional<DeferredChart> map_disk_or_defer(Chart& chart, Topology t, const s
 // least 5% off the stretch above isometry; the chart's notes say what each slit did. The chart
 // may come deferred, and the charts of the slits are: their stretch on their coarse charts
 // decides, and only the chart kept is refined (measured again at full size, it may still be
-// above the threshold, and the slits go on from there).
+// above the threshold, and the slits go on from there). The chart's notes from map_notes on are
+// what its map said: in the slit chart they read "before this slit: ...".
 void slit_open(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
                std::unordered_set<long long> edges, int first_target, int max_slits, const ChartOptions& options,
-               Chart& chart, std::optional<DeferredChart> deferred);
+               Chart& chart, std::optional<DeferredChart> deferred, size_t map_notes);
 
 }  // namespace
 
@@ -229,6 +231,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   const bool cone = k == 1 && !handles_cut, body = k >= 3 || handles_cut;
   const bool slits = (cone || body) && options.slit_above > 0;
   std::optional<DeferredChart> deferred;
+  size_t map_notes = 0;  // where the disk map's notes begin
   std::vector<int> boundary;
   if (k == 1 && !handles_cut) {
     boundary = loops[0];
@@ -240,6 +243,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
       for (int v = 0; v < chart.mesh.num_vertices() && center < 0; ++v)
         if (chart.vertex_source[v] == tip) center = v;
     }
+    map_notes = chart.notes.size();
     deferred = map_disk_or_defer(chart, std::move(t), boundary, options, center, false, slits);
   } else if (k == 2 && options.cylinder == CylinderDomain::Annulus && !handles_cut) {
     chart.domain = "annulus";
@@ -283,19 +287,20 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
     chart.domain = to_string(options.disk);
+    map_notes = chart.notes.size();
     deferred = map_disk_or_defer(chart, std::move(t), boundary, options, -1, false, slits);
   }
   if (slits && (deferred || chart.distortion.l2_normalized > options.slit_above)) {
     const Primitive& p = seg.primitives[prim];
-    if (cone) slit_open(seg, topology, p.faces, {}, cone_tip(seg, p), 4, options, chart, std::move(deferred));
-    else slit_open(seg, topology, p.faces, path_edges(chart.cuts), -1, 4, options, chart, std::move(deferred));
+    if (cone) slit_open(seg, topology, p.faces, {}, cone_tip(seg, p), 4, options, chart, std::move(deferred), map_notes);
+    else slit_open(seg, topology, p.faces, path_edges(chart.cuts), -1, 4, options, chart, std::move(deferred), map_notes);
   }
   return chart;
 }
 
 void slit_open(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
                std::unordered_set<long long> edges, int first_target, int max_slits, const ChartOptions& options,
-               Chart& chart, std::optional<DeferredChart> deferred) {
+               Chart& chart, std::optional<DeferredChart> deferred, size_t map_notes) {
   const std::vector<std::vector<int>> earlier_cuts = chart.cuts;
   std::vector<std::vector<int>> paths;
   std::unordered_set<int> tried;
@@ -349,19 +354,21 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     if (!injective || !(after - 1 < 0.95 * (before - 1))) {
       note << "a cut from " << from << " would not lower its normalized L2 stretch " << shown(before, deferred.has_value())
            << " enough (it gives " << shown(after, cut_deferred.has_value()) << (injective ? "" : ", not injective") << ")";
-      chart.notes.push_back(note.str());
+      chart.notes.insert(chart.notes.begin() + static_cast<std::ptrdiff_t>(map_notes++), note.str());
       continue;
     }
     note << "cut from " << from << " to its boundary (" << path.size() - 1 << " edges): normalized L2 stretch "
          << shown(before, deferred.has_value()) << " -> " << shown(after, cut_deferred.has_value());
     edges = std::move(trial_edges);
     paths.push_back(path);
-    // The chart's history (with what its coarse chart said, if it was not finished), the slit,
-    // then what mapping the slit's chart said (a deferred one says it when finished).
+    // The chart's history, what its map said (its coarse chart, if it was not finished), the
+    // slit, then what mapping the slit's chart said (a deferred one says it when finished).
     if (deferred) chart.notes.insert(chart.notes.end(), deferred->disk.notes.begin(), deferred->disk.notes.end());
     std::vector<std::string> own_notes = std::move(cut.notes);
-    cut.notes = std::move(chart.notes);
+    cut.notes.assign(chart.notes.begin(), chart.notes.begin() + static_cast<std::ptrdiff_t>(map_notes));
+    for (size_t i = map_notes; i < chart.notes.size(); ++i) cut.notes.push_back("before this slit: " + chart.notes[i]);
     cut.notes.push_back(note.str());
+    map_notes = cut.notes.size();
     cut.notes.insert(cut.notes.end(), own_notes.begin(), own_notes.end());
     cut.cuts = earlier_cuts;
     cut.cuts.insert(cut.cuts.end(), paths.begin(), paths.end());
@@ -451,13 +458,14 @@ Chart chart_of_component(const Segmentation& seg, const Topology& topology, int 
   }
   const std::vector<int> boundary = mesh_boundary_loops(t).front();
   chart.domain = to_string(options.disk);
-  std::optional<DeferredChart> deferred =
-      map_disk_or_defer(chart, std::move(t), boundary, options, -1, false, options.slit_above > 0);
   std::ostringstream note;
   note << "one chart for component " << component << ": cut " << cut_loops.size() << " contour(s), "
        << tip_cuts << " path(s) to cone tips" << (slit ? ", a slit along half a contour" : "") << " and "
        << chart.cuts.size() << " path(s) between loops";
   chart.notes.push_back(note.str());
+  const size_t map_notes = chart.notes.size();
+  std::optional<DeferredChart> deferred =
+      map_disk_or_defer(chart, std::move(t), boundary, options, -1, false, options.slit_above > 0);
   // A slit maps the whole component again: two at most. Beyond kManySlitFaces, where the
   // per-primitive charts Auto falls back to cost less than two more maps, only a stretch far
   // above the threshold is worth it: crowding at a protrusion, which a slit undoes (the horse
@@ -472,7 +480,7 @@ Chart chart_of_component(const Segmentation& seg, const Topology& topology, int 
       (static_cast<int>(faces.size()) <= kManySlitFaces || l2 > kFarAbove * options.slit_above)) {
     std::unordered_set<long long> edges = cut_edges;
     for (long long key : path_edges(chart.cuts)) edges.insert(key);
-    slit_open(seg, topology, faces, std::move(edges), -1, 2, options, chart, std::move(deferred));
+    slit_open(seg, topology, faces, std::move(edges), -1, 2, options, chart, std::move(deferred), map_notes);
   } else if (deferred && estimated) {
     chart.distortion.l2_normalized = l2;
     *estimated = true;
