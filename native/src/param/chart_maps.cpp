@@ -293,9 +293,9 @@ std::optional<UVs> refine_from_coarse(Chart& chart, const Topology& t, const std
 // still refuse the refined map (it returns why, or nothing). ahead, if given, runs on the other
 // core with the coarse chart's mesh while map_coarse maps it. coarse, if given and set, is the
 // coarse chart an earlier call without a start made of this chart (the coarsening depends on the
-// chart and the options alone), and is set to this call's otherwise. deferred, if given, gets
-// the coarse chart's map and its stretch instead of the refined map, which is then returned
-// with no rows (map_disk). Empty if map_coarse declined, or a stage refused (a note says
+// chart and the options alone), and is set to this call's otherwise. deferred, if given
+// (without a judge), gets the coarse chart's map and its stretch instead of the refined map,
+// which is then returned with no rows (map_disk). Empty if map_coarse declined, or a stage refused (a note says
 // which): the caller then maps the chart otherwise.
 // No relaxation at full size follows: on the 590k-face torus as one chart it took the
 // normalized L2 stretch from 1.026 to 1.022 in 9 steps (4.5 s), where the coarse chart and
@@ -358,7 +358,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
         });
     if (!coarse_uv) return std::nullopt;  // map_coarse declined: the caller tries another way
     mapped->uv = std::move(*coarse_uv);
-    if (!deferred) return refine_from_coarse(chart, t, loop, *mapped, ties, options.relax_options, judge);
+    // A judged map is never deferred: the judge may hold references to its caller's frame.
+    if (!deferred || judge) return refine_from_coarse(chart, t, loop, *mapped, ties, options.relax_options, judge);
     DeferredDisk& out = deferred->emplace();
     out.l2_normalized = measure_distortion(small.mesh, mapped->uv, false).l2_normalized;
     for (const std::string& note : small.notes) out.notes.push_back("coarse chart: " + note);
@@ -370,8 +371,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
         worst = stretch[v];
         out.most_stretched = small.vertex_source[v];
       }
-    out.refine = [mapped, loop, ties, relax_options = options.relax_options, judge](Chart& c, const Topology& ct) {
-      return refine_from_coarse(c, ct, loop, *mapped, ties, relax_options, judge);
+    out.refine = [mapped, loop, ties, relax_options = options.relax_options](Chart& c, const Topology& ct) {
+      return refine_from_coarse(c, ct, loop, *mapped, ties, relax_options, {});
     };
     return UVs(0, 2);
   } catch (const Error& e) {
@@ -617,16 +618,16 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
     };
     auto not_far_off = [&](const UVs& uv) {
       const double worst = measure_distortion(chart.mesh, uv, false).linf_normalized;
-      if (worst <= kWorstStretch || trial) return std::string();
+      if (worst <= kWorstStretch) return std::string();
       std::ostringstream why;
       why << (polygon_crossed ? "the coarse chart's boundary polygon crosses itself (the chart's own start is tried next)"
                               : "neither the coarse chart nor the chart has a conformal start")
           << ", and the coarse chart from the circle left normalized L-infinity stretch " << worst;
       return why.str();
     };
-    // Only a trial's map is kept whatever its worst triangle, and so may wait.
-    return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off, {}, &coarse,
-                                    trial ? deferred : nullptr);
+    // A trial's map is kept whatever its worst triangle, and so may wait; the others are judged.
+    if (trial) return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, {}, {}, &coarse, deferred);
+    return map_through_coarse_chart(chart, t, loop, options, {}, nullptr, circle, not_far_off, {}, &coarse);
   }
   auto given_start = [&](Chart& coarse, const Topology&, const std::vector<int>& coarse_loop, const ChartOptions& o,
                          const UVs* start) { return relax_conformal_start(coarse, coarse_loop, o, *start); };
