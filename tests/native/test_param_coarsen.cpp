@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <optional>
 #include <cmath>
 #include <string>
 #include <set>
@@ -252,16 +253,31 @@ Chart plate_with_holes(int n) {
   return chart;
 }
 
+// The plate with 160 holes cut to a disk loop by loop, with the options of relaxed charts
+// through coarse charts of 3,000 vertices.
+struct CutPlate {
+  Chart chart;
+  ChartOptions options;
+  Topology t;
+};
+CutPlate cut_plate() {
+  CutPlate plate{plate_with_holes(160), {}, {}};
+  plate.options.relax = true;
+  plate.options.coarse_chart_vertices = 3000;
+  plate.t = cut_to_disk(plate.chart, build_topology(plate.chart.mesh), plate.options);
+  plate.chart.domain = "circle";
+  return plate;
+}
+
 TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
   // Cut one loop at a time, later cuts start on the copies earlier ones made: copies of copies,
   // which the boundary band once handed the relaxation as ties (it threw, and the unwrap
   // failed). The coarse chart's conformal start is refused here (the cut plate's flattened
   // boundary is not simple, nor would the chart's be): the coarse chart goes the circle's way.
-  Chart chart = plate_with_holes(160);
-  ChartOptions options;
-  options.relax = true;
-  options.coarse_chart_vertices = 3000;
-  const Topology t = cut_to_disk(chart, build_topology(chart.mesh), options);
+  CutPlate plate = cut_plate();
+  Chart& chart = plate.chart;
+  const ChartOptions& options = plate.options;
+  const Topology& t = plate.t;
   std::set<int> copies;
   for (const auto& [original, copy] : chart.cut_copies) copies.insert(copy);
   int chained = 0;
@@ -279,6 +295,38 @@ TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
     return n.find("the boundary polygon is not simple") != std::string::npos;
   })) << "notes: " << [&] { std::string all; for (const auto& n : chart.notes) all += n + "; "; return all; }();
   EXPECT_LT(measure_distortion(chart.mesh, uv, false).l2_normalized, 1.06);  // 1.10 at full size
+}
+
+TEST(Coarsen, ADeferredMapRefinesToTheMapItDeferred) {
+  // A slit's trial may stop at its coarse chart (map_disk with `deferred`): refined later, it is
+  // the map the trial would have made at once, bit for bit, with the same notes. The plate's
+  // trial goes the circle's way (its conformal starts are refused), whose judge a deferred map
+  // must not keep.
+  CutPlate plate = cut_plate();
+  const Chart& chart = plate.chart;
+  const ChartOptions& options = plate.options;
+  const Topology& t = plate.t;
+  const std::vector<int> loop = mesh_boundary_loops(t).front();
+  Chart at_once = chart, waiting = chart;
+  const UVs uv = map_disk(at_once, t, loop, DiskDomain::Circle, options, -1, true);
+  std::optional<DeferredDisk> deferred;
+  const UVs none = map_disk(waiting, t, loop, DiskDomain::Circle, options, -1, true, &deferred);
+  ASSERT_TRUE(deferred.has_value());
+  EXPECT_EQ(none.rows(), 0);
+  EXPECT_GT(deferred->l2_normalized, 1.0);
+  EXPECT_GE(deferred->most_stretched, 0);
+  EXPECT_TRUE(std::any_of(waiting.notes.begin(), waiting.notes.end(), [](const std::string& n) {
+    return n.find("the boundary polygon is not simple") != std::string::npos;
+  }) || std::any_of(deferred->notes.begin(), deferred->notes.end(), [](const std::string& n) {
+    return n.find("relaxed from the circle") != std::string::npos;
+  })) << "the test needs the circle's way";
+  const std::optional<UVs> refined = deferred->refine(waiting, t);
+  ASSERT_TRUE(refined.has_value());
+  EXPECT_TRUE(*refined == uv);
+  EXPECT_EQ(waiting.notes, at_once.notes);
+  EXPECT_EQ(waiting.domain, at_once.domain);
+  // The coarse chart's stretch is close to the chart's (here a little above it).
+  EXPECT_NEAR(deferred->l2_normalized, measure_distortion(chart.mesh, uv, false).l2_normalized, 0.01);
 }
 
 TEST(Coarsen, ChainedCutCopiesDoNotStopADiskGoingThroughACoarseChart) {

@@ -158,9 +158,9 @@ UVs solve(const TriMesh& m, const Topology& t, const Pinned& pinned, const Chart
 // A disk chart mapped as far as its coarse chart. Putting the vertices back and relaxing the
 // band along the boundary take a fifth to a third of a large chart's map, wasted on a chart
 // whose stretch is already known to be above a threshold (a slit's chart that another slit
-// replaces, a component that Auto charts per primitive). The coarse chart's stretch is a
-// little below the chart's (normalized L2 0.1-1.7% lower on the subdivided cow, horse, kitten
-// and bob).
+// replaces, a component that Auto charts per primitive). The coarse chart's stretch is close
+// to the chart's: normalized L2 0.1-1.7% lower on the subdivided cow, horse, kitten and bob,
+// 0.25% higher on a plate with holes (the band along the boundary relaxes at full size).
 struct DeferredDisk {
   double l2_normalized = 0;  // the coarse chart's
   int most_stretched = -1;   // Segmentation::mesh vertex of the coarse chart's most stretched inner vertex
@@ -169,6 +169,10 @@ struct DeferredDisk {
   // map the chart again without `deferred`.
   std::function<std::optional<UVs>(Chart& chart, const Topology& t)> refine;
 };
+// A coarse chart's stretch that leaves no doubt the chart is above `threshold`: its excess over
+// isometry 5% above the threshold's (1.105 for 1.1). Between the two the chart is refined and
+// judged at full size.
+inline bool clearly_above(double coarse_l2, double threshold) { return coarse_l2 - 1 > 1.05 * (threshold - 1); }
 // Disk chart of the boundary loop (circle or square), relaxed if asked; center: a vertex to
 // move to the centre, or -1. Relaxed on the circle it starts from a conformal map where there
 // is one (chart.domain then "conformal", or "conformal+relaxed" if the relaxation moved it);

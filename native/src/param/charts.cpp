@@ -113,15 +113,15 @@ void finish(Chart& chart, std::optional<DeferredChart>& deferred, const ChartOpt
 }
 
 // Maps a disk chart, deferred (as far as its coarse chart) if `may_wait` and the chart is large
-// enough to go through one and is then measured above ChartOptions::slit_above there: its slits
-// will replace it. Otherwise finished and measured.
+// enough to go through one and is then measured clearly above ChartOptions::slit_above there:
+// its slits will replace it. Otherwise finished and measured.
 std::optional<DeferredChart> map_disk_or_defer(Chart& chart, Topology t, const std::vector<int>& loop,
                                                const ChartOptions& options, int center, bool trial, bool may_wait) {
   std::optional<DeferredDisk> disk;
   chart.uv = map_disk(chart, t, loop, options.disk, options, center, trial, may_wait ? &disk : nullptr);
   std::optional<DeferredChart> deferred;
   if (disk) deferred = DeferredChart{std::move(*disk), std::move(t), loop, center, trial};
-  if (deferred && !(deferred->disk.l2_normalized > options.slit_above)) finish(chart, deferred, options);
+  if (deferred && !clearly_above(deferred->disk.l2_normalized, options.slit_above)) finish(chart, deferred, options);
   if (!deferred) {
     chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
     chart.injectivity = measured_injectivity(chart, loop);
