@@ -310,12 +310,8 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     out << l2 << (coarse ? " (on its coarse chart)" : "");
     return out.str();
   };
-  for (int slit = 0; slit < max_slits; ++slit) {
-    if (!(l2_of_chart() > options.slit_above)) {
-      if (!deferred) break;
-      finish(chart, deferred, options);
-      if (!(chart.distortion.l2_normalized > options.slit_above)) break;
-    }
+  // A deferred chart is clearly above the threshold (map_disk_or_defer finishes the others).
+  for (int slit = 0; slit < max_slits && (deferred || chart.distortion.l2_normalized > options.slit_above); ++slit) {
     const bool from_tip = slit == 0 && first_target >= 0;
     int target = first_target;
     if (!from_tip && deferred) {
