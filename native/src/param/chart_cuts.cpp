@@ -252,9 +252,8 @@ UVs cut_map(const TriMesh& m, const Topology& t, const std::vector<int>& outer, 
 UVs coarse_cut_map(const TriMesh& m, const std::vector<std::vector<int>>& loops, const ChartOptions& options) {
   const std::vector<char> keep = on_loops(m.num_vertices(), loops);
   const CoarseChart coarse = coarsen_chart(m, keep, coarsen_options(options, m.num_vertices()));
-  std::vector<int> outer;
-  for (int v : loops[0]) outer.push_back(coarse.to_coarse[v]);
-  return interpolate_chart(m, coarse, cut_map(coarse.mesh, build_topology(coarse.mesh), outer, options));
+  return interpolate_chart(m, coarse,
+                           cut_map(coarse.mesh, build_topology(coarse.mesh), coarse.coarse_vertices(loops[0]), options));
 }
 
 // The shortest segment from the outer loop (loops[0]) to an inner one: its ends (p, q) and the

@@ -155,6 +155,9 @@ Pinned pin_on_circle(const TriMesh& m, const std::vector<int>& loop);
 // The barycentric map with the chart's weights (stretch reduction on the first real_faces).
 UVs solve(const TriMesh& m, const Topology& t, const Pinned& pinned, const ChartOptions& options,
           int real_faces = -1);
+// The Segmentation::mesh vertex of the chart's most stretched vertex off on_boundary under uv
+// (vertex_stretch), or -1: where a slit starts.
+int most_stretched_inner(const Chart& chart, const UVs& uv, const std::vector<char>& on_boundary);
 // A disk chart mapped as far as its coarse chart. Putting the vertices back and relaxing the
 // band along the boundary take a fifth to a third of a large chart's map, wasted on a chart
 // whose stretch is already known to be above a threshold (a slit's chart that another slit

@@ -247,6 +247,25 @@ struct CoarseMapped {
   SweepPlan plan;
 };
 
+int most_stretched_inner(const Chart& chart, const UVs& uv, const std::vector<char>& on_boundary) {
+  const Eigen::VectorXd stretch = vertex_stretch(chart.mesh, uv);
+  double worst = 0;
+  int source = -1;
+  for (int v = 0; v < chart.mesh.num_vertices(); ++v)
+    if (!on_boundary[v] && std::isfinite(stretch[v]) && stretch[v] > worst) {
+      worst = stretch[v];
+      source = chart.vertex_source[v];
+    }
+  return source;
+}
+
+// What the coarse chart's map said, as the chart's notes.
+std::vector<std::string> coarse_chart_notes(const Chart& small) {
+  std::vector<std::string> notes;
+  for (const std::string& note : small.notes) notes.push_back("coarse chart: " + note);
+  return notes;
+}
+
 // The chart's uv from its coarse chart's map: the collapsed vertices put back, the band along
 // the boundary relaxed (kept only if that leaves the map injective), then the judge's say.
 // Empty if a stage refused (a note says why).
@@ -276,7 +295,7 @@ std::optional<UVs> refine_from_coarse(Chart& chart, const Topology& t, const std
     const std::string& domain = mapped.small.domain;
     const bool relaxed = domain.size() >= 8 && domain.compare(domain.size() - 8, 8, "+relaxed") == 0;
     chart.domain = relaxed ? domain : domain + "+relaxed";
-    for (const std::string& note : mapped.small.notes) chart.notes.push_back("coarse chart: " + note);
+    for (std::string& note : coarse_chart_notes(mapped.small)) chart.notes.push_back(std::move(note));
     chart.notes.push_back((relaxed ? "relaxed as a coarse chart of " : "mapped as a coarse chart (not relaxed) of ") +
                           std::to_string(mapped.small.mesh.num_vertices()) + " vertices, then refined");
     return uv;
@@ -333,17 +352,12 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
     for (int v : coarse.to_fine) small.vertex_source.push_back(chart.vertex_source[v]);
     for (const auto& [original, copy] : chart.cut_copies)  // on the boundary, so never collapsed
       small.cut_copies.emplace_back(coarse.to_coarse[original], coarse.to_coarse[copy]);
-    std::vector<int> coarse_loop;
-    for (int v : loop) coarse_loop.push_back(coarse.to_coarse[v]);
+    const std::vector<int> coarse_loop = coarse.coarse_vertices(loop);
     // The coarse chart is mapped at its own size, not through a coarser one yet (it is as large
     // as the threshold on a large chart, and larger where the boundary holds many vertices).
     ChartOptions at_own_size = options;
     at_own_size.coarse_chart_vertices = 0;
-    UVs coarse_start;
-    if (start) {
-      coarse_start.resize(coarse.mesh.num_vertices(), 2);
-      for (size_t i = 0; i < coarse.to_fine.size(); ++i) coarse_start.row(i) = start->row(coarse.to_fine[i]);
-    }
+    const UVs coarse_start = start ? coarse.coarse_rows(*start) : UVs();
     // The sweeps' plan needs only the chart, `ahead` only the coarse chart's mesh: the other
     // core does both while this one maps.
     std::optional<UVs> coarse_uv;
@@ -362,15 +376,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
     if (!deferred || judge) return refine_from_coarse(chart, t, loop, *mapped, ties, options.relax_options, judge);
     DeferredDisk& out = deferred->emplace();
     out.l2_normalized = measure_distortion(small.mesh, mapped->uv, false).l2_normalized;
-    for (const std::string& note : small.notes) out.notes.push_back("coarse chart: " + note);
-    const Eigen::VectorXd stretch = vertex_stretch(small.mesh, mapped->uv);
-    const std::vector<char> on_boundary = on_loops(small.mesh.num_vertices(), {coarse_loop});
-    double worst = 0;
-    for (int v = 0; v < small.mesh.num_vertices(); ++v)
-      if (!on_boundary[v] && std::isfinite(stretch[v]) && stretch[v] > worst) {
-        worst = stretch[v];
-        out.most_stretched = small.vertex_source[v];
-      }
+    out.notes = coarse_chart_notes(small);
+    out.most_stretched = most_stretched_inner(small, mapped->uv, on_loops(small.mesh.num_vertices(), {coarse_loop}));
     out.refine = [mapped, loop, ties, relax_options = options.relax_options](Chart& c, const Topology& ct) {
       return refine_from_coarse(c, ct, loop, *mapped, ties, relax_options, {});
     };
@@ -435,11 +442,8 @@ std::optional<UVs> relaxed_coarser(Chart& chart, const std::vector<int>& loop, c
   coarsen.held_multiple = 1;
   const CoarseChart coarse = coarsen_chart(mesh, keep, coarsen, &start);
   if (2 * coarse.mesh.num_vertices() > nv) return std::nullopt;
-  UVs coarse_start(coarse.mesh.num_vertices(), 2);
-  for (size_t i = 0; i < coarse.to_fine.size(); ++i) coarse_start.row(i) = start.row(coarse.to_fine[i]);
-  std::vector<int> coarse_loop;
-  for (int v : loop) coarse_loop.push_back(coarse.to_coarse[v]);
-  const RelaxResult relaxed = relax_chart(coarse.mesh, coarse_start, coarse_loop, {}, relax_options);
+  const RelaxResult relaxed =
+      relax_chart(coarse.mesh, coarse.coarse_rows(start), coarse.coarse_vertices(loop), {}, relax_options);
   if (relaxed.kept_initial) return std::nullopt;
   std::optional<UVs> uv = prolong_chart(mesh, keep, coarse, relaxed.uv, 2);
   if (!uv || !check_injective(mesh.triangles, *uv, loop).injective()) return std::nullopt;

@@ -90,6 +90,12 @@ void cut_handles(const Segmentation& seg, const Topology& topology, const std::v
                           std::to_string(cut) + " handle cycle(s)" + (genus(t) == 0 ? "" : ", not enough"));
 }
 
+// The chart's distortion and injectivity, measured on its uv.
+void measure(Chart& chart, const std::vector<int>& boundary) {
+  chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
+  chart.injectivity = measured_injectivity(chart, boundary);
+}
+
 // A disk chart mapped no further than its coarse chart (its uv has no rows yet), and what
 // finishing it takes.
 struct DeferredChart {
@@ -108,8 +114,7 @@ void finish(Chart& chart, std::optional<DeferredChart>& deferred, const ChartOpt
   deferred.reset();
   std::optional<UVs> uv = d.disk.refine(chart, d.topology);
   chart.uv = uv ? std::move(*uv) : map_disk(chart, d.topology, d.loop, options.disk, options, d.center, d.trial);
-  chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
-  chart.injectivity = measured_injectivity(chart, d.loop);
+  measure(chart, d.loop);
 }
 
 // Maps a disk chart, deferred (as far as its coarse chart) if `may_wait` and the chart is large
@@ -122,10 +127,7 @@ std::optional<DeferredChart> map_disk_or_defer(Chart& chart, Topology t, const s
   std::optional<DeferredChart> deferred;
   if (disk) deferred = DeferredChart{std::move(*disk), std::move(t), loop, center, trial};
   if (deferred && !clearly_above(deferred->disk.l2_normalized, options.slit_above)) finish(chart, deferred, options);
-  if (!deferred) {
-    chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
-    chart.injectivity = measured_injectivity(chart, loop);
-  }
+  if (!deferred) measure(chart, loop);
   return deferred;
 }
 
@@ -250,8 +252,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     boundary = loops[0];
     chart.uv = map_annulus(chart, t, loops, options);
     if (options.relax) chart.notes.push_back("not relaxed: the annulus is the paper's fixed domain, kept for comparison");
-    chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
-    chart.injectivity = measured_injectivity(chart, boundary);
+    measure(chart, boundary);
   } else if (k == 2 && !handles_cut) {
     t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
@@ -281,8 +282,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     const double width = rectangle && cut_length > 0 ? circumference / cut_length : 1.0;
     chart.domain = to_string(rectangle ? CylinderDomain::Rectangle : options.cylinder);
     chart.uv = map_cylinder(chart, t, boundary, corner_at, width, options);
-    chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
-    chart.injectivity = measured_injectivity(chart, boundary);
+    measure(chart, boundary);
   } else {
     t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
@@ -317,16 +317,8 @@ void slit_open(const Segmentation& seg, const Topology& topology, const std::vec
     if (!from_tip && deferred) {
       target = deferred->disk.most_stretched;
     } else if (!from_tip) {
-      const Eigen::VectorXd stretch = vertex_stretch(chart.mesh, chart.uv);
-      const std::vector<char> on_boundary =
-          on_loops(chart.mesh.num_vertices(), mesh_boundary_loops(build_topology(chart.mesh)));
-      double worst = 0;
-      target = -1;
-      for (int v = 0; v < chart.mesh.num_vertices(); ++v)
-        if (!on_boundary[v] && std::isfinite(stretch[v]) && stretch[v] > worst) {
-          worst = stretch[v];
-          target = chart.vertex_source[v];
-        }
+      target = most_stretched_inner(
+          chart, chart.uv, on_loops(chart.mesh.num_vertices(), mesh_boundary_loops(build_topology(chart.mesh))));
     }
     if (!tried.insert(target).second) break;  // a target that did not help once will not now
     std::unordered_set<long long> trial_edges = edges;

@@ -52,6 +52,20 @@ struct CoarseChart {
   // Round r's collapses are collapses[rounds[r] .. rounds[r + 1]): within a round no collapsed
   // vertex is in another's star, so a round can be undone in any order, or in parallel.
   std::vector<int> rounds;
+
+  // Chart vertices the coarsening kept (a boundary loop, say) as coarse chart vertices.
+  std::vector<int> coarse_vertices(const std::vector<int>& chart_vertices) const {
+    std::vector<int> out;
+    out.reserve(chart_vertices.size());
+    for (int v : chart_vertices) out.push_back(to_coarse[v]);
+    return out;
+  }
+  // A map of the chart restricted to the coarse chart's vertices.
+  UVs coarse_rows(const UVs& chart_uv) const {
+    UVs out(static_cast<Eigen::Index>(to_fine.size()), 2);
+    for (size_t i = 0; i < to_fine.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = chart_uv.row(to_fine[i]);
+    return out;
+  }
 };
 
 // Collapses interior vertices of a manifold chart into a neighbour, shortest edges first, in
