@@ -1,6 +1,8 @@
 #include "paragraph/report/obj.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -30,9 +32,12 @@ void check_corner_uv(const Segmentation& seg, const param::Atlas& atlas) {
                               std::to_string(r / 3) + " is not finite");
 }
 
-// Shared `vt` lines: equal (bitwise) UVs get one index.
+// Shared `vt` lines: equal (bitwise) UVs get one index, in the order first seen. Hashed: with an
+// ordered map the lookups took half a second of writing the cow subdivided three times (375k
+// faces, 1.1 million corners).
 class UvTable {
  public:
+  explicit UvTable(int expected) { ids_.reserve(static_cast<size_t>(std::max(expected, 0))); }
   int index(double u, double v) {
     std::pair<uint64_t, uint64_t> key;
     const double nu = u == 0 ? 0.0 : u, nv = v == 0 ? 0.0 : v;  // -0 and +0 are one vt
@@ -46,7 +51,19 @@ class UvTable {
   int size() const { return static_cast<int>(ids_.size()); }
 
  private:
-  std::map<std::pair<uint64_t, uint64_t>, int> ids_;
+  struct BitsHash {
+    size_t operator()(const std::pair<uint64_t, uint64_t>& key) const {
+      // splitmix64's finalizer over both words: the bit patterns of nearby doubles differ
+      // mostly in their low bits.
+      uint64_t h = key.first * 0x9E3779B97F4A7C15ull ^ (key.second + 0x632BE59BD9B4E019ull);
+      h ^= h >> 30;
+      h *= 0xBF58476D1CE4E5B9ull;
+      h ^= h >> 27;
+      h *= 0x94D049BB133111EBull;
+      return static_cast<size_t>(h ^ (h >> 31));
+    }
+  };
+  std::unordered_map<std::pair<uint64_t, uint64_t>, int, BitsHash> ids_;
   std::string text_;
 };
 
@@ -117,7 +134,7 @@ std::string uv_obj_polygons(const Segmentation& seg, const TriMesh& input, const
   std::vector<std::vector<int>> faces_of(static_cast<size_t>(num_polygons));
   for (int f = 0; f < mesh.num_faces(); ++f) faces_of[static_cast<size_t>(polygon[static_cast<size_t>(f)])].push_back(f);
 
-  UvTable uvs;
+  UvTable uvs(mesh.num_vertices());  // about one vt per vertex, more along the seams
   UvObjStats st;
   std::string face_text;
   for (int p = 0; p < num_polygons; ++p) {
@@ -174,7 +191,7 @@ std::string uv_obj_polygons(const Segmentation& seg, const TriMesh& input, const
 std::string uv_obj_triangles(const Segmentation& seg, const param::Atlas& atlas, UvObjStats* stats) {
   check_corner_uv(seg, atlas);
   const TriMesh& mesh = seg.mesh;
-  UvTable uvs;
+  UvTable uvs(mesh.num_vertices());  // about one vt per vertex, more along the seams
   std::string face_text;
   face_text.reserve(static_cast<size_t>(mesh.num_faces()) * 32);
   for (int f = 0; f < mesh.num_faces(); ++f) {
