@@ -329,6 +329,67 @@ TEST(Coarsen, ADeferredMapRefinesToTheMapItDeferred) {
   EXPECT_NEAR(deferred->l2_normalized, measure_distortion(chart.mesh, uv, false).l2_normalized, 0.01);
 }
 
+// A cup z = depth * (x^2 + y^2) over the unit disk as a chart of its own: 28,801 vertices.
+Chart cup(double depth) {
+  Chart chart;
+  chart.mesh = disk(120, 240);
+  for (int v = 0; v < chart.mesh.num_vertices(); ++v) {
+    const double x = chart.mesh.positions(v, 0), y = chart.mesh.positions(v, 1);
+    chart.mesh.positions(v, 2) = depth * (x * x + y * y);
+    chart.vertex_source.push_back(v);
+  }
+  chart.domain = "circle";
+  return chart;
+}
+
+TEST(Coarsen, AWaitingMapIsMeasuredRelaxedLooselyAndRefinesToTheMapItDeferred) {
+  // A map that may wait is measured on its coarse chart relaxed loosely (its relaxation stopped
+  // at ten times the tolerance). Measured again, or refined, the relaxation goes on where it
+  // stopped: either way the refined map is the map made at once, bit for bit, with the same
+  // notes and domain, crowded start (relaxed first as a coarser chart) or not. (A relaxation that
+  // converges at once has nothing left to do: it is measured at the end.)
+  ChartOptions options;
+  options.relax = true;
+  options.coarse_chart_vertices = 7500;
+  int stopped_early = 0;
+  for (const double depth : {0.3, 2.0, 4.0}) {  // conformal starts 4.0, 8.3 and 398 per unit area
+    SCOPED_TRACE("depth " + std::to_string(depth));
+    const Chart chart = cup(depth);
+    const Topology t = build_topology(chart.mesh);
+    const std::vector<int> loop = mesh_boundary_loops(t).front();
+    Chart at_once = chart;
+    const UVs uv = map_disk(at_once, t, loop, DiskDomain::Circle, options, -1, true);
+    const double l2 = measure_distortion(chart.mesh, uv, false).l2_normalized;
+    ASSERT_GT(l2, depth < 1 ? 1.0 : 1.05);
+    for (const bool measured_again : {false, true}) {
+      SCOPED_TRACE(measured_again ? "measured again" : "refined at once");
+      Chart waiting = chart;
+      std::optional<DeferredDisk> deferred;
+      EXPECT_EQ(map_disk(waiting, t, loop, DiskDomain::Circle, options, -1, true, &deferred).rows(), 0);
+      ASSERT_TRUE(deferred.has_value());
+      const double loose = deferred->l2_normalized;
+      // The coarse chart measures about as the chart (the steep cup's 0.04 low).
+      EXPECT_NEAR(loose, l2, depth > 3 ? 0.05 : 0.02);
+      stopped_early += deferred->judge_at_coarse_size != nullptr;
+      if (measured_again && deferred->judge_at_coarse_size) {
+        const auto judge = std::move(deferred->judge_at_coarse_size);
+        judge(*deferred);
+        EXPECT_NE(deferred->l2_normalized, loose);
+        EXPECT_NEAR(deferred->l2_normalized, loose, 0.01);
+        EXPECT_GE(deferred->most_stretched, 0);
+      }
+      const std::optional<UVs> refined = deferred->refine(waiting, t);
+      ASSERT_TRUE(refined.has_value());
+      EXPECT_TRUE(*refined == uv);
+      EXPECT_EQ(waiting.notes, at_once.notes);
+      EXPECT_EQ(waiting.domain, at_once.domain);
+    }
+    EXPECT_EQ(at_once.domain, "conformal+relaxed");
+    EXPECT_TRUE(check_injective(chart.mesh.triangles, uv, loop).injective());
+  }
+  EXPECT_GE(stopped_early, 4) << "the test needs coarse charts that stop relaxing early";
+}
+
 TEST(Coarsen, ChainedCutCopiesDoNotStopADiskGoingThroughACoarseChart) {
   // A disk's cut copies move apart freely (as at full size); the boundary band once handed
   // them to the relaxation as ties, and a copy of a copy made the whole unwrap fail.

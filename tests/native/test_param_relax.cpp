@@ -153,6 +153,38 @@ TEST(Relax, APreparedSetupGivesTheSameRelaxation) {
   EXPECT_THROW(relax_chart(m, start, loop, tie, {}, {}, false, prepare_relax(m)), InvalidInputError);
 }
 
+TEST(Relax, ARelaxationStoppedLooselyGoesOnAsIfItHadNotStopped) {
+  // Relaxation::run at ten times the tolerance stops in the slow tail with an injective map
+  // between the start and the end; run again, it ends where relax_chart does, bit for bit. Also
+  // from a prepared setup, which it holds until it is finished.
+  const TriMesh m = ramp(24, 120);
+  const std::vector<int> loop = mesh_boundary_loops(build_topology(m)).front();
+  const UVs start = tutte_on_circle(m, loop);
+  const RelaxOptions options;
+  const RelaxResult whole = relax_chart(m, start, loop);
+  ASSERT_FALSE(whole.kept_initial);
+  for (const bool prepared : {false, true}) {
+    SCOPED_TRACE(prepared ? "prepared setup" : "own setup");
+    Relaxation relaxation(m, start, loop, {}, options, {}, false, prepared ? prepare_relax(m) : nullptr);
+    const RelaxResult loose = relaxation.run(10 * options.tolerance);
+    ASSERT_FALSE(relaxation.finished());
+    ASSERT_FALSE(loose.kept_initial);
+    EXPECT_FALSE(loose.stopped_by_overlap);
+    EXPECT_LT(loose.iterations, whole.iterations);
+    EXPECT_GT(loose.energy_after, whole.energy_after);
+    EXPECT_LT(loose.energy_after, loose.energy_before);
+    EXPECT_TRUE(check_injective(m.triangles, loose.uv, loop).injective());
+    const RelaxResult rest = relaxation.run(0);  // at least the options' tolerance
+    EXPECT_TRUE(relaxation.finished());
+    EXPECT_EQ(rest.iterations, whole.iterations);
+    EXPECT_EQ(rest.energy_after, whole.energy_after);
+    EXPECT_TRUE(rest.uv == whole.uv) << "max difference " << (rest.uv - whole.uv).cwiseAbs().maxCoeff();
+    const RelaxResult again = relaxation.run(0);  // finished: nothing moves
+    EXPECT_TRUE(again.uv == rest.uv);
+    EXPECT_EQ(again.iterations, rest.iterations);
+  }
+}
+
 // At 40 x 24 the proxy is factorized; at 400 x 110 (44,110 vertices) it is solved by
 // multigrid-preconditioned conjugate gradients, stopped early: both must reach the isometry.
 class LongTube : public ::testing::TestWithParam<std::pair<int, int>> {};

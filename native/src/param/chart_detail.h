@@ -171,11 +171,17 @@ struct DeferredDisk {
   // The chart's uv (notes added as map_disk would), or nullopt if refused (a note says why):
   // map the chart again without `deferred`.
   std::function<std::optional<UVs>(Chart& chart, const Topology& t)> refine;
+  // Set where the stretch above was measured on a coarse chart relaxed only loosely: relaxes it
+  // to the end, as refine would first, and measures it again (the fields above updated). Once.
+  std::function<void(DeferredDisk&)> judge_at_coarse_size;
 };
 // A coarse chart's stretch that leaves no doubt the chart is above `threshold`: its excess over
 // isometry 5% above the threshold's (1.105 for 1.1). Between the two the chart is refined and
 // judged at full size.
 inline bool clearly_above(double coarse_l2, double threshold) { return coarse_l2 - 1 > 1.05 * (threshold - 1); }
+// The same on a coarse chart relaxed only loosely, whose stretch is a little higher: 20% above
+// (1.12 for 1.1).
+inline bool clearly_above_loosely(double loose_l2, double threshold) { return loose_l2 - 1 > 1.2 * (threshold - 1); }
 // Disk chart of the boundary loop (circle or square), relaxed if asked; center: a vertex to
 // move to the centre, or -1. Relaxed on the circle it starts from a conformal map where there
 // is one (chart.domain then "conformal", or "conformal+relaxed" if the relaxation moved it);

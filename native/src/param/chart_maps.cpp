@@ -247,6 +247,28 @@ struct CoarseMapped {
   SweepPlan plan;
 };
 
+// A coarse chart whose relaxation relax_conformal_start stopped early (its stretch was wanted
+// first), and what finishing it takes.
+struct PendingRelax {
+  std::unique_ptr<Relaxation> relaxation;  // null once finished
+  bool coarser = false;                    // its start was relaxed first as a coarser chart
+  bool overlapped = false;                 // finished by running into an overlap
+};
+
+// Finishes what relax_conformal_start stopped early: the chart's uv and domain then as that
+// would have made them in one go. False if the relaxation ran into an overlap, now or before
+// (relax_conformal_start would have declined: the caller maps the chart otherwise).
+bool relax_later(PendingRelax& later, Chart& chart, UVs& uv) {
+  if (!later.relaxation) return !later.overlapped;
+  const RelaxResult relaxed = later.relaxation->run(0);
+  later.relaxation.reset();
+  later.overlapped = relaxed.stopped_by_overlap;
+  if (later.overlapped) return false;
+  chart.domain = relaxed.kept_initial && !later.coarser ? "conformal" : "conformal+relaxed";
+  if (!relaxed.kept_initial) uv = relaxed.uv;
+  return true;
+}
+
 int most_stretched_inner(const Chart& chart, const UVs& uv, const std::vector<char>& on_boundary) {
   const Eigen::VectorXd stretch = vertex_stretch(chart.mesh, uv);
   double worst = 0;
@@ -326,7 +348,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
                                             const std::function<std::string(const UVs&)>& judge = {},
                                             const std::function<void(const TriMesh&)>& ahead = {},
                                             std::shared_ptr<const CoarseChart>* made = nullptr,
-                                            std::optional<DeferredDisk>* deferred = nullptr) {
+                                            std::optional<DeferredDisk>* deferred = nullptr,
+                                            std::shared_ptr<PendingRelax> pending = nullptr) {
   auto refuse = [&](const std::string& why) {
     chart.notes.push_back("mapped at full size, not through a coarse chart: " + why);
     return std::nullopt;
@@ -373,14 +396,31 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
     if (!coarse_uv) return std::nullopt;  // map_coarse declined: the caller tries another way
     mapped->uv = std::move(*coarse_uv);
     // A judged map is never deferred: the judge may hold references to its caller's frame.
-    if (!deferred || judge) return refine_from_coarse(chart, t, loop, *mapped, ties, options.relax_options, judge);
-    DeferredDisk& out = deferred->emplace();
+    if (!deferred || judge) {
+      // A relaxation stopped early is finished first; its overlap declines as it would have.
+      if (pending && !relax_later(*pending, small, mapped->uv)) return std::nullopt;
+      return refine_from_coarse(chart, t, loop, *mapped, ties, options.relax_options, judge);
+    }
+    DeferredDisk out;
     out.l2_normalized = measure_distortion(small.mesh, mapped->uv, false).l2_normalized;
     out.notes = coarse_chart_notes(small);
     out.most_stretched = most_stretched_inner(small, mapped->uv, on_loops(small.mesh.num_vertices(), {coarse_loop}));
-    out.refine = [mapped, loop, ties, relax_options = options.relax_options](Chart& c, const Topology& ct) {
+    out.refine = [mapped, loop, ties, pending, relax_options = options.relax_options](Chart& c, const Topology& ct) {
+      if (pending && !relax_later(*pending, mapped->small, mapped->uv)) {
+        c.notes.push_back("mapped again: the coarse chart's relaxation ran into an overlap");
+        return std::optional<UVs>();
+      }
       return refine_from_coarse(c, ct, loop, *mapped, ties, relax_options, {});
     };
+    if (pending && pending->relaxation)
+      out.judge_at_coarse_size = [mapped, coarse_loop, pending](DeferredDisk& d) {
+        // On an overlap the stretch so far stands; refine then declines.
+        if (!relax_later(*pending, mapped->small, mapped->uv)) return;
+        d.l2_normalized = measure_distortion(mapped->small.mesh, mapped->uv, false).l2_normalized;
+        d.most_stretched =
+            most_stretched_inner(mapped->small, mapped->uv, on_loops(mapped->small.mesh.num_vertices(), {coarse_loop}));
+      };
+    deferred->emplace(std::move(out));
     return UVs(0, 2);
   } catch (const Error& e) {
     return refuse(e.what());
@@ -457,15 +497,25 @@ std::optional<UVs> relaxed_coarser(Chart& chart, const std::vector<int>& loop, c
 // The chart relaxed from a conformal start (its domain then `conformal`, or `conformal+relaxed`
 // if the relaxation moved it), a crowded one relaxed first as a coarser chart; empty if the
 // relaxation ran into an overlap. setup: the relaxation's, prepared for the chart's mesh, or
-// null.
+// null. With `later` (the coarse chart of a map that may wait, whose stretch decides whether it
+// is wanted at all) the relaxation stops at kLooseTolerance times its tolerance, and goes on in
+// relax_later, if the map is wanted after all, exactly as it would have (Relaxation): the
+// slow tail is left out of maps that are replaced (the cow subdivided three times, same atlas,
+// 3.5 -> 2.9 s, medians of 3), which measure a little higher (its hemispheres 1.1964 and
+// 1.3087 -> 1.1981 and 1.3125 as first mapped; clearly_above_loosely allows for that).
 std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& loop, const ChartOptions& options,
-                                         const UVs& start, std::shared_ptr<RelaxSetup> setup = nullptr) {
+                                         const UVs& start, std::shared_ptr<RelaxSetup> setup = nullptr,
+                                         PendingRelax* later = nullptr) {
+  constexpr double kLooseTolerance = 10;
   const std::optional<UVs> coarser = relaxed_coarser(chart, loop, start, options.relax_options);
   const UVs& from = coarser ? *coarser : start;
-  RelaxResult relaxed = relax_chart(chart.mesh, from, loop, {}, options.relax_options, {}, false, std::move(setup));
+  Relaxation relaxation(chart.mesh, from, loop, {}, options.relax_options, {}, false, std::move(setup));
+  const RelaxResult relaxed = relaxation.run(later ? kLooseTolerance * options.relax_options.tolerance : 0);
   if (relaxed.stopped_by_overlap) return std::nullopt;
   if (relaxed.out_of_reach) chart.notes.push_back(beyond_reach_note(relaxed.energy_before, "conformal start"));
   chart.domain = relaxed.kept_initial && !coarser ? "conformal" : "conformal+relaxed";
+  if (later && !relaxation.finished())
+    *later = PendingRelax{std::make_unique<Relaxation>(std::move(relaxation)), coarser.has_value(), false};
   return relaxed.kept_initial ? from : relaxed.uv;
 }
 
@@ -579,6 +629,9 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
       setup_made.set_exception(std::current_exception());
     }
   };
+  // A map that may wait (deferred) is wanted for its stretch first: its coarse chart is relaxed
+  // loosely, and to the end only when it is refined or its stretch is near the threshold.
+  const std::shared_ptr<PendingRelax> pending = deferred ? std::make_shared<PendingRelax>() : nullptr;
   auto own_start = [&](Chart& coarse, const Topology& ct, const std::vector<int>& coarse_loop, const ChartOptions& o,
                        const UVs*) -> std::optional<UVs> {
     const FlattenResult start = flatten_boundary_first(coarse.mesh, ct, coarse_loop, flatten_options(coarse, coarse_loop, o));
@@ -589,13 +642,13 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
       own_start_refused = true;
       return std::nullopt;
     }
-    return relax_conformal_start(coarse, coarse_loop, o, *start.uv, setup.get());
+    return relax_conformal_start(coarse, coarse_loop, o, *start.uv, setup.get(), pending.get());
   };
   // A disk's cut copies move apart freely, as at full size. The circle's way below maps the same
   // coarse chart again.
   std::shared_ptr<const CoarseChart> coarse;
   if (std::optional<UVs> uv =
-          map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare, &coarse, deferred))
+          map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare, &coarse, deferred, pending))
     return uv;
   if (!own_start_refused) return std::nullopt;
   // Where the coarse chart's polygon crossed itself, so did the chart's wherever it was tried

@@ -126,6 +126,14 @@ std::optional<DeferredChart> map_disk_or_defer(Chart& chart, Topology t, const s
   chart.uv = map_disk(chart, t, loop, options.disk, options, center, trial, may_wait ? &disk : nullptr);
   std::optional<DeferredChart> deferred;
   if (disk) deferred = DeferredChart{std::move(*disk), std::move(t), loop, center, trial};
+  // Measured on a coarse chart relaxed loosely and not clearly above there: measured again
+  // relaxed to the end (which refining it would do first anyway).
+  if (deferred && deferred->disk.judge_at_coarse_size &&
+      !clearly_above_loosely(deferred->disk.l2_normalized, options.slit_above)) {
+    const auto judge = std::move(deferred->disk.judge_at_coarse_size);
+    deferred->disk.judge_at_coarse_size = nullptr;
+    judge(deferred->disk);
+  }
   if (deferred && !clearly_above(deferred->disk.l2_normalized, options.slit_above)) finish(chart, deferred, options);
   if (!deferred) measure(chart, loop);
   return deferred;

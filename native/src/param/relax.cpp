@@ -375,9 +375,40 @@ double relax_energy(const TriMesh& mesh, const UVs& uv) {
   return (s2 * stretch + shrink / s2) / area_3d;
 }
 
-RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<int>& boundary,
-                        const std::vector<PeriodicPair>& periodic, const RelaxOptions& options,
-                        const Scaffold& scaffold, bool free_offset, std::shared_ptr<RelaxSetup> setup) {
+// Everything a relaxation carries from one step to the next, so that it can stop and go on.
+struct Relaxation::State {
+  Triangles triangles;        // the chart's, for the exact injectivity checks
+  std::vector<int> boundary;
+  RelaxOptions options;
+  std::shared_ptr<RelaxSetup> setup;
+  std::unique_ptr<detail::BoundaryBarrier> barrier;  // the problem points at it
+  double area_3d = 0, scale = 1;
+  UVs initial;  // the start, the map if nothing better is found
+  Eigen::VectorXd x, checkpoint, gradient;
+  double e = 0, e_real = 0;
+  bool improved = false;
+  int since_check = 0;    // accepted steps since the last exact check
+  int stale = 0;          // steps since the proxy was refactorized
+  bool fresh = false;     // this step uses a proxy refactorized at x
+  double fresh_real = 0;  // the chart's own energy after the previous fresh step
+  int it = 0;
+  bool finished = false;
+  RelaxResult result;     // its flags and energy_before; uv and the rest are filled per run
+  // The proxy's factors and the problem (which points at the barrier) go as soon as the
+  // relaxation is finished, not when the last holder of the setup lets it go.
+  void use_up() {
+    finished = true;
+    setup->proxy.reset();
+    setup->problem = Problem{};
+    barrier.reset();
+  }
+};
+
+Relaxation::Relaxation(const TriMesh& mesh, const UVs& uv0, const std::vector<int>& boundary,
+                       const std::vector<PeriodicPair>& periodic, const RelaxOptions& options, const Scaffold& scaffold,
+                       bool free_offset, std::shared_ptr<RelaxSetup> setup)
+    : state_(std::make_unique<State>()) {
+  State& s = *state_;
   const int nv = mesh.num_vertices();
   if (uv0.rows() != nv) throw InvalidInputError("relax_chart: expected one uv per vertex");
   if (options.max_iterations < 0 || options.check_every < 1 || options.refresh_every < 1 || !(options.tolerance >= 0))
@@ -413,47 +444,44 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
     setup->problem.vars = tied_variables(nv, periodic, scaffold, free_offset, setup->translation);
   }
   setup->used = true;
-  // Used up: the proxy's factors and the problem (which points at this call's barrier) go when
-  // the relaxation returns, not when the last holder of the setup lets it go.
-  struct UseUp {
-    RelaxSetup& setup;
-    ~UseUp() {
-      setup.proxy.reset();
-      setup.problem = Problem{};
-    }
-  } use_up{*setup};
+  s.setup = setup;
+  s.options = options;
+  s.triangles = mesh.triangles;
+  s.boundary = boundary;
   Problem& problem = setup->problem;
   // The chart's own triangles set the scale.
-  const double area_3d = setup->real_area;
+  s.area_3d = setup->real_area;
   double area_uv = 0;
   for (const Triangle& t : problem.tris)
     if (t.real) area_uv += 0.5 * edge_matrix(uv0, t).determinant();
-  RelaxResult result;
-  result.uv = uv0;
-  result.kept_initial = true;
-  if (problem.tris.empty() || !(area_uv > 0) || !(area_3d > 0)) return result;
+  s.initial = uv0;
+  s.result.uv = uv0;
+  s.result.kept_initial = true;
+  if (problem.tris.empty() || !(area_uv > 0) || !(s.area_3d > 0)) {
+    s.use_up();
+    return;
+  }
 
   // Fixed vertices sit at their scaled uv, copies at their originals' plus the scaled offset
   // (or the shared translation).
   Variables& vars = problem.vars;
   const int translation = setup->translation;
-  const double scale = std::sqrt(area_3d / area_uv);
+  s.scale = std::sqrt(s.area_3d / area_uv);
   for (int v = 0; v < nv; ++v)
-    if (vars.slot[v] < 0 && !vars.is_copy[v]) vars.shift[v] = scale * uv0.row(v).transpose();
+    if (vars.slot[v] < 0 && !vars.is_copy[v]) vars.shift[v] = s.scale * uv0.row(v).transpose();
   if (translation < 0)
-    for (const auto& p : periodic) vars.shift[p.copy] = scale * p.offset;
-  Eigen::VectorXd x(2 * vars.count);
+    for (const auto& p : periodic) vars.shift[p.copy] = s.scale * p.offset;
+  s.x.resize(2 * vars.count);
   for (int v = 0; v < nv; ++v)
-    if (vars.slot[v] >= 0 && !vars.is_copy[v]) x.segment<2>(2 * vars.slot[v]) = scale * uv0.row(v).transpose();
+    if (vars.slot[v] >= 0 && !vars.is_copy[v]) s.x.segment<2>(2 * vars.slot[v]) = s.scale * uv0.row(v).transpose();
   if (translation >= 0) {
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
     for (const auto& p : periodic) mean += p.offset;
-    x.segment<2>(2 * translation) = scale * mean / static_cast<double>(periodic.size());
+    s.x.segment<2>(2 * translation) = s.scale * mean / static_cast<double>(periodic.size());
   }
 
   // Without virtual triangles the boundary barrier keeps the boundary off itself. It acts within a
   // tenth of an edge's 3D length, weighted like the energy of a triangle on a mean edge.
-  std::unique_ptr<detail::BoundaryBarrier> barrier;
   if (scaffold.face_weight.empty() && boundary.size() >= 4) {
     std::vector<double> reach(boundary.size());
     double mean_length = 0;
@@ -462,126 +490,169 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv0, const std::vector<i
       reach[i] = 0.1 * length;
       mean_length += length / static_cast<double>(boundary.size());
     }
-    barrier = std::make_unique<detail::BoundaryBarrier>(boundary, std::move(reach), mean_length * mean_length);
-    problem.barrier = barrier.get();
+    s.barrier = std::make_unique<detail::BoundaryBarrier>(boundary, std::move(reach), mean_length * mean_length);
+    problem.barrier = s.barrier.get();
   }
 
-  double e_real = 0;
-  double e = problem.evaluate(x, &e_real, nullptr);
-  result.energy_before = e_real / area_3d;
-  if (!std::isfinite(e)) return result;
-  if (result.energy_before > options.max_start_energy) {
-    result.out_of_reach = true;
-    return result;
+  s.e = problem.evaluate(s.x, &s.e_real, nullptr);
+  s.result.energy_before = s.e_real / s.area_3d;
+  if (!std::isfinite(s.e)) {
+    s.use_up();
+    return;
   }
-
-  Eigen::VectorXd checkpoint = x, gradient;
-  bool improved = false;
-  int since_check = 0;  // accepted steps since the last exact check
+  if (s.result.energy_before > options.max_start_energy) {
+    s.result.out_of_reach = true;
+    s.use_up();
+    return;
+  }
+  s.checkpoint = s.x;
   if (!setup->proxy) setup->proxy = std::make_unique<Proxy>(problem);
-  Proxy& proxy = *setup->proxy;
-  int stale = 0;           // steps since the proxy was refactorized
-  bool fresh = false;      // this step uses a proxy refactorized at x
-  double fresh_real = 0;   // the chart's own energy after the previous fresh step
-  int it = 0;
-  for (; it < options.max_iterations; ++it) {
-    if (stale == 0 || stale >= options.refresh_every) {
-      if (!proxy.refresh(x)) break;
-      stale = 0;
-      fresh = true;
-    }
-    ++stale;
-    problem.evaluate(x, nullptr, &gradient);
-    const Eigen::VectorXd d = proxy.direction(gradient);
-    const double slope = gradient.dot(d);
-    double e_new = e, e_real_new = e_real;
-    Eigen::VectorXd x_new;
-    bool accepted = false;
-    if (slope < 0) {
-      // Backtracking from the largest safe step, with Armijo's sufficient decrease.
-      double step = problem.max_step(x, d);
-      for (int tries = 0; tries < 30 && step > 0; ++tries, step *= 0.5) {
-        x_new = x + step * d;
-        e_new = problem.evaluate(x_new, &e_real_new, nullptr);
-        if (std::isfinite(e_new) && e_new <= e + 1e-4 * step * slope && e_new < e) {
-          accepted = true;
+}
+
+Relaxation::~Relaxation() = default;
+Relaxation::Relaxation(Relaxation&&) noexcept = default;
+Relaxation& Relaxation::operator=(Relaxation&&) noexcept = default;
+
+bool Relaxation::finished() const { return state_->finished; }
+
+RelaxResult Relaxation::run(double tolerance) {
+  State& s = *state_;
+  if (!s.finished) {
+    const RelaxOptions& options = s.options;
+    const double tol = std::max(tolerance, options.tolerance);
+    Problem& problem = s.setup->problem;
+    Proxy& proxy = *s.setup->proxy;
+    Eigen::VectorXd& x = s.x;
+    bool paused = false, stopped = true;  // stopped: the loop ended other than by a pause
+    for (; s.it < options.max_iterations; ++s.it) {
+      if (s.stale == 0 || s.stale >= options.refresh_every) {
+        if (!proxy.refresh(x)) break;
+        s.stale = 0;
+        s.fresh = true;
+      }
+      ++s.stale;
+      problem.evaluate(x, nullptr, &s.gradient);
+      const Eigen::VectorXd d = proxy.direction(s.gradient);
+      const double slope = s.gradient.dot(d);
+      double e_new = s.e, e_real_new = s.e_real;
+      Eigen::VectorXd x_new;
+      bool accepted = false;
+      if (slope < 0) {
+        // Backtracking from the largest safe step, with Armijo's sufficient decrease.
+        double step = problem.max_step(x, d);
+        for (int tries = 0; tries < 30 && step > 0; ++tries, step *= 0.5) {
+          x_new = x + step * d;
+          e_new = problem.evaluate(x_new, &e_real_new, nullptr);
+          if (std::isfinite(e_new) && e_new <= s.e + 1e-4 * step * slope && e_new < s.e) {
+            accepted = true;
+            break;
+          }
+        }
+      }
+      if (!accepted) {
+        // No descent with this proxy: refactorize it at x, or stop if it was fresh already.
+        if (s.fresh) break;
+        s.stale = 0;
+        continue;
+      }
+      const double decrease = (s.e - e_new) / s.e;
+      bool converged = false;
+      if (s.fresh) {
+        // Inside a scaffold the virtual triangles may keep creeping long after the chart itself
+        // has settled: either settling counts. At a looser tolerance than the relaxation's own
+        // this is a pause: the next run goes on as if it had not stopped.
+        auto settled = [&](double t) {
+          return decrease < t || (s.fresh_real > 0 && std::abs(s.fresh_real - e_real_new) < t * e_real_new);
+        };
+        converged = settled(options.tolerance);
+        paused = !converged && settled(tol);
+        s.fresh_real = e_real_new;
+      } else if (decrease < 10 * options.tolerance) {
+        // Slow progress on a stale proxy means the proxy is stale, not converged. (At 3 times the
+        // tolerance the 590k torus's coarse chart was refactorized 3 times in 9 steps instead of
+        // 5 in 10, and the mean L2 over tests/data came out a little lower, but the noisy
+        // subdivided fertility as one chart went from 1.43 to 1.57.)
+        s.stale = 0;
+      }
+      s.fresh = false;
+      x = std::move(x_new);
+      s.e = e_new;
+      s.e_real = e_real_new;
+      if (++s.since_check >= options.check_every) {
+        s.since_check = 0;
+        if (!check_injective(s.triangles, problem.expand(x), s.boundary).injective()) {
+          // The boundary ran into itself since the last checkpoint (inexact arithmetic beat the
+          // barrier, or a scaffold without one): keep the farthest overlap-free point on the way
+          // there, then stop.
+          double lo = 0, hi = 1;
+          for (int b = 0; b < 8; ++b) {
+            const double mid = 0.5 * (lo + hi);
+            const Eigen::VectorXd trial = s.checkpoint + mid * (x - s.checkpoint);
+            if (check_injective(s.triangles, problem.expand(trial), s.boundary).injective()) lo = mid;
+            else hi = mid;
+          }
+          // The energy is not convex along the way: the point is kept only if it is lower.
+          const Eigen::VectorXd farthest = s.checkpoint + lo * (x - s.checkpoint);
+          if (lo > 0 && problem.evaluate(farthest, nullptr, nullptr) < problem.evaluate(s.checkpoint, nullptr, nullptr)) {
+            s.checkpoint = farthest;
+            s.improved = true;
+          }
+          x = s.checkpoint;
+          s.result.stopped_by_overlap = true;
           break;
         }
+        s.checkpoint = x;
+        s.improved = true;
       }
-    }
-    if (!accepted) {
-      // No descent with this proxy: refactorize it at x, or stop if it was fresh already.
-      if (fresh) break;
-      stale = 0;
-      continue;
-    }
-    const double decrease = (e - e_new) / e;
-    bool converged = false;
-    if (fresh) {
-      // Inside a scaffold the virtual triangles may keep creeping long after the chart itself
-      // has settled: either settling counts.
-      converged = decrease < options.tolerance ||
-                  (fresh_real > 0 && std::abs(fresh_real - e_real_new) < options.tolerance * e_real_new);
-      fresh_real = e_real_new;
-    } else if (decrease < 10 * options.tolerance) {
-      // Slow progress on a stale proxy means the proxy is stale, not converged. (At 3 times the
-      // tolerance the 590k torus's coarse chart was refactorized 3 times in 9 steps instead of
-      // 5 in 10, and the mean L2 over tests/data came out a little lower, but the noisy
-      // subdivided fertility as one chart went from 1.43 to 1.57.)
-      stale = 0;
-    }
-    fresh = false;
-    x = std::move(x_new);
-    e = e_new;
-    e_real = e_real_new;
-    if (++since_check >= options.check_every) {
-      since_check = 0;
-      if (!check_injective(mesh.triangles, problem.expand(x), boundary).injective()) {
-        // The boundary ran into itself since the last checkpoint (inexact arithmetic beat the
-        // barrier, or a scaffold without one): keep the farthest overlap-free point on the way
-        // there, then stop.
-        double lo = 0, hi = 1;
-        for (int b = 0; b < 8; ++b) {
-          const double mid = 0.5 * (lo + hi);
-          const Eigen::VectorXd trial = checkpoint + mid * (x - checkpoint);
-          if (check_injective(mesh.triangles, problem.expand(trial), boundary).injective()) lo = mid;
-          else hi = mid;
-        }
-        // The energy is not convex along the way: the point is kept only if it is lower.
-        const Eigen::VectorXd farthest = checkpoint + lo * (x - checkpoint);
-        if (lo > 0 && problem.evaluate(farthest, nullptr, nullptr) < problem.evaluate(checkpoint, nullptr, nullptr)) {
-          checkpoint = farthest;
-          improved = true;
-        }
-        x = checkpoint;
-        result.stopped_by_overlap = true;
+      if (converged) {
+        ++s.it;
         break;
       }
-      checkpoint = x;
-      improved = true;
+      if (paused) {
+        ++s.it;
+        stopped = false;
+        break;
+      }
     }
-    if (converged) {
-      ++it;
-      break;
+    // The map so far: x if it is injective, else the last checkpoint. A pause leaves the state
+    // as it was, so that the next run takes the steps an uninterrupted one would have.
+    Eigen::VectorXd kept = s.checkpoint;
+    bool improved = s.improved;
+    if ((s.checkpoint - x).squaredNorm() > 0) {
+      if (check_injective(s.triangles, problem.expand(x), s.boundary).injective()) {
+        kept = x;
+        improved = true;
+      } else if (stopped) {
+        s.result.stopped_by_overlap = true;
+      }
     }
+    if (stopped) {
+      s.checkpoint = kept;
+      s.improved = improved;
+    }
+    s.result.iterations = s.it;
+    s.result.uv = s.initial;
+    s.result.kept_initial = true;
+    s.result.scale = 1;
+    s.result.energy_after = 0;
+    if (improved) {
+      s.result.uv = problem.expand(kept);
+      s.result.scale = s.scale;
+      double real_after = 0;
+      problem.evaluate(kept, &real_after, nullptr);
+      s.result.energy_after = real_after / s.area_3d;
+      s.result.kept_initial = false;
+    }
+    if (stopped) s.use_up();
   }
-  if ((checkpoint - x).squaredNorm() > 0) {
-    if (check_injective(mesh.triangles, problem.expand(x), boundary).injective()) {
-      checkpoint = x;
-      improved = true;
-    } else {
-      result.stopped_by_overlap = true;
-    }
-  }
-  result.iterations = it;
-  if (!improved) return result;
-  result.uv = problem.expand(checkpoint);
-  result.scale = scale;
-  double real_after = 0;
-  problem.evaluate(checkpoint, &real_after, nullptr);
-  result.energy_after = real_after / area_3d;
-  result.kept_initial = false;
-  return result;
+  return s.result;
+}
+
+RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv, const std::vector<int>& boundary,
+                        const std::vector<PeriodicPair>& periodic, const RelaxOptions& options,
+                        const Scaffold& scaffold, bool free_offset, std::shared_ptr<RelaxSetup> setup) {
+  Relaxation relaxation(mesh, uv, boundary, periodic, options, scaffold, free_offset, std::move(setup));
+  return relaxation.run(options.tolerance);
 }
 
 }  // namespace paragraph::param

@@ -88,4 +88,28 @@ RelaxResult relax_chart(const TriMesh& mesh, const UVs& uv, const std::vector<in
                         const Scaffold& scaffold = {}, bool free_offset = false,
                         std::shared_ptr<RelaxSetup> setup = nullptr);
 
+// relax_chart in steps that may stop early: run(tolerance) relaxes until a step on a fresh proxy
+// lowers the energy by less than `tolerance` (at least options.tolerance), and a later run goes
+// on from there exactly as one run at the smaller tolerance would have, bit for bit. A map only
+// wanted for its stretch can be relaxed loosely, and to the end only if it is kept. The
+// arguments are relax_chart's (the mesh's triangles and the boundary are copied); the setup,
+// the proxy's factors included, is held until the relaxation is finished.
+class Relaxation {
+ public:
+  Relaxation(const TriMesh& mesh, const UVs& uv, const std::vector<int>& boundary,
+             const std::vector<PeriodicPair>& periodic = {}, const RelaxOptions& options = {},
+             const Scaffold& scaffold = {}, bool free_offset = false, std::shared_ptr<RelaxSetup> setup = nullptr);
+  ~Relaxation();
+  Relaxation(Relaxation&&) noexcept;
+  Relaxation& operator=(Relaxation&&) noexcept;
+  // The map so far, as relax_chart reports it (stopped_by_overlap only once it stopped there).
+  RelaxResult run(double tolerance);
+  // Converged at options.tolerance or stopped otherwise: further runs change nothing.
+  bool finished() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
 }  // namespace paragraph::param
