@@ -523,7 +523,7 @@ RelaxResult Relaxation::run(double tolerance) {
     Problem& problem = s.setup->problem;
     Proxy& proxy = *s.setup->proxy;
     Eigen::VectorXd& x = s.x;
-    bool paused = false, stopped = true;  // stopped: the loop ended other than by a pause
+    bool paused = false, finishing = true;  // finishing: the loop ended for good, not by a pause
     for (; s.it < options.max_iterations; ++s.it) {
       if (s.stale == 0 || s.stale >= options.refresh_every) {
         if (!proxy.refresh(x)) break;
@@ -610,7 +610,7 @@ RelaxResult Relaxation::run(double tolerance) {
       }
       if (paused) {
         ++s.it;
-        stopped = false;
+        finishing = false;
         break;
       }
     }
@@ -622,13 +622,9 @@ RelaxResult Relaxation::run(double tolerance) {
       if (check_injective(s.triangles, problem.expand(x), s.boundary).injective()) {
         kept = x;
         improved = true;
-      } else if (stopped) {
+      } else if (finishing) {
         s.result.stopped_by_overlap = true;
       }
-    }
-    if (stopped) {
-      s.checkpoint = kept;
-      s.improved = improved;
     }
     s.result.iterations = s.it;
     s.result.uv = s.initial;
@@ -643,7 +639,7 @@ RelaxResult Relaxation::run(double tolerance) {
       s.result.energy_after = real_after / s.area_3d;
       s.result.kept_initial = false;
     }
-    if (stopped) s.use_up();
+    if (finishing) s.use_up();
   }
   return s.result;
 }
