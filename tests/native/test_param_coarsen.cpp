@@ -393,18 +393,10 @@ TEST(Coarsen, AWaitingMapIsMeasuredRelaxedLooselyAndRefinesToTheMapItDeferred) {
 TEST(Coarsen, ChainedCutCopiesDoNotStopADiskGoingThroughACoarseChart) {
   // A disk's cut copies move apart freely (as at full size); the boundary band once handed
   // them to the relaxation as ties, and a copy of a copy made the whole unwrap fail.
-  TriMesh cap = disk(120, 240);
-  for (int v = 0; v < cap.num_vertices(); ++v) {
-    const double x = cap.positions(v, 0), y = cap.positions(v, 1);
-    cap.positions(v, 2) = 0.3 * (x * x + y * y);
-  }
-  Chart chart;
-  chart.mesh = cap;
-  for (int v = 0; v < cap.num_vertices(); ++v) chart.vertex_source.push_back(v);
+  Chart chart = cup(0.3);
   const Topology t = build_topology(chart.mesh);
   const std::vector<int> loop = mesh_boundary_loops(t).front();
   chart.cut_copies = {{loop[0], loop[40]}, {loop[40], loop[80]}};  // a chain, as cut_to_disk can leave
-  chart.domain = "circle";
   ChartOptions options;
   options.relax = true;
   options.coarse_chart_vertices = 3000;

@@ -255,6 +255,11 @@ struct PendingRelax {
   bool overlapped = false;                 // finished by running into an overlap
 };
 
+// A chart's domain relaxed from its conformal start (relaxed first as a coarser chart or not).
+const char* conformal_domain(const RelaxResult& relaxed, bool coarser) {
+  return relaxed.kept_initial && !coarser ? "conformal" : "conformal+relaxed";
+}
+
 // Finishes what relax_conformal_start stopped early: the chart's uv and domain then as that
 // would have made them in one go. False if the relaxation ran into an overlap, now or before
 // (relax_conformal_start would have declined: the caller maps the chart otherwise).
@@ -264,7 +269,7 @@ bool relax_later(PendingRelax& later, Chart& chart, UVs& uv) {
   later.relaxation.reset();
   later.overlapped = relaxed.stopped_by_overlap;
   if (later.overlapped) return false;
-  chart.domain = relaxed.kept_initial && !later.coarser ? "conformal" : "conformal+relaxed";
+  chart.domain = conformal_domain(relaxed, later.coarser);
   if (!relaxed.kept_initial) uv = relaxed.uv;
   return true;
 }
@@ -279,6 +284,12 @@ int most_stretched_inner(const Chart& chart, const UVs& uv, const std::vector<ch
       source = chart.vertex_source[v];
     }
   return source;
+}
+
+// What a deferred chart is judged by: its coarse chart's stretch and most stretched inner vertex.
+void judge_coarse_chart(const Chart& small, const UVs& uv, const std::vector<int>& coarse_loop, DeferredDisk& d) {
+  d.l2_normalized = measure_distortion(small.mesh, uv, false).l2_normalized;
+  d.most_stretched = most_stretched_inner(small, uv, on_loops(small.mesh.num_vertices(), {coarse_loop}));
 }
 
 // What the coarse chart's map said, as the chart's notes.
@@ -402,9 +413,8 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
       return refine_from_coarse(chart, t, loop, *mapped, ties, options.relax_options, judge);
     }
     DeferredDisk out;
-    out.l2_normalized = measure_distortion(small.mesh, mapped->uv, false).l2_normalized;
+    judge_coarse_chart(small, mapped->uv, coarse_loop, out);
     out.notes = coarse_chart_notes(small);
-    out.most_stretched = most_stretched_inner(small, mapped->uv, on_loops(small.mesh.num_vertices(), {coarse_loop}));
     out.refine = [mapped, loop, ties, pending, relax_options = options.relax_options](Chart& c, const Topology& ct) {
       if (pending && !relax_later(*pending, mapped->small, mapped->uv)) {
         c.notes.push_back("mapped again: the coarse chart's relaxation ran into an overlap");
@@ -415,10 +425,7 @@ std::optional<UVs> map_through_coarse_chart(Chart& chart, const Topology& t, con
     if (pending && pending->relaxation)
       out.judge_at_coarse_size = [mapped, coarse_loop, pending](DeferredDisk& d) {
         // On an overlap the stretch so far stands; refine then declines.
-        if (!relax_later(*pending, mapped->small, mapped->uv)) return;
-        d.l2_normalized = measure_distortion(mapped->small.mesh, mapped->uv, false).l2_normalized;
-        d.most_stretched =
-            most_stretched_inner(mapped->small, mapped->uv, on_loops(mapped->small.mesh.num_vertices(), {coarse_loop}));
+        if (relax_later(*pending, mapped->small, mapped->uv)) judge_coarse_chart(mapped->small, mapped->uv, coarse_loop, d);
       };
     deferred->emplace(std::move(out));
     return UVs(0, 2);
@@ -513,7 +520,7 @@ std::optional<UVs> relax_conformal_start(Chart& chart, const std::vector<int>& l
   const RelaxResult relaxed = relaxation.run(later ? kLooseTolerance * options.relax_options.tolerance : 0);
   if (relaxed.stopped_by_overlap) return std::nullopt;
   if (relaxed.out_of_reach) chart.notes.push_back(beyond_reach_note(relaxed.energy_before, "conformal start"));
-  chart.domain = relaxed.kept_initial && !coarser ? "conformal" : "conformal+relaxed";
+  chart.domain = conformal_domain(relaxed, coarser.has_value());
   if (later && !relaxation.finished())
     *later = PendingRelax{std::make_unique<Relaxation>(std::move(relaxation)), coarser.has_value(), false};
   return relaxed.kept_initial ? from : relaxed.uv;

@@ -11,6 +11,7 @@
 #include <thread>
 #include <unordered_map>
 #include <unordered_set>
+#include <utility>
 
 #include "chart_detail.h"
 #include "paragraph/errors.h"
@@ -130,8 +131,7 @@ std::optional<DeferredChart> map_disk_or_defer(Chart& chart, Topology t, const s
   // relaxed to the end (which refining it would do first anyway).
   if (deferred && deferred->disk.judge_at_coarse_size &&
       !clearly_above_loosely(deferred->disk.l2_normalized, options.slit_above)) {
-    const auto judge = std::move(deferred->disk.judge_at_coarse_size);
-    deferred->disk.judge_at_coarse_size = nullptr;
+    const auto judge = std::exchange(deferred->disk.judge_at_coarse_size, nullptr);
     judge(deferred->disk);
   }
   if (deferred && !clearly_above(deferred->disk.l2_normalized, options.slit_above)) finish(chart, deferred, options);
@@ -626,7 +626,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     std::vector<std::string> errors;
     const bool strict = options.layout == ChartLayout::Components;
     // Auto may stop where a component's coarse chart is already above the threshold.
-    std::unique_ptr<bool[]> estimated(new bool[components]());
+    const auto estimated = std::make_unique<bool[]>(static_cast<size_t>(components));
     std::vector<Chart> charts = chart_all(components, [&](size_t c) {
       return chart_of_component(seg, topology, static_cast<int>(c), chart_options, strict ? nullptr : &estimated[c]);
     }, strict ? nullptr : &errors);
