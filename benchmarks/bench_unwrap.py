@@ -8,12 +8,14 @@ UVs read back (for Blender, from the UV map of a triangle mesh), then paragraph.
 components of corners that share a triangle or a vertex and an identical uv.
 
     PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py [--max-faces N] [--full] [--repeat N]
-    PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py --subdivided [--max-faces N] [--repeat N]
+    PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py --subdivided [--min-faces N] [--max-faces N] [--repeat N]
 
 The default atlas and Smart UV Project run --repeat times (3), taking turns, and their median
 times are reported; every other method runs once. --subdivided runs instead the meshes of
-tests/data subdivided 1-to-4 (midpoint rule) to at least SUBDIVIDED_FACES faces, with only
-those two methods: real shapes at the sizes of the speed target.
+tests/data subdivided 1-to-4 (midpoint rule) to at least --min-faces (SUBDIVIDED_FACES by
+default), with only those two methods: real shapes at the sizes of the speed target
+(--min-faces 500000 --max-faces 700000: those that land at 500-700k faces, about the
+target's 600k).
 """
 
 import argparse
@@ -235,11 +237,15 @@ def main():
     parser.add_argument("--repeat", type=int, default=3,
                         help="runs of the default atlas and of smart_project, taking turns (medians reported)")
     parser.add_argument("--subdivided", action="store_true",
-                        help=f"instead, the meshes subdivided to at least {SUBDIVIDED_FACES} faces (up to "
+                        help="instead, the meshes subdivided to at least --min-faces faces (those up to "
                              "--max-faces), the default atlas and smart_project only")
+    parser.add_argument("--min-faces", type=int, default=SUBDIVIDED_FACES,
+                        help=f"with --subdivided, subdivide each mesh to at least this many faces ({SUBDIVIDED_FACES})")
     args = parser.parse_args()
     if args.repeat < 1:
         parser.error("--repeat must be at least 1")
+    if args.min_faces != SUBDIVIDED_FACES and not args.subdivided:
+        parser.error("--min-faces applies to --subdivided only")
     if not args.no_blender:
         import bpy
 
@@ -249,7 +255,7 @@ def main():
         positions, triangles, ids = paragraph.read_mesh(DATA / file)
         if args.subdivided:
             times = 0
-            while len(triangles) < SUBDIVIDED_FACES:
+            while len(triangles) < args.min_faces:
                 positions, triangles = subdivide(positions, triangles)
                 times += 1
             if len(triangles) <= args.max_faces:
