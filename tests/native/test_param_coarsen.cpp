@@ -273,7 +273,8 @@ TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
   // Cut one loop at a time, later cuts start on the copies earlier ones made: copies of copies,
   // which the boundary band once handed the relaxation as ties (it threw, and the unwrap
   // failed). The coarse chart's conformal start is refused here (the cut plate's flattened
-  // boundary is not simple, nor would the chart's be): the coarse chart goes the circle's way.
+  // boundary is not simple, nor would the chart's be, and inside the first simple polygon with
+  // part of a circle's curvature the interior folds): the coarse chart goes the circle's way.
   CutPlate plate = cut_plate();
   Chart& chart = plate.chart;
   const ChartOptions& options = plate.options;
@@ -290,7 +291,7 @@ TEST(Coarsen, ADiskWhoseCutsStartOnEarlierCutsMaps) {
   EXPECT_TRUE(std::any_of(chart.notes.begin(), chart.notes.end(), [](const std::string& n) {
     return n.rfind("relaxed as a coarse chart", 0) == 0;
   })) << "notes: " << [&] { std::string all; for (const auto& n : chart.notes) all += n + "; "; return all; }();
-  // Refused as soon as the polygon was closed, before any interior was solved.
+  // Refused for the polygon (the chart's own start, with the same boundary, is not tried).
   EXPECT_TRUE(std::any_of(chart.notes.begin(), chart.notes.end(), [](const std::string& n) {
     return n.find("the boundary polygon is not simple") != std::string::npos;
   })) << "notes: " << [&] { std::string all; for (const auto& n : chart.notes) all += n + "; "; return all; }();

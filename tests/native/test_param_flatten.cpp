@@ -1,7 +1,8 @@
 // Tests of the conformal start (boundary-first flattening): planar and developable charts come
 // out isometric (wrong turning angles or a wrong closure would bend them), a curved cap keeps
 // its boundary lengths (the Dirichlet-to-Neumann flux is right, on the factorized and on the
-// multigrid path), slit tips open flat, the interior solved with the Poisson solve's
+// multigrid path), slit tips open flat, a polygon that crosses itself is blended with a circle's
+// until simple, the interior solved with the Poisson solve's
 // factorization is harmonic with the tips held, what is not a disk is refused, and the harmonic
 // interior is the conformal one, with the barycentric one where it folds.
 #include <gtest/gtest.h>
@@ -21,6 +22,7 @@
 #include "paragraph/mesh/topology.h"
 #include "paragraph/param/barycentric.h"
 #include "paragraph/param/metrics.h"
+#include "paragraph/param/relax.h"
 
 namespace paragraph::param::detail {
 namespace {
@@ -182,8 +184,13 @@ TEST(Flatten, SlitTipsOpenFlat) {
   const std::vector<int> loop = boundary(m);
   ASSERT_EQ(loop.size(), 40u + 10u);
 
-  // Kept as a slit, its two sides lie on each other: refused.
-  EXPECT_FALSE(flatten(m, loop).uv);
+  // Kept as a slit, its two sides lie on each other: the conformal polygon crosses itself, and
+  // the start's boundary turns partly as a circle's would, which opens the slit.
+  const FlattenResult closed = flatten(m, loop);
+  EXPECT_TRUE(closed.polygon_crossed);
+  ASSERT_TRUE(closed.uv) << closed.refused;
+  EXPECT_LT(closed.blend, 1);
+  EXPECT_TRUE(check_injective(m.triangles, *closed.uv, loop).injective());
   const FlattenResult r = flatten(m, loop, {tip});
   ASSERT_TRUE(r.uv) << r.refused;
   EXPECT_EQ(measure_distortion(m, *r.uv, false).flipped, 0);
@@ -197,6 +204,42 @@ TEST(Flatten, SlitTipsOpenFlat) {
         angle += std::atan2(std::abs(e1.x() * e2.y() - e1.y() * e2.x()), e1.dot(e2));
       }
   EXPECT_NEAR(angle, M_PI, 1e-6);
+  EXPECT_FALSE(r.polygon_crossed);
+  EXPECT_EQ(r.blend, 1);
+}
+
+TEST(Flatten, APolygonThatCrossesItselfIsBlendedWithACircleUntilSimple) {
+  // A ruffled annulus z = 0.5 rho sin(3 psi), 1 <= rho <= 2, cut open along psi = 0: about 2.8 pi
+  // around, so its conformal flattening winds past itself and the polygon crosses. The start then
+  // turns partly as a circle would: simple, injective, and far nearer the chart's own shape than
+  // the circle's barycentric map.
+  const int nr = 8, na = 120;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector3i> faces;
+  for (int j = 0; j <= na; ++j)
+    for (int i = 0; i <= nr; ++i) {
+      const double rho = 1 + double(i) / nr, psi = 2 * M_PI * j / na;
+      points.emplace_back(rho * std::cos(psi), rho * std::sin(psi), 0.5 * rho * std::sin(3 * psi));
+    }
+  for (int j = 0; j < na; ++j)
+    for (int i = 0; i < nr; ++i) {
+      const int a = j * (nr + 1) + i, b = a + 1, c = a + nr + 2, d = a + nr + 1;
+      faces.emplace_back(a, b, c);
+      faces.emplace_back(a, c, d);
+    }
+  const TriMesh m = mesh_from_lists(points, faces);
+  const std::vector<int> loop = boundary(m);
+  const FlattenResult r = flatten(m, loop);
+  EXPECT_TRUE(r.polygon_crossed);
+  ASSERT_TRUE(r.uv) << r.refused;
+  EXPECT_LT(r.blend, 1);
+  EXPECT_GT(r.blend, 0);
+  EXPECT_TRUE(check_injective(m.triangles, *r.uv, loop).injective());
+  const Pinned circle = pin_on_circle(m, loop);
+  const UVs on_circle = solve_barycentric(barycentric_weights(m, build_topology(m), WeightKind::ShapePreserving),
+                                          circle.fixed, circle.uv);
+  const double start = relax_energy(m, *r.uv), from_circle = relax_energy(m, on_circle);
+  EXPECT_LT(start, 0.3 * from_circle) << start << " against the circle's " << from_circle;
 }
 
 TEST(Flatten, TheInteriorIsHarmonicWithTheSlitTipsHeldOnThePolygon) {
@@ -262,7 +305,7 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
   }
   // The primitives of real meshes, cut to disks: where the harmonic interior folds the
   // barycentric one is the start, and each can succeed where the other folds.
-  int folded_then_barycentric = 0, harmonic_only = 0, starts = 0, crossed = 0;
+  int folded_then_barycentric = 0, harmonic_only = 0, starts = 0, crossed = 0, blended = 0;
   for (const std::string file : {"decimated-knight.off", "camelhead.off", "horse_quad.holes.off", "fertility.off"}) {
     const Segmentation seg = segment_mesh(read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/" + file));
     for (const Primitive& prim : seg.primitives) {
@@ -277,8 +320,17 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
       const FlattenResult barycentric = flatten_boundary_first(chart.mesh, t, loop, options);
       const std::string what = file + " primitive " + std::to_string(prim.id);
       EXPECT_FALSE(barycentric.harmonic_folded) << what;
-      // A start or a folded interior means the polygon was simple.
-      if (first.uv || first.harmonic_folded) EXPECT_FALSE(first.polygon_crossed) << what;
+      // The same polygon either way: the conformal one, or where that crosses itself, one whose
+      // curvature is partly a circle's.
+      EXPECT_EQ(first.polygon_crossed, barycentric.polygon_crossed) << what;
+      EXPECT_EQ(first.blend, barycentric.blend) << what;
+      if (first.polygon_crossed) {
+        ++crossed;
+        if (first.uv || first.harmonic_folded) EXPECT_LT(first.blend, 1) << what;
+        blended += first.uv.has_value();
+      } else {
+        EXPECT_EQ(first.blend, 1) << what;
+      }
       if (first.uv) {
         ++starts;
         EXPECT_TRUE(check_injective(chart.mesh.triangles, *first.uv, loop).injective()) << what;
@@ -291,11 +343,10 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
       } else if (first.uv) {
         harmonic_only += !barycentric.uv;
       } else {
-        // Refused before either interior was solved, for the polygon itself: alike either way.
+        // Refused before either interior was solved, for the polygon itself (with every blend):
+        // alike either way.
         EXPECT_EQ(first.refused, "the boundary polygon is not simple") << what;
         EXPECT_TRUE(first.polygon_crossed) << what;
-        EXPECT_TRUE(barycentric.polygon_crossed) << what;
-        ++crossed;
         EXPECT_FALSE(barycentric.uv) << what;
         EXPECT_EQ(first.refused, barycentric.refused) << what;
       }
@@ -304,6 +355,7 @@ TEST(Flatten, TheHarmonicInteriorComesFirstAndTheBarycentricOneWhereItFolds) {
   EXPECT_GE(starts, 20);
   EXPECT_GE(folded_then_barycentric, 1);
   EXPECT_GE(crossed, 1);
+  EXPECT_GE(blended, 1);
   EXPECT_GE(harmonic_only, 1);
 }
 

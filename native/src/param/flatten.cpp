@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 #include <numeric>
+#include <sstream>
 
 #include <Eigen/Dense>
 #include <Eigen/Sparse>
@@ -237,43 +238,67 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
   }
   // Edge i runs from loop[i] to loop[i + 1], its direction turned by the angles so far. Kept at
   // its 3D length (u = 0 on the boundary), then closed by the least weighted change of lengths.
-  std::vector<Eigen::Vector2d> direction(m);
   std::vector<double> length(m);
-  double heading = 0;
-  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();
-  Eigen::Vector2d gap = Eigen::Vector2d::Zero();
+  double perimeter = 0;
   for (int i = 0; i < m; ++i) {
-    if (i > 0) heading += turning[i];
-    direction[i] = Eigen::Vector2d(std::cos(heading), std::sin(heading));
     const int a = loop[i], b = loop[(i + 1) % m];
     const double scale = (tip[a] ? u[unknown[a]] : 0.0) + (tip[b] ? u[unknown[b]] : 0.0);
     length[i] = std::exp(0.5 * scale) * (point(mesh, b) - point(mesh, a)).norm();
-    normal += length[i] * direction[i] * direction[i].transpose();
-    gap += length[i] * direction[i];
+    perimeter += length[i];
   }
-  const Eigen::Vector2d lambda = -normal.fullPivLu().solve(gap);
+  // The polygon whose turning angles are `blend` times the conformal ones plus the rest of those
+  // of a circle by chord length (at vertex i, pi times its two edges' share of the perimeter),
+  // closed into corners. No interior map inside a polygon that crosses itself is injective: that
+  // is found before either interior is solved (on the subdivided fertility, 144k faces as one
+  // chart, the two solves at full size cost about 1 s for a start that was refused anyway).
+  enum class Closing { Simple, Collapsed, Crossed };
   Eigen::Matrix<double, Eigen::Dynamic, 2> corners(m, 2);
-  Eigen::Vector2d at = Eigen::Vector2d::Zero();
-  for (int i = 0; i < m; ++i) {
-    corners.row(i) = at.transpose();
-    const double factor = 1 + direction[i].dot(lambda);
-    if (!(factor > 0.1)) {
-      result.refused = "closing the boundary polygon would collapse edge " + std::to_string(i);
-      return result;
+  int collapsed_edge = -1;
+  auto close_polygon = [&](double blend) {
+    std::vector<Eigen::Vector2d> direction(m);
+    double heading = 0;
+    Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d gap = Eigen::Vector2d::Zero();
+    for (int i = 0; i < m; ++i) {
+      if (i > 0) {
+        const double circle = M_PI * (length[i - 1] + length[i]) / perimeter;
+        heading += blend == 1 ? turning[i] : blend * turning[i] + (1 - blend) * circle;
+      }
+      direction[i] = Eigen::Vector2d(std::cos(heading), std::sin(heading));
+      normal += length[i] * direction[i] * direction[i].transpose();
+      gap += length[i] * direction[i];
     }
-    at += factor * length[i] * direction[i];
-  }
-  // No interior map inside a polygon that crosses itself is injective: refused before either
-  // interior is solved (on the subdivided fertility, 144k faces as one chart, the two solves at
-  // full size cost about 1 s for a start that was then refused anyway).
-  {
+    const Eigen::Vector2d lambda = -normal.fullPivLu().solve(gap);
+    Eigen::Vector2d at = Eigen::Vector2d::Zero();
+    for (int i = 0; i < m; ++i) {
+      corners.row(i) = at.transpose();
+      const double factor = 1 + direction[i].dot(lambda);
+      if (!(factor > 0.1)) {
+        collapsed_edge = i;
+        return Closing::Collapsed;
+      }
+      at += factor * length[i] * direction[i];
+    }
     std::vector<int> polygon(m);
     std::iota(polygon.begin(), polygon.end(), 0);
-    if (!check_injective(Triangles(0, 3), corners, polygon).boundary_simple) {
-      result.refused = "the boundary polygon is not simple";
-      result.polygon_crossed = true;
-      return result;
+    return check_injective(Triangles(0, 3), corners, polygon).boundary_simple ? Closing::Simple : Closing::Crossed;
+  };
+  // Where the conformal polygon crosses itself (a long tree of cuts, as on fertility as one
+  // chart; a slit kept closed) its curvature is blended with the circle's, less and less of it,
+  // until the polygon is simple: a start that keeps the boundary's lengths and part of its shape
+  // is still far nearer the relaxed map than the circle (fertility subdivided three times as one
+  // chart, 576k faces: L2 1.087 -> 1.038, 2.9 -> 2.2 s).
+  Closing closing = close_polygon(1);
+  result.polygon_crossed = closing == Closing::Crossed;
+  if (result.polygon_crossed)
+    for (const double blend : {0.75, 0.5, 0.25}) {
+      result.blend = blend;
+      if ((closing = close_polygon(blend)) == Closing::Simple) break;
     }
+  if (closing != Closing::Simple) {
+    result.refused = result.polygon_crossed ? std::string("the boundary polygon is not simple")
+                                            : "closing the boundary polygon would collapse edge " + std::to_string(collapsed_edge);
+    return result;
   }
 
   // The interior: the conformal map's own (harmonic with the cotangent weights), or where that
@@ -313,9 +338,12 @@ FlattenResult flatten_boundary_first(const TriMesh& mesh, const Topology& topolo
   }
   const InjectivityReport check = oriented(uv);
   if (!check.injective()) {
-    result.refused = "the interior map folds (" + std::to_string(check.flipped) + " flipped, " +
-                     std::to_string(check.degenerate) + " degenerate" +
-                     (check.boundary_simple ? "" : ", the boundary crossing itself") + ")";
+    std::ostringstream why;
+    if (result.polygon_crossed)
+      why << "the boundary polygon is not simple, and inside the one with " << result.blend << " of its curvature ";
+    why << "the interior map folds (" << check.flipped << " flipped, " << check.degenerate << " degenerate"
+        << (check.boundary_simple ? "" : ", the boundary crossing itself") << ")";
+    result.refused = why.str();
     return result;
   }
   result.uv = std::move(uv);

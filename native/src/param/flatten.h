@@ -4,7 +4,7 @@
 // every boundary edge its length and makes the interior flat (a Poisson problem with u = 0 on
 // the boundary), the boundary curvature that this scaling implies (the Dirichlet-to-Neumann map
 // of u), a polygon with those lengths and turning angles, closed by the least change of its edge
-// lengths, and the interior: the harmonic extension of that polygon with the cotangent weights
+// lengths (where it crosses itself, one turning partly as a circle would), and the interior: the harmonic extension of that polygon with the cotangent weights
 // (boundary-first flattening's own), or where that folds, a barycentric map inside it.
 //
 // Mapping to a circle puts most of a chart's distortion into a shape the chart does not have; the
@@ -34,7 +34,10 @@ struct FlattenOptions {
 struct FlattenResult {
   std::optional<UVs> uv;  // one row per vertex, injective; empty when refused
   bool harmonic_folded = false;  // the harmonic interior was tried and not injective
-  bool polygon_crossed = false;  // refused because the boundary polygon crosses itself
+  // The conformal boundary polygon crossed itself: the start was refused, or (uv given) its
+  // boundary curvature is `blend` times the conformal map's, the rest a circle's.
+  bool polygon_crossed = false;
+  double blend = 1;
   std::string refused;    // why there is no start (a closing that collapses an edge, a solve, an overlap)
 };
 
