@@ -135,7 +135,7 @@ std::optional<DeferredChart> map_disk_or_defer(Chart& chart, Topology t, const s
     judge(deferred->disk);
   }
   if (deferred && !clearly_above(deferred->disk.l2_normalized, options.slit_above)) finish(chart, deferred, options);
-  if (!deferred) measure(chart, loop);
+  else if (!deferred) measure(chart, loop);  // finish measures the chart it refines
   return deferred;
 }
 
