@@ -333,14 +333,19 @@ class Unwrap:
                              " (boundary='exact' splits triangles: use segmentation.triangles)")
         source = self.segmentation.source_vertex
         mapped = source[seg_tris]  # input vertex of each segmented corner
-        match = mapped[:, None, :] == tris[:, :, None]  # (m, input corner, segmented corner)
+        # Most triangles keep their corners in order; only the others (reoriented ones, or ones
+        # that do not match) are sorted out corner by corner.
+        differ = np.flatnonzero((mapped != tris).any(axis=1))
+        if not len(differ):
+            return self.corner_uv.copy()
+        rows = 3 * np.arange(len(tris))[:, None] + np.arange(3)
+        match = mapped[differ, None, :] == tris[differ, :, None]  # (k, input corner, segmented corner)
         ok = match.sum(axis=2) == 1
         if not np.all(ok):
-            bad = int(np.flatnonzero(~ok.all(axis=1))[0])
+            bad = int(differ[np.flatnonzero(~ok.all(axis=1))[0]])
             raise ValueError(f"triangle {bad} {tris[bad].tolist()} is not a segmented triangle "
                              f"({mapped[bad].tolist()})")
-        column = np.argmax(match, axis=2)  # (m, 3)
-        rows = 3 * np.arange(len(tris))[:, None] + column
+        rows[differ] = 3 * differ[:, None] + np.argmax(match, axis=2)
         return self.corner_uv[rows.ravel()]
 
     def __repr__(self) -> str:
