@@ -43,24 +43,67 @@ def _matrix(obj):
     return np.array(obj.matrix_world, dtype=np.float64)
 
 
+# Mesh data is read and written through its attributes where Blender keeps it in one (positions,
+# edges, corners, UV maps, seams): a bulk copy, where the per-element RNA collections convert
+# element by element (on a 684k-face mesh, edge seams took 1.1 s to set that way, against
+# milliseconds through the attribute). The RNA way stays as the fallback.
+def _attribute(mesh, name, domain, data_type):
+    """The attribute `name` of the mesh if it lives on `domain` with `data_type`, else None."""
+    attribute = mesh.attributes.get(name)
+    if attribute is None or attribute.domain != domain or attribute.data_type != data_type:
+        return None
+    return attribute
+
+
+SEAM_ATTRIBUTE_NAMES = ("uv_seam", ".uv_seam")  # Blender 5 names it uv_seam, 4.x .uv_seam
+
+
+def _seam_attribute(mesh):
+    """The BOOLEAN EDGE attribute that holds the edges' use_seam, made if the mesh has none yet
+    (setting one edge's flag to what it is creates it), or None if this Blender keeps seams
+    elsewhere."""
+    for made in (False, True):
+        for name in SEAM_ATTRIBUTE_NAMES:
+            attribute = _attribute(mesh, name, "EDGE", "BOOLEAN")
+            if attribute is not None:
+                return attribute
+        if made or not len(mesh.edges):
+            return None
+        mesh.edges[0].use_seam = mesh.edges[0].use_seam
+    return None
+
+
 def read_mesh(obj, world=True):
     """Positions (world or local), triangles and polygon ids of a mesh object in Object Mode."""
     mesh = obj.data
     n = len(mesh.vertices)
-    positions = np.empty(n * 3, dtype=np.float64)
-    mesh.vertices.foreach_get("co", positions)
-    positions = positions.reshape(n, 3)
+    co = np.empty(n * 3, dtype=np.float32)
+    position = _attribute(mesh, "position", "POINT", "FLOAT_VECTOR")
+    if position is not None:
+        position.data.foreach_get("vector", co)
+    else:
+        mesh.vertices.foreach_get("co", co)
+    positions = co.astype(np.float64).reshape(n, 3)
     if world:
         m = _matrix(obj)
         positions = positions @ m[:3, :3].T + m[:3, 3]
     mesh.calc_loop_triangles()
     k = len(mesh.loop_triangles)
-    triangles = np.empty(k * 3, dtype=np.int32)
-    mesh.loop_triangles.foreach_get("vertices", triangles)
-    polygon_ids = np.empty(k, dtype=np.int32)
-    mesh.loop_triangles.foreach_get("polygon_index", polygon_ids)
     triangle_loops = np.empty(k * 3, dtype=np.int32)
     mesh.loop_triangles.foreach_get("loops", triangle_loops)
+    corner_vert = _attribute(mesh, ".corner_vert", "CORNER", "INT")
+    if corner_vert is not None:
+        loop_vertex = np.empty(len(mesh.loops), dtype=np.int32)
+        corner_vert.data.foreach_get("value", loop_vertex)
+        triangles = loop_vertex[triangle_loops]
+    else:
+        triangles = np.empty(k * 3, dtype=np.int32)
+        mesh.loop_triangles.foreach_get("vertices", triangles)
+    polygon_ids = np.empty(k, dtype=np.int32)
+    if hasattr(mesh, "loop_triangle_polygons"):
+        mesh.loop_triangle_polygons.foreach_get("value", polygon_ids)
+    else:
+        mesh.loop_triangles.foreach_get("polygon_index", polygon_ids)
     return MeshArrays(positions, triangles.reshape(k, 3), polygon_ids, len(mesh.polygons),
                       triangle_loops.reshape(k, 3), len(mesh.loops))
 
@@ -153,7 +196,11 @@ def new_object_from_arrays(obj, name, positions, triangles, world=True):
 def edge_vertices(mesh):
     """int32 (E, 2): the two vertices of every edge."""
     edges = np.empty(2 * len(mesh.edges), dtype=np.int32)
-    mesh.edges.foreach_get("vertices", edges)
+    edge_verts = _attribute(mesh, ".edge_verts", "EDGE", "INT32_2D")
+    if edge_verts is not None:
+        edge_verts.data.foreach_get("value", edges)
+    else:
+        mesh.edges.foreach_get("vertices", edges)
     return edges.reshape(-1, 2)
 
 
@@ -183,11 +230,23 @@ def write_uvs_and_seams(obj, uv_name, loop_uv, seam_edge_indices, clear_seams):
         layer = mesh.uv_layers.new(name=uv_name)
         if layer is None:
             raise MeshDataError(f"could not create UV map '{uv_name}'")
-    layer.data.foreach_set("uv", np.ascontiguousarray(loop_uv, dtype=np.float32).ravel())
+    uv = np.ascontiguousarray(loop_uv, dtype=np.float32).ravel()
+    uv_attribute = _attribute(mesh, layer.name, "CORNER", "FLOAT2")
+    if uv_attribute is not None:
+        uv_attribute.data.foreach_set("vector", uv)
+    else:
+        layer.data.foreach_set("uv", uv)
     mesh.uv_layers.active = layer
     seams = np.zeros(len(mesh.edges), dtype=bool)
+    seam_attribute = _seam_attribute(mesh)
     if not clear_seams:
-        mesh.edges.foreach_get("use_seam", seams)
+        if seam_attribute is not None:
+            seam_attribute.data.foreach_get("value", seams)
+        else:
+            mesh.edges.foreach_get("use_seam", seams)
     seams[np.asarray(seam_edge_indices, dtype=np.int64)] = True
-    mesh.edges.foreach_set("use_seam", seams)
+    if seam_attribute is not None:
+        seam_attribute.data.foreach_set("value", seams)
+    else:
+        mesh.edges.foreach_set("use_seam", seams)
     mesh.update()
