@@ -48,8 +48,9 @@ def plan_loop_uvs(arrays, result):
 
 
 def plan_seam_edges(mesh, seam_vertex_pairs, source_vertex):
-    """Edge indices of the mesh for seam vertex pairs (of the segmentation's mesh; mapped to the
-    input through source_vertex). Raises ValueError if a pair is not an edge of the mesh."""
+    """Indices (ascending) of the mesh's edges that are seams, from the seam vertex pairs (of the
+    segmentation's mesh; mapped to the input through source_vertex). Raises ValueError if a pair
+    is not an edge of the mesh."""
     edges = blender_io.edge_vertices(mesh).astype(np.int64)
     if len(seam_vertex_pairs) == 0:
         return np.zeros(0, dtype=np.int64)
@@ -58,11 +59,12 @@ def plan_seam_edges(mesh, seam_vertex_pairs, source_vertex):
         raise ValueError("a seam runs through a vertex the segmentation inserted")
     n = max(len(mesh.vertices), 1)
     edge_keys = np.minimum(edges[:, 0], edges[:, 1]) * n + np.maximum(edges[:, 0], edges[:, 1])
-    order = np.argsort(edge_keys)
     keys = np.minimum(pairs[:, 0], pairs[:, 1]) * n + np.maximum(pairs[:, 0], pairs[:, 1])
-    position = np.clip(np.searchsorted(edge_keys, keys, sorter=order), 0, len(order) - 1)
-    found = order[position]
-    missing = edge_keys[found] != keys
+    # The seams are few and the edges many: the edges are looked up among the sorted seams.
+    seam_keys = np.unique(keys)
+    position = np.clip(np.searchsorted(seam_keys, edge_keys), 0, len(seam_keys) - 1)
+    found = np.flatnonzero(seam_keys[position] == edge_keys)
+    missing = ~np.isin(keys, edge_keys[found])
     if missing.any():
         u, v = pairs[np.flatnonzero(missing)[0]]
         raise ValueError(f"seam ({u}, {v}) is not an edge of the mesh (it runs through a "

@@ -147,6 +147,25 @@ def test_quad_meshes(scene, make):
     check_unwrapped(obj)
 
 
+def test_seam_pairs_map_to_mesh_edges(scene, addon):
+    from addon import operators_uv
+    mesh = subdivided_cube().data
+    edges = np.empty(2 * len(mesh.edges), dtype=np.int32)
+    mesh.edges.foreach_get("vertices", edges)
+    edges = edges.reshape(-1, 2)
+    chosen = np.array([7, 3, 40, 3])  # in any order, one twice, pairs either way round
+    pairs = edges[chosen]
+    pairs[1] = pairs[1][::-1]
+    identity = np.arange(len(mesh.vertices))
+    found = operators_uv.plan_seam_edges(mesh, pairs, identity)
+    assert found.tolist() == [3, 7, 40]
+    # A pair that is no edge (a face diagonal of the subdivided cube) is refused, naming it.
+    face = mesh.polygons[0].vertices
+    with pytest.raises(ValueError, match=rf"seam \({face[0]}, {face[2]}\) is not an edge"):
+        operators_uv.plan_seam_edges(mesh, np.array([edges[7], [face[0], face[2]]]), identity)
+    assert len(operators_uv.plan_seam_edges(mesh, np.zeros((0, 2), dtype=np.int32), identity)) == 0
+
+
 def test_edit_mode_and_existing_seams(scene):
     obj = upright_torus()
     obj.data.uv_layers.new(name="UVMap")
