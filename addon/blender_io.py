@@ -55,22 +55,24 @@ def _attribute(mesh, name, domain, data_type):
     return attribute
 
 
-SEAM_ATTRIBUTE_NAMES = ("uv_seam", ".uv_seam")  # Blender 5 names it uv_seam, 4.x .uv_seam
+# The edges' use_seam flags: a hidden attribute up to Blender 4.x, a public one from 5.0 (which
+# renames the old one when it opens an older file). Only this version's name is taken, so that
+# a user's attribute that happens to have the other name is never mistaken for the seams.
+SEAM_ATTRIBUTE = "uv_seam" if bpy.app.version >= (5, 0, 0) else ".uv_seam"
 
 
 def _seam_attribute(mesh):
     """The BOOLEAN EDGE attribute that holds the edges' use_seam, made if the mesh has none yet
-    (setting one edge's flag to what it is creates it), or None if this Blender keeps seams
-    elsewhere."""
-    for made in (False, True):
-        for name in SEAM_ATTRIBUTE_NAMES:
-            attribute = _attribute(mesh, name, "EDGE", "BOOLEAN")
-            if attribute is not None:
-                return attribute
-        if made or not len(mesh.edges):
-            return None
-        mesh.edges[0].use_seam = mesh.edges[0].use_seam
-    return None
+    (marking an edge as a seam creates it; the edge's flag is then put back), or None if this
+    Blender keeps seams elsewhere."""
+    attribute = _attribute(mesh, SEAM_ATTRIBUTE, "EDGE", "BOOLEAN")
+    if attribute is None and len(mesh.edges) and SEAM_ATTRIBUTE not in mesh.attributes:
+        edge = mesh.edges[0]
+        was = edge.use_seam
+        edge.use_seam = True
+        edge.use_seam = was
+        attribute = _attribute(mesh, SEAM_ATTRIBUTE, "EDGE", "BOOLEAN")
+    return attribute
 
 
 def read_mesh(obj, world=True):

@@ -68,7 +68,7 @@ def plan_seam_edges(mesh, seam_vertex_pairs, source_vertex):
     if missing.any():
         u, v = pairs[np.flatnonzero(missing)[0]]
         raise ValueError(f"seam ({u}, {v}) is not an edge of the mesh (it runs through a "
-                         f"polygon); {int(missing.sum())} such seams")
+                         f"polygon); {len(np.unique(keys[missing]))} such seams")
     return found
 
 

@@ -667,10 +667,13 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
           map_through_coarse_chart(chart, t, loop, options, {}, nullptr, own_start, {}, prepare, &coarse, deferred, pending))
     return uv;
   if (!own_start_refused) return std::nullopt;
-  // Where the coarse chart's polygon crossed itself, so did the chart's wherever it was tried
-  // (the same boundary, its curvature from a finer interior: fertility and the horse with holes
-  // subdivided twice, where the chart's Poisson solve cost 0.6 s of 3.4): the circle's way
-  // follows at once. Should that be refused too, map_disk still tries the chart's own start.
+  // Where the coarse chart's conformal polygon crossed itself (and no blend with the circle gave
+  // it an injective start: none was simple, or the interior folded in the first that was), so
+  // did the chart's wherever it was tried (the same boundary, its curvature from a finer
+  // interior: fertility and the horse with holes subdivided twice, where the chart's Poisson
+  // solve cost 0.6 s of 3.4; the horse's blended interior folded at full size too): the
+  // circle's way follows at once. Should that be refused too, map_disk still tries the chart's
+  // own start.
   // Where the coarse chart's harmonic interior folded, the chart's (of the same polygon, and
   // many times larger) is not worth its solve.
   if (!polygon_crossed) {
@@ -693,7 +696,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
       const double worst = measure_distortion(chart.mesh, uv, false).linf_normalized;
       if (worst <= kWorstStretch) return std::string();
       std::ostringstream why;
-      why << (polygon_crossed ? "the coarse chart's boundary polygon crosses itself (the chart's own start is tried next)"
+      why << (polygon_crossed ? "the coarse chart's boundary polygon crosses itself, blended or not (the chart's own start is tried next)"
                               : "neither the coarse chart nor the chart has a conformal start")
           << ", and the coarse chart from the circle left normalized L-infinity stretch " << worst;
       return why.str();
