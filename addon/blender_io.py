@@ -55,6 +55,13 @@ def _attribute(mesh, name, domain, data_type):
     return attribute
 
 
+def _transfer(attribute, prop, collection, collection_prop, array, write=False):
+    """foreach_get (or foreach_set if `write`) of `array` through the attribute if there is one,
+    else through the RNA collection."""
+    data, name = (attribute.data, prop) if attribute is not None else (collection, collection_prop)
+    (data.foreach_set if write else data.foreach_get)(name, array)
+
+
 # The edges' use_seam flags: a hidden attribute up to Blender 4.x, a public one from 5.0 (which
 # renames the old one when it opens an older file). Only this version's name is taken, so that
 # a user's attribute that happens to have the other name is never mistaken for the seams.
@@ -80,11 +87,7 @@ def read_mesh(obj, world=True):
     mesh = obj.data
     n = len(mesh.vertices)
     co = np.empty(n * 3, dtype=np.float32)
-    position = _attribute(mesh, "position", "POINT", "FLOAT_VECTOR")
-    if position is not None:
-        position.data.foreach_get("vector", co)
-    else:
-        mesh.vertices.foreach_get("co", co)
+    _transfer(_attribute(mesh, "position", "POINT", "FLOAT_VECTOR"), "vector", mesh.vertices, "co", co)
     positions = co.astype(np.float64).reshape(n, 3)
     if world:
         m = _matrix(obj)
@@ -198,11 +201,7 @@ def new_object_from_arrays(obj, name, positions, triangles, world=True):
 def edge_vertices(mesh):
     """int32 (E, 2): the two vertices of every edge."""
     edges = np.empty(2 * len(mesh.edges), dtype=np.int32)
-    edge_verts = _attribute(mesh, ".edge_verts", "EDGE", "INT32_2D")
-    if edge_verts is not None:
-        edge_verts.data.foreach_get("value", edges)
-    else:
-        mesh.edges.foreach_get("vertices", edges)
+    _transfer(_attribute(mesh, ".edge_verts", "EDGE", "INT32_2D"), "value", mesh.edges, "vertices", edges)
     return edges.reshape(-1, 2)
 
 
@@ -232,23 +231,13 @@ def write_uvs_and_seams(obj, uv_name, loop_uv, seam_edge_indices, clear_seams):
         layer = mesh.uv_layers.new(name=uv_name)
         if layer is None:
             raise MeshDataError(f"could not create UV map '{uv_name}'")
-    uv = np.ascontiguousarray(loop_uv, dtype=np.float32).ravel()
-    uv_attribute = _attribute(mesh, layer.name, "CORNER", "FLOAT2")
-    if uv_attribute is not None:
-        uv_attribute.data.foreach_set("vector", uv)
-    else:
-        layer.data.foreach_set("uv", uv)
+    _transfer(_attribute(mesh, layer.name, "CORNER", "FLOAT2"), "vector", layer.data, "uv",
+              np.ascontiguousarray(loop_uv, dtype=np.float32).ravel(), write=True)
     mesh.uv_layers.active = layer
     seams = np.zeros(len(mesh.edges), dtype=bool)
     seam_attribute = _seam_attribute(mesh)
     if not clear_seams:
-        if seam_attribute is not None:
-            seam_attribute.data.foreach_get("value", seams)
-        else:
-            mesh.edges.foreach_get("use_seam", seams)
+        _transfer(seam_attribute, "value", mesh.edges, "use_seam", seams)
     seams[np.asarray(seam_edge_indices, dtype=np.int64)] = True
-    if seam_attribute is not None:
-        seam_attribute.data.foreach_set("value", seams)
-    else:
-        mesh.edges.foreach_set("use_seam", seams)
+    _transfer(seam_attribute, "value", mesh.edges, "use_seam", seams, write=True)
     mesh.update()

@@ -458,12 +458,13 @@ std::string beyond_reach_note(double energy, const char* start) {
   return note.str();
 }
 
-// The note of a conformal start whose polygon crossed itself, its curvature blended with a circle's.
-std::string blended_start_note(const FlattenResult& start) {
+// Notes a start whose conformal polygon crossed itself (its curvature blended with a circle's).
+void note_if_blended(Chart& chart, const FlattenResult& start) {
+  if (!start.uv || !start.polygon_crossed) return;
   std::ostringstream note;
   note << "conformal start with " << start.blend
        << " of its boundary curvature, the rest a circle's (the conformal boundary polygon crosses itself)";
-  return note.str();
+  chart.notes.push_back(note.str());
 }
 
 // The note of a disk relaxed from the circle because it has no conformal start.
@@ -657,7 +658,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
       own_start_refused = true;
       return std::nullopt;
     }
-    if (start.polygon_crossed) coarse.notes.push_back(blended_start_note(start));
+    note_if_blended(coarse, start);
     return relax_conformal_start(coarse, coarse_loop, o, *start.uv, setup.get(), pending.get());
   };
   // A disk's cut copies move apart freely, as at full size. The circle's way below maps the same
@@ -710,7 +711,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
   std::optional<UVs> uv = map_through_coarse_chart(chart, t, loop, options, {}, &*full_start->uv, given_start);
   if (uv) {
     chart.notes.push_back("the coarse chart's own conformal start was refused: coarsened within the chart's");
-    if (full_start->polygon_crossed) chart.notes.push_back(blended_start_note(*full_start));
+    note_if_blended(chart, *full_start);
   }
   return uv;
 }
@@ -734,7 +735,7 @@ UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, Disk
     if (!full_start) full_start = flatten_boundary_first(chart.mesh, t, loop, flatten);
     const FlattenResult& start = *full_start;
     if (start.uv) {
-      if (start.polygon_crossed) chart.notes.push_back(blended_start_note(start));
+      note_if_blended(chart, start);
       if (std::optional<UVs> uv = relax_conformal_start(chart, loop, options, *start.uv)) return *uv;
       chart.notes.push_back("the relaxation from the conformal start ran into an overlap: relaxed from the circle");
     } else {
