@@ -295,6 +295,44 @@ void for_each_path_step(const TriMesh& m, const Topology& t, int v, bool allow_d
 // has settled.
 double step_length(const TriMesh& m, int v, int w) { return (point(m, w) - point(m, v)).norm(); }
 
+// Every vertex's steps (for_each_path_step's) with their lengths, in one array: for a search
+// that settles most of a chart and many vertices more than once (the loop tree over a subdivided
+// fertility's eight loops, 576k faces, settles 1.6 times as many vertices as the chart has),
+// walking the half-edges and measuring at each visit was most of its time.
+struct PathSteps {
+  std::vector<int> offset, to;
+  std::vector<double> length;
+
+  PathSteps(const TriMesh& m, const Topology& t, bool allow_diagonals) {
+    const int nv = m.num_vertices(), nh = static_cast<int>(t.tail.size());
+    // Half-edge h gives the step from its tail to its head; a border half-edge also the step
+    // back (for_each_path_step's way along the border into a vertex). The order of a vertex's
+    // steps is not for_each_path_step's, which no search depends on: a popped vertex offers
+    // each neighbour its own length once.
+    auto counts = [&](int h) { return allow_diagonals || !is_polygon_diagonal(m, t, h); };
+    offset.assign(nv + 1, 0);
+    for (int h = 0; h < nh; ++h) {
+      if (!counts(h)) continue;
+      ++offset[t.tail[h] + 1];
+      if (t.twin[h] < 0) ++offset[he_head(t, h) + 1];
+    }
+    for (int v = 0; v < nv; ++v) offset[v + 1] += offset[v];
+    to.resize(offset[nv]);
+    length.resize(offset[nv]);
+    std::vector<int> fill(offset.begin(), offset.end() - 1);
+    for (int h = 0; h < nh; ++h) {
+      if (!counts(h)) continue;
+      const int u = t.tail[h], w = he_head(t, h);
+      const double l = step_length(m, u, w);
+      to[fill[u]] = w;
+      length[fill[u]++] = l;
+      if (t.twin[h] >= 0) continue;
+      to[fill[w]] = u;
+      length[fill[w]++] = step_length(m, w, u);
+    }
+  }
+};
+
 // A shortest edge path from loop a to loop b, searched from both ends at once, one on each core.
 // The searches grow in phases of as many settled vertices each, alone, and the meetings are
 // looked for between phases: once each side has settled every vertex nearer than its reach (the
@@ -417,6 +455,7 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
     return {std::move(path)};
   }
   const int nv = m.num_vertices();
+  const PathSteps steps(m, t, allow_diagonals);
   std::vector<int> loop_of(nv, -1);
   for (size_t l = 0; l < loops.size(); ++l)
     for (int v : loops[l]) loop_of[v] = static_cast<int>(l);
@@ -450,14 +489,15 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
       paths.push_back(std::move(path));
       continue;
     }
-    for_each_path_step(m, t, v, allow_diagonals, [&](int w) {
-      const double nd = d + step_length(m, v, w);
+    for (int k = steps.offset[v]; k < steps.offset[v + 1]; ++k) {
+      const int w = steps.to[k];
+      const double nd = d + steps.length[k];
       if (nd < dist[w]) {
         dist[w] = nd;
         pred[w] = v;
         heap.emplace(nd, w);
       }
-    });
+    }
   }
   if (remaining > 0)
     throw TopologyError("a chart's " + std::to_string(remaining) + " of " + std::to_string(loops.size()) +
