@@ -57,7 +57,10 @@ def torus(nu, nv, major=1.0, minor=0.35):
 
 def subdivide(positions, triangles):
     """One 1-to-4 split of every triangle at its edges' midpoints (shared midpoints, so a
-    closed manifold stays one)."""
+    closed manifold stays one). The four children of triangle i are triangles 4i .. 4i+3, as a
+    subdivision tool keeps them (Blender's Subdivide and Subdivision Surface keep a face's
+    children near each other): the order matters to speed, Smart UV Project's most of all
+    (docs/benchmarks.md)."""
     m = len(triangles)
     edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
     edges.sort(axis=1)
@@ -67,8 +70,8 @@ def subdivide(positions, triangles):
     positions = np.concatenate([positions, 0.5 * (positions[unique[:, 0]] + positions[unique[:, 1]])])
     ab, bc, ca = midpoint[inverse[:m]], midpoint[inverse[m:2 * m]], midpoint[inverse[2 * m:]]
     a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
-    triangles = np.concatenate([np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
-    return positions, triangles.astype(np.int32)
+    children = np.stack([np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))], axis=1)
+    return positions, children.reshape(-1, 3).astype(np.int32)
 
 
 def islands(triangles, corner_uv):
