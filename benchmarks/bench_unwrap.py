@@ -9,6 +9,7 @@ components of corners that share a triangle or a vertex and an identical uv.
 
     PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py [--max-faces N] [--full] [--repeat N]
     PYTHONPATH=build/python .venv/bin/python benchmarks/bench_unwrap.py --subdivided [--min-faces N] [--max-faces N] [--repeat N]
+        [--face-order children|quarters|blender]
 
 The default atlas and Smart UV Project run --repeat times (3), taking turns, and their median
 times are reported; every other method runs once. --subdivided runs instead the meshes of
@@ -55,12 +56,12 @@ def torus(nu, nv, major=1.0, minor=0.35):
     return pos, tris
 
 
-def subdivide(positions, triangles):
+def subdivide(positions, triangles, order="children"):
     """One 1-to-4 split of every triangle at its edges' midpoints (shared midpoints, so a
-    closed manifold stays one). The four children of triangle i are triangles 4i .. 4i+3, as a
-    subdivision tool keeps them (Blender's Subdivide and Subdivision Surface keep a face's
-    children near each other): the order matters to speed, Smart UV Project's most of all
-    (docs/benchmarks.md)."""
+    closed manifold stays one). order "children": the four children of triangle i are
+    triangles 4i .. 4i+3, near each other as a subdivision tool leaves them; "quarters": child k
+    of every triangle in the k-th quarter of the list (the benchmark's order until 2026-12-24).
+    The order matters to speed, Smart UV Project's most of all (docs/benchmarks.md)."""
     m = len(triangles)
     edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
     edges.sort(axis=1)
@@ -70,8 +71,34 @@ def subdivide(positions, triangles):
     positions = np.concatenate([positions, 0.5 * (positions[unique[:, 0]] + positions[unique[:, 1]])])
     ab, bc, ca = midpoint[inverse[:m]], midpoint[inverse[m:2 * m]], midpoint[inverse[2 * m:]]
     a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
-    children = np.stack([np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))], axis=1)
+    children = np.stack([np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))],
+                        axis=1 if order == "children" else 0)
     return positions, children.reshape(-1, 3).astype(np.int32)
+
+
+def blender_subdivide(positions, triangles):
+    """One 1-to-4 split by Blender's own Subdivide (bmesh subdivide_edges, one cut): its
+    positions, and its triangles in the order Blender leaves them."""
+    import bmesh
+    import bpy
+
+    mesh = bpy.data.meshes.new("subdivide")
+    mesh.from_pydata(positions.tolist(), [], triangles.tolist())
+    bm = bmesh.new()
+    bm.from_mesh(mesh)
+    bmesh.ops.subdivide_edges(bm, edges=bm.edges[:], cuts=1, use_grid_fill=True)
+    bm.to_mesh(mesh)
+    bm.free()
+    sides = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_total", sides)
+    if np.any(sides != 3):
+        raise RuntimeError(f"Blender's Subdivide left {np.count_nonzero(sides != 3)} faces that are not triangles")
+    corners = np.empty(3 * len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("vertices", corners)
+    co = np.empty(3 * len(mesh.vertices), dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    bpy.data.meshes.remove(mesh)
+    return co.reshape(-1, 3).astype(np.float64), corners.reshape(-1, 3)
 
 
 def islands(triangles, corner_uv):
@@ -244,11 +271,19 @@ def main():
                              "--max-faces), the default atlas and smart_project only")
     parser.add_argument("--min-faces", type=int, default=SUBDIVIDED_FACES,
                         help=f"with --subdivided, subdivide each mesh to at least this many faces ({SUBDIVIDED_FACES})")
+    parser.add_argument("--face-order", choices=("children", "quarters", "blender"), default="children",
+                        help="with --subdivided, the order of the subdivided faces: each triangle's children "
+                             "together (default), each child in its own quarter of the list, or as Blender's "
+                             "Subdivide leaves them (the positions then in float32, as Blender keeps them)")
     args = parser.parse_args()
     if args.repeat < 1:
         parser.error("--repeat must be at least 1")
     if args.min_faces != SUBDIVIDED_FACES and not args.subdivided:
         parser.error("--min-faces applies to --subdivided only")
+    if args.face_order != "children" and not args.subdivided:
+        parser.error("--face-order applies to --subdivided only")
+    if args.face_order == "blender" and args.no_blender:
+        parser.error("--face-order blender needs Blender (drop --no-blender)")
     if not args.no_blender:
         import bpy
 
@@ -259,7 +294,10 @@ def main():
         if args.subdivided:
             times = 0
             while len(triangles) < args.min_faces:
-                positions, triangles = subdivide(positions, triangles)
+                if args.face_order == "blender":
+                    positions, triangles = blender_subdivide(positions, triangles)
+                else:
+                    positions, triangles = subdivide(positions, triangles, args.face_order)
                 times += 1
             if len(triangles) <= args.max_faces:
                 bench(f"{file} s{times}", positions, triangles, None, args, rows, only_default=True)
