@@ -62,6 +62,8 @@ def subdivide(positions, triangles, order="children"):
     triangles 4i .. 4i+3, near each other as a subdivision tool leaves them; "quarters": child k
     of every triangle in the k-th quarter of the list (the benchmark's order until 2026-12-24).
     The order matters to speed, Smart UV Project's most of all (docs/benchmarks.md)."""
+    if order not in ("children", "quarters"):
+        raise ValueError(f"subdivide: order must be 'children' or 'quarters', not {order!r}")
     m = len(triangles)
     edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
     edges.sort(axis=1)
@@ -83,21 +85,23 @@ def blender_subdivide(positions, triangles):
     import bpy
 
     mesh = bpy.data.meshes.new("subdivide")
-    mesh.from_pydata(positions.tolist(), [], triangles.tolist())
     bm = bmesh.new()
-    bm.from_mesh(mesh)
-    bmesh.ops.subdivide_edges(bm, edges=bm.edges[:], cuts=1, use_grid_fill=True)
-    bm.to_mesh(mesh)
-    bm.free()
-    sides = np.empty(len(mesh.polygons), dtype=np.int32)
-    mesh.polygons.foreach_get("loop_total", sides)
-    if np.any(sides != 3):
-        raise RuntimeError(f"Blender's Subdivide left {np.count_nonzero(sides != 3)} faces that are not triangles")
-    corners = np.empty(3 * len(mesh.polygons), dtype=np.int32)
-    mesh.polygons.foreach_get("vertices", corners)
-    co = np.empty(3 * len(mesh.vertices), dtype=np.float32)
-    mesh.vertices.foreach_get("co", co)
-    bpy.data.meshes.remove(mesh)
+    try:
+        mesh.from_pydata(positions.tolist(), [], triangles.tolist())
+        bm.from_mesh(mesh)
+        bmesh.ops.subdivide_edges(bm, edges=bm.edges[:], cuts=1, use_grid_fill=True)
+        bm.to_mesh(mesh)
+        sides = np.empty(len(mesh.polygons), dtype=np.int32)
+        mesh.polygons.foreach_get("loop_total", sides)
+        if np.any(sides != 3):
+            raise RuntimeError(f"Blender's Subdivide left {np.count_nonzero(sides != 3)} faces that are not triangles")
+        corners = np.empty(3 * len(mesh.polygons), dtype=np.int32)
+        mesh.polygons.foreach_get("vertices", corners)
+        co = np.empty(3 * len(mesh.vertices), dtype=np.float32)
+        mesh.vertices.foreach_get("co", co)
+    finally:
+        bm.free()
+        bpy.data.meshes.remove(mesh)
     return co.reshape(-1, 3).astype(np.float64), corners.reshape(-1, 3)
 
 

@@ -306,9 +306,11 @@ struct PathSteps {
   PathSteps(const TriMesh& m, const Topology& t, bool allow_diagonals) {
     const int nv = m.num_vertices(), nh = static_cast<int>(t.tail.size());
     // Half-edge h gives the step from its tail to its head; a border half-edge also the step
-    // back (for_each_path_step's way along the border into a vertex). The order of a vertex's
-    // steps is not for_each_path_step's, which no search depends on: a popped vertex offers
-    // each neighbour its own length once.
+    // back (for_each_path_step's way along the border into a vertex). These are the steps
+    // for_each_path_step takes where every vertex has one fan of faces, as in every chart
+    // (validate_mesh refuses pinched vertices; extraction and cuts split fans apart). Their
+    // order is not its order, which no search depends on: a popped vertex offers each
+    // neighbour its own length once.
     auto counts = [&](int h) { return allow_diagonals || !is_polygon_diagonal(m, t, h); };
     offset.assign(nv + 1, 0);
     for (int h = 0; h < nh; ++h) {
