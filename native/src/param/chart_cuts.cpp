@@ -508,36 +508,44 @@ std::vector<std::vector<int>> loop_tree_paths(const TriMesh& m, const Topology& 
 }
 
 // Cuts the chart mesh open along a set of its edges at once (which may branch): corners of a
-// vertex stay together across uncut edges; every further group of corners gets a copy.
-Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_set<long long>& cut_edges) {
-  const int nf = chart.mesh.num_faces(), nv = chart.mesh.num_vertices();
+// vertex stay together across uncut edges; every further group of corners gets a copy. t is the
+// chart's topology, updated around the cut vertices only: the rest of the chart keeps its
+// half-edges (a derived topology of the whole chart took 13-14 ms on 684k faces; the result is
+// the same, derived_topology's rules applied where a corner changed).
+Topology cut_open_edges(Chart& chart, Topology t, const std::unordered_set<long long>& cut_edges) {
+  const int nv = chart.mesh.num_vertices();
   // Only a vertex on a cut edge can fall apart (the chart is a manifold already): the corners
-  // of the others stay as they are. Around each such vertex (a pass over every edge and corner
-  // of the 590k-face torus took about 25 ms) its corners on either side of an uncut edge are one
-  // fan; a corner k = 3f + c is the tail of half-edge k.
+  // of the others stay as they are. Around each such vertex its corners on either side of an
+  // uncut edge are one fan; a corner k = 3f + c is the tail of half-edge k, and the union-find
+  // runs over the corners around the cut, by their place in increasing order.
   const EdgeLookup cut(cut_edges, nv);
-  UnionFind fans(3 * nf);
   std::vector<int> corners;  // of the vertices on a cut
+  for (int u : cut.ends()) for_each_outgoing(t, u, [&](int h) { corners.push_back(h); });
+  std::sort(corners.begin(), corners.end());
+  auto place = [&](int k) {
+    return static_cast<int>(std::lower_bound(corners.begin(), corners.end(), k) - corners.begin());
+  };
+  UnionFind fans(static_cast<int>(corners.size()));
   for (int u : cut.ends())
     for_each_outgoing(t, u, [&](int h) {
-      corners.push_back(h);
       const int o = t.twin[h];
       // o runs v -> u: u's corner in o's face is the one after o.
-      if (o >= 0 && !cut.contains(u, he_head(t, h))) fans.unite(h, he_next(o));
+      if (o >= 0 && !cut.contains(u, he_head(t, h))) fans.unite(place(h), place(he_next(o)));
     });
   // New vertices in the order of their corners, as a pass over the faces meets them.
-  std::sort(corners.begin(), corners.end());
   std::vector<int> first_class(nv, -1);
   std::unordered_map<int, int> copy_of_class;
   std::vector<int> copies;  // source vertex of each new vertex
-  for (int k : corners) {
-    const int f = k / 3, c = k % 3, v = chart.mesh.triangles(f, c);
-    const int cls = fans.find(k);
+  std::vector<int> moved;   // corners given to a copy
+  for (size_t i = 0; i < corners.size(); ++i) {
+    const int k = corners[i], f = k / 3, c = k % 3, v = chart.mesh.triangles(f, c);
+    const int cls = fans.find(static_cast<int>(i));
     if (first_class[v] < 0) first_class[v] = cls;
     if (cls == first_class[v]) continue;
     auto [it, added] = copy_of_class.emplace(cls, nv + static_cast<int>(copies.size()));
     if (added) copies.push_back(v);
     chart.mesh.triangles(f, c) = it->second;
+    moved.push_back(k);
   }
   chart.mesh.positions.conservativeResize(nv + static_cast<Eigen::Index>(copies.size()), 3);
   for (size_t i = 0; i < copies.size(); ++i) {
@@ -546,7 +554,30 @@ Topology cut_open_edges(Chart& chart, const Topology& t, const std::unordered_se
     chart.vertex_source.push_back(chart.vertex_source[v]);
     chart.cut_copies.emplace_back(v, copy);
   }
-  return derived_topology(chart.mesh, [&](int h) { return t.twin[h]; });
+  // A half-edge keeps its twin where the two still join the same two vertices. Only a pair with
+  // a moved corner at either end can come apart: the moved half-edges, those ending at a moved
+  // corner (the previous in its face), and their twins. All are judged on the old twins first.
+  for (int k : moved) t.tail[k] = chart.mesh.triangles(k / 3, k % 3);
+  std::vector<std::pair<int, int>> twins;
+  for (int k : moved)
+    for (int h : {k, he_prev(k)})
+      for (int e : {h, t.twin[h]}) {
+        if (e < 0) continue;
+        const int o = t.twin[e];
+        const bool joined = o >= 0 && t.tail[o] == t.tail[he_next(e)] && t.tail[he_next(o)] == t.tail[e];
+        twins.emplace_back(e, joined ? o : -1);
+      }
+  for (const auto& [h, o] : twins) t.twin[h] = o;
+  // Each vertex's half-edge by build_topology's choice (the last that starts a border, else the
+  // first), for the vertices around the cut: their half-edges are the corners, in order.
+  t.num_vertices = chart.mesh.num_vertices();
+  t.vertex_halfedge.resize(t.num_vertices, -1);
+  for (int k : corners) t.vertex_halfedge[t.tail[k]] = -1;
+  for (int k : corners) {
+    int& chosen = t.vertex_halfedge[t.tail[k]];
+    if (chosen < 0 || t.twin[he_prev(k)] < 0) chosen = k;
+  }
+  return t;
 }
 
 // Cuts a cylinder or body open until one boundary loop remains (Sections 3.1.1 and 3.1.2):
@@ -578,7 +609,7 @@ Topology cut_to_disk(Chart& chart, Topology t, const ChartOptions& options, bool
         }
         chart.cuts.push_back(std::move(cut));
       }
-      t = cut_open_edges(chart, t, edges);
+      t = cut_open_edges(chart, std::move(t), edges);
       chart.notes.push_back(std::to_string(loops.size()) + " boundary loops joined by a tree of shortest paths (" +
                             (loops.size() > kMappedCutLoops ? "one map per cut from " + std::to_string(kMappedCutLoops) + " loops down"
                                                             : std::string("as for every one-chart component")) +
@@ -593,7 +624,7 @@ Topology cut_to_disk(Chart& chart, Topology t, const ChartOptions& options, bool
     std::vector<int> cut;
     for (int v : path) cut.push_back(chart.vertex_source[v]);
     chart.cuts.push_back(std::move(cut));
-    t = cut_open_edges(chart, t, path_edges({path}));
+    t = cut_open_edges(chart, std::move(t), path_edges({path}));
   }
 }
 
