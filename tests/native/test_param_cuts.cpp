@@ -5,7 +5,9 @@
 //   joining the nearest vertex reached so far, which this file computes the plain way (Dijkstra,
 //   no heuristic): a heuristic that overestimated could give longer paths.
 // - Two loops are joined by a path searched from both ends at once on both cores: it must be a
-//   shortest path between them, and the same one on every run, whatever the timing.
+//   shortest path between them, and the same one on every run, whatever the timing. More loops
+//   are joined by a tree grown from the longest: each path a shortest one from the tree so far
+//   to the nearest loop not yet joined.
 // - The topologies that extracting faces and cutting along edges derive from the mesh's own
 //   must be those build_topology finds by matching half-edges.
 #include <gtest/gtest.h>
@@ -332,6 +334,69 @@ TEST(LoopPaths, TiedShortestPathsGiveTheSamePathEveryRun) {
   done = true;
   for (std::thread& n : noise) n.join();
   EXPECT_TRUE(other.empty()) << "a different path of " << other.front().size() << " vertices, not " << first.front().size();
+}
+
+TEST(LoopPaths, ManyLoopsAreJoinedAsATreeOfShortestPaths) {
+  // A bumpy plate with five square holes: its outer loop (the longest) grows a tree, and each
+  // path joins the tree so far (joined loops and earlier paths) to the nearest loop not yet
+  // joined, as a shortest path along the mesh's edges (the search's steps are precomputed once:
+  // a step left out or measured wrong would lengthen a path or join another loop first).
+  const int n = 60;
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double x = static_cast<double>(j) / (n - 1), y = static_cast<double>(i) / (n - 1);
+      points.emplace_back(x, y, 0.15 * std::sin(4 * x) * std::cos(3 * y));
+    }
+  const double holes[5][3] = {{0.25, 0.3, 0.06}, {0.7, 0.25, 0.05}, {0.5, 0.55, 0.07}, {0.2, 0.75, 0.05}, {0.78, 0.72, 0.06}};
+  std::vector<Eigen::Vector3i> faces;
+  for (int i = 0; i + 1 < n; ++i)
+    for (int j = 0; j + 1 < n; ++j) {
+      const int a = i * n + j, b = a + 1, c = a + n, d = c + 1;
+      for (const Eigen::Vector3i& f : {Eigen::Vector3i(a, b, d), Eigen::Vector3i(a, d, c)}) {
+        const Eigen::Vector3d centre = (points[f[0]] + points[f[1]] + points[f[2]]) / 3;
+        bool in_hole = false;
+        for (const auto& h : holes) in_hole |= std::abs(centre.x() - h[0]) < h[2] && std::abs(centre.y() - h[1]) < h[2];
+        if (!in_hole) faces.push_back(f);
+      }
+    }
+  const TriMesh plate = mesh_from_lists(points, faces);
+  const Topology t = build_topology(plate);
+  std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  ASSERT_EQ(loops.size(), 6u);
+  std::sort(loops.begin(), loops.end(), [](const auto& x, const auto& y) { return x.size() > y.size(); });
+  const std::vector<std::vector<int>> paths = loop_tree_paths(plate, t, loops, false);
+  ASSERT_EQ(paths.size(), 5u);
+  std::vector<int> loop_of(plate.num_vertices(), -1);
+  for (size_t l = 0; l < loops.size(); ++l)
+    for (int v : loops[l]) loop_of[v] = static_cast<int>(l);
+  std::vector<char> joined(loops.size(), 0);
+  joined[0] = 1;
+  std::vector<int> tree = loops[0];
+  for (const std::vector<int>& path : paths) {
+    ASSERT_GE(path.size(), 2u);
+    std::vector<int> unjoined;
+    for (size_t l = 0; l < loops.size(); ++l)
+      if (!joined[l]) unjoined.insert(unjoined.end(), loops[l].begin(), loops[l].end());
+    EXPECT_NE(std::find(tree.begin(), tree.end(), path.front()), tree.end()) << "a path that starts off the tree";
+    const int reached = loop_of[path.back()];
+    ASSERT_GE(reached, 0);
+    EXPECT_FALSE(joined[reached]) << "a path to a loop joined already";
+    double length = 0;
+    for (size_t i = 1; i < path.size(); ++i) {
+      if (i + 1 < path.size()) EXPECT_LT(loop_of[path[i]], 0) << "vertex " << path[i] << " inside a path lies on a loop";
+      bool edge = false;
+      for (int h = 0; h < 3 * plate.num_faces() && !edge; ++h)
+        edge = (t.tail[h] == path[i - 1] && he_head(t, h) == path[i]) || (t.tail[h] == path[i] && he_head(t, h) == path[i - 1]);
+      EXPECT_TRUE(edge) << "no edge " << path[i - 1] << " - " << path[i];
+      length += (point(plate, path[i]) - point(plate, path[i - 1])).norm();
+    }
+    const double shortest = shortest_distance(plate, t, tree, unjoined);
+    EXPECT_NEAR(length, shortest, 1e-12 * shortest);
+    joined[reached] = 1;
+    tree.insert(tree.end(), path.begin(), path.end());
+    tree.insert(tree.end(), loops[reached].begin(), loops[reached].end());
+  }
 }
 
 TEST(LoopPaths, LoopsThatCannotReachEachOtherAreAnError) {
