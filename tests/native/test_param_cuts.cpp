@@ -205,12 +205,17 @@ TEST(DerivedTopology, ExtractedAndCutChartsHaveTheTopologyOfTheirMesh) {
       expect_same_topology(t, chart.mesh, what);
       with_copies += chart.mesh.num_vertices() > static_cast<int>(std::set<int>(chart.vertex_source.begin(), chart.vertex_source.end()).size());
       ++checked;
-      // Joining the chart's loops by a tree of paths cuts it open along those edges at once.
+      // Joining the chart's loops by a tree of paths cuts it open along those edges at once; a
+      // body's cuts, one map per loop, cut it open one path at a time.
       if (mesh_boundary_loops(t).size() > 1 && genus_of(t, static_cast<int>(mesh_boundary_loops(t).size())) == 0) {
         ChartOptions options;
+        Chart by_maps = chart;
         const Topology cut_open = cut_to_disk(chart, t, options, true);
         expect_same_topology(cut_open, chart.mesh, what + ", cut to a disk");
         EXPECT_EQ(mesh_boundary_loops(cut_open).size(), 1u) << what;
+        const Topology cut_by_maps = cut_to_disk(by_maps, t, options, false);
+        expect_same_topology(cut_by_maps, by_maps.mesh, what + ", cut to a disk one loop at a time");
+        EXPECT_EQ(mesh_boundary_loops(cut_by_maps).size(), 1u) << what;
         ++cut_to_disks;
       }
     }
