@@ -15,6 +15,7 @@
 
 #include "param/chart_detail.h"
 #include "param/coarsen.h"
+#include "holed_plate.h"
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
 #include "paragraph/param/metrics.h"
@@ -207,49 +208,11 @@ TEST(Coarsen, KeptVerticesAreNeverCollapsedAndNothingElseStaysBehind) {
 namespace paragraph::param::detail {
 namespace {
 
-// A bumpy n x n plate with eight square holes (centre x, y and half side), as one body chart.
+// The holed plate as one body chart.
 Chart plate_with_holes(int n) {
-  TriMesh plate;
-  plate.positions.resize(static_cast<Eigen::Index>(n) * n, 3);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      const double x = static_cast<double>(j) / (n - 1), y = static_cast<double>(i) / (n - 1);
-      plate.positions.row(i * n + j) << x, y, 0.2 * std::sin(3 * x) * std::cos(2 * y);
-    }
-  const double holes[8][3] = {{0.840, 0.279, 0.022}, {0.401, 0.869, 0.024}, {0.582, 0.523, 0.038},
-                               {0.747, 0.694, 0.035}, {0.302, 0.238, 0.048}, {0.815, 0.479, 0.046},
-                               {0.232, 0.391, 0.043}, {0.456, 0.558, 0.023}};
-  auto in_hole = [&](double x, double y) {
-    for (const auto& h : holes)
-      if (std::abs(x - h[0]) < h[2] && std::abs(y - h[1]) < h[2]) return true;
-    return false;
-  };
-  std::vector<Eigen::Vector3i> faces;
-  for (int i = 0; i + 1 < n; ++i)
-    for (int j = 0; j + 1 < n; ++j) {
-      const int a = i * n + j, b = a + 1, c = a + n, d = c + 1;
-      const Eigen::Vector3i quad[2] = {(i + j) % 2 ? Eigen::Vector3i(a, b, d) : Eigen::Vector3i(a, b, c),
-                                       (i + j) % 2 ? Eigen::Vector3i(a, d, c) : Eigen::Vector3i(b, d, c)};
-      for (const Eigen::Vector3i& f : quad) {
-        const Eigen::Vector3d centre = (plate.positions.row(f[0]) + plate.positions.row(f[1]) + plate.positions.row(f[2])) / 3;
-        if (!in_hole(centre.x(), centre.y())) faces.push_back(f);
-      }
-    }
-  std::vector<int> local(plate.num_vertices(), -1);
   Chart chart;
   chart.type = PrimitiveType::Body;
-  chart.mesh.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
-  for (size_t f = 0; f < faces.size(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      int& l = local[faces[f][k]];
-      if (l < 0) {
-        l = static_cast<int>(chart.vertex_source.size());
-        chart.vertex_source.push_back(faces[f][k]);
-      }
-      chart.mesh.triangles(static_cast<Eigen::Index>(f), k) = l;
-    }
-  chart.mesh.positions.resize(static_cast<Eigen::Index>(chart.vertex_source.size()), 3);
-  for (size_t v = 0; v < chart.vertex_source.size(); ++v) chart.mesh.positions.row(v) = plate.positions.row(chart.vertex_source[v]);
+  chart.mesh = holed_plate(n, &chart.vertex_source);
   return chart;
 }
 

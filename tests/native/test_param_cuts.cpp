@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "param/chart_detail.h"
+#include "holed_plate.h"
 #include "mesh_from_lists.h"
 #include "paragraph/errors.h"
 #include "paragraph/mesh/io.h"
@@ -342,36 +343,17 @@ TEST(LoopPaths, TiedShortestPathsGiveTheSamePathEveryRun) {
 }
 
 TEST(LoopPaths, ManyLoopsAreJoinedAsATreeOfShortestPaths) {
-  // A bumpy plate with five square holes: its outer loop (the longest) grows a tree, and each
-  // path joins the tree so far (joined loops and earlier paths) to the nearest loop not yet
-  // joined, as a shortest path along the mesh's edges (the search's steps are precomputed once:
-  // a step left out or measured wrong would lengthen a path or join another loop first).
-  const int n = 60;
-  std::vector<Eigen::Vector3d> points;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      const double x = static_cast<double>(j) / (n - 1), y = static_cast<double>(i) / (n - 1);
-      points.emplace_back(x, y, 0.15 * std::sin(4 * x) * std::cos(3 * y));
-    }
-  const double holes[5][3] = {{0.25, 0.3, 0.06}, {0.7, 0.25, 0.05}, {0.5, 0.55, 0.07}, {0.2, 0.75, 0.05}, {0.78, 0.72, 0.06}};
-  std::vector<Eigen::Vector3i> faces;
-  for (int i = 0; i + 1 < n; ++i)
-    for (int j = 0; j + 1 < n; ++j) {
-      const int a = i * n + j, b = a + 1, c = a + n, d = c + 1;
-      for (const Eigen::Vector3i& f : {Eigen::Vector3i(a, b, d), Eigen::Vector3i(a, d, c)}) {
-        const Eigen::Vector3d centre = (points[f[0]] + points[f[1]] + points[f[2]]) / 3;
-        bool in_hole = false;
-        for (const auto& h : holes) in_hole |= std::abs(centre.x() - h[0]) < h[2] && std::abs(centre.y() - h[1]) < h[2];
-        if (!in_hole) faces.push_back(f);
-      }
-    }
-  const TriMesh plate = mesh_from_lists(points, faces);
+  // A bumpy plate with eight holes: its outer loop (the longest) grows a tree, and each path
+  // joins the tree so far (joined loops and earlier paths) to the nearest loop not yet joined,
+  // as a shortest path along the mesh's edges (the search's steps are precomputed once: a step
+  // left out or measured wrong would lengthen a path or join another loop first).
+  const TriMesh plate = holed_plate(60);
   const Topology t = build_topology(plate);
   std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
-  ASSERT_EQ(loops.size(), 6u);
+  ASSERT_EQ(loops.size(), 9u);
   std::sort(loops.begin(), loops.end(), [](const auto& x, const auto& y) { return x.size() > y.size(); });
   const std::vector<std::vector<int>> paths = loop_tree_paths(plate, t, loops, false);
-  ASSERT_EQ(paths.size(), 5u);
+  ASSERT_EQ(paths.size(), 8u);
   std::vector<int> loop_of(plate.num_vertices(), -1);
   for (size_t l = 0; l < loops.size(); ++l)
     for (int v : loops[l]) loop_of[v] = static_cast<int>(l);

@@ -278,7 +278,7 @@ std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const
 // half-edge, and the face's previous edge into v where no outgoing half-edge runs back along it
 // (at a boundary vertex, the last face's); no polygon diagonal unless allowed (as in cut_path;
 // its rule against two path edges on one triangle is for the straight sides of a square, and a
-// tree-cut body maps to a disk).
+// tree-cut body maps to a disk). PathSteps lists the same steps for every vertex at once.
 template <typename Visit>
 void for_each_path_step(const TriMesh& m, const Topology& t, int v, bool allow_diagonals, Visit&& visit) {
   for_each_outgoing(t, v, [&](int h) {
@@ -295,10 +295,11 @@ void for_each_path_step(const TriMesh& m, const Topology& t, int v, bool allow_d
 // has settled.
 double step_length(const TriMesh& m, int v, int w) { return (point(m, w) - point(m, v)).norm(); }
 
-// Every vertex's steps (for_each_path_step's) with their lengths, in one array: for a search
-// that settles most of a chart and many vertices more than once (the loop tree over a subdivided
-// fertility's eight loops, 576k faces, settles 1.6 times as many vertices as the chart has),
-// walking the half-edges and measuring at each visit was most of its time.
+// Every vertex's steps (for_each_path_step's, which a change there must follow) with their
+// lengths, in one array: for a search that settles most of a chart and many vertices more than
+// once (the loop tree over a subdivided fertility's eight loops, 576k faces, settles 1.6 times
+// as many vertices as the chart has), walking the half-edges and measuring at each visit was
+// most of its time.
 struct PathSteps {
   std::vector<int> offset, to;
   std::vector<double> length;
@@ -324,13 +325,14 @@ struct PathSteps {
     std::vector<int> fill(offset.begin(), offset.end() - 1);
     for (int h = 0; h < nh; ++h) {
       if (!counts(h)) continue;
+      // (w - u and u - w differ only in sign, bit for bit: one length serves both ways.)
       const int u = t.tail[h], w = he_head(t, h);
       const double l = step_length(m, u, w);
       to[fill[u]] = w;
       length[fill[u]++] = l;
       if (t.twin[h] >= 0) continue;
       to[fill[w]] = u;
-      length[fill[w]++] = step_length(m, w, u);
+      length[fill[w]++] = l;
     }
   }
 };
@@ -519,19 +521,21 @@ Topology cut_open_edges(Chart& chart, Topology t, const std::unordered_set<long 
   // uncut edge are one fan; a corner k = 3f + c is the tail of half-edge k, and the union-find
   // runs over the corners around the cut, by their place in increasing order.
   const EdgeLookup cut(cut_edges, nv);
-  std::vector<int> corners;  // of the vertices on a cut
-  for (int u : cut.ends()) for_each_outgoing(t, u, [&](int h) { corners.push_back(h); });
+  std::vector<int> corners;                // of the vertices on a cut
+  std::vector<std::pair<int, int>> glued;  // two such corners across an uncut edge
+  for (int u : cut.ends())
+    for_each_outgoing(t, u, [&](int h) {
+      corners.push_back(h);
+      const int o = t.twin[h];
+      // o runs v -> u: u's corner in o's face is the one after o.
+      if (o >= 0 && !cut.contains(u, he_head(t, h))) glued.emplace_back(h, he_next(o));
+    });
   std::sort(corners.begin(), corners.end());
   auto place = [&](int k) {
     return static_cast<int>(std::lower_bound(corners.begin(), corners.end(), k) - corners.begin());
   };
   UnionFind fans(static_cast<int>(corners.size()));
-  for (int u : cut.ends())
-    for_each_outgoing(t, u, [&](int h) {
-      const int o = t.twin[h];
-      // o runs v -> u: u's corner in o's face is the one after o.
-      if (o >= 0 && !cut.contains(u, he_head(t, h))) fans.unite(place(h), place(he_next(o)));
-    });
+  for (const auto& [a, b] : glued) fans.unite(place(a), place(b));
   // New vertices in the order of their corners, as a pass over the faces meets them.
   std::vector<int> first_class(nv, -1);
   std::unordered_map<int, int> copy_of_class;

@@ -134,8 +134,8 @@ std::optional<DeferredChart> map_disk_or_defer(Chart& chart, Topology t, const s
     const auto judge = std::exchange(deferred->disk.judge_at_coarse_size, nullptr);
     judge(deferred->disk);
   }
-  if (deferred && !clearly_above(deferred->disk.l2_normalized, options.slit_above)) finish(chart, deferred, options);
-  else if (!deferred) measure(chart, loop);  // finish measures the chart it refines
+  if (!deferred) measure(chart, loop);
+  else if (!clearly_above(deferred->disk.l2_normalized, options.slit_above)) finish(chart, deferred, options);  // measures it
   return deferred;
 }
 
