@@ -278,6 +278,55 @@ TEST(ReadMesh, SkippedHeaderLinesPrintNothing) {
   }
 }
 
+// OFF as CGAL, MeshLab and Geomview write it: comments before the keyword and between the
+// records, colors after the coordinates and the corners, the counts on the keyword's line or no
+// keyword at all, homogeneous and n-dimensional vertices. OpenMesh's reader refused the first
+// and read comment lines as numbers (NaN coordinates, out-of-range corners).
+TEST(ReadMesh, OffCommentsColorsAndKeywordVariants) {
+  const std::string faces = "3 0 2 1\n3 0 1 3 # a comment\n3 0 3 2  0.9 0 0 1\n\n3 1 2 3 255 0 0\n";
+  const std::string variants[] = {
+      "# written by a tool\n#CBP\n\nOFF\n4 4 0\n# vertices\n0 0 0\n1 0 0 # x\n0 1 0\n0 0 1\n# facets\n" + faces,
+      "COFF\n4 4 6\n0 0 0 0.5 0.5 0.5 1\n1 0 0 1 0 0 1\n0 1 0 0 1 0 1\n0 0 1 0 0 1 1\n" + faces,
+      "OFF 4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n" + faces,
+      "4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n" + faces,
+      "NOFF\n4 4 6\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n0 0 1 0 0 1\n" + faces,
+      "4OFF\n4 4 6\n0 0 0 2\n4 0 0 4\n0 1 0 1\n0 0 3 3\n" + faces,
+      "nOFF 3\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n" + faces,
+  };
+  int i = 0;
+  for (const std::string& text : variants) {
+    SCOPED_TRACE(text.substr(0, 24));
+    const TriMesh m = read_mesh(temp_file("variant" + std::to_string(i++) + ".off", text));
+    ASSERT_EQ(m.num_vertices(), 4);
+    ASSERT_EQ(m.num_faces(), 4);
+    EXPECT_TRUE(m.positions.allFinite());
+    EXPECT_NEAR(m.positions.rowwise().norm().sum(), 3.0, 1e-12);  // the unit tetrahedron
+    const ValidMesh v = validate_mesh(m);
+    EXPECT_EQ(euler_characteristic(v.topology), 2);
+    EXPECT_GT(signed_volume(m), 0);
+  }
+  // A malformed record names its line and what is wrong.
+  const std::pair<std::string, std::string> bad[] = {
+      {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1\n0 0 1\n" + faces, "OFF line 5: vertex 2 has 2 numbers, expected 3"},
+      {"OFF\n4 4 0\n0 0 0\n1 0 x\n0 1 0\n0 0 1\n" + faces, "OFF line 4: expected a number for vertex 1, got 'x'"},
+      {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n4 0 1 3\n", "OFF line 8: face 1 lists 3 of its 4 corners"},
+      {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n", "OFF line 7: the file ends at face 1 of 4"},
+      {"# only a comment\nOFF\n", "OFF line 2: missing the vertex and face counts"},
+      {"XOFF\n4 4 0\n", "OFF line 1: unknown OFF keyword 'XOFF'"},
+      {"OFF\n-4 4 0\n", "OFF line 2: expected a non-negative integer for the vertex count, got '-4'"},
+  };
+  for (const auto& [text, message] : bad) {
+    const std::string path = temp_file("bad_record.off", text);
+    try {
+      read_mesh(path);
+      ADD_FAILURE() << "no exception for " << message;
+    } catch (const IOError& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(ReadMesh, MissingUnsupportedAndMalformedFilesThrowIOErrorNamingThePath) {
   const std::string missing = (fs::temp_directory_path() / "paragraph_no_such_mesh.obj").string();
   try {
@@ -317,6 +366,8 @@ TEST(ReadMesh, RealFilesHaveTheFileCounts) {
       {"suzanne.obj", 507, 500, -1},        {"cow.obj", 2903, 5804, 5804},
       {"hourglass_ico.obj", 23, 40, 40},    {"beetle.obj", 1148, 2053, 2053},
       {"teapot.obj", 3644, 6320, 6320},     {"moebius.obj", 280, 224, 448},
+      {"cube_poly.off", 8, 7, 12},          {"mesh_with_colors.off", 8, 4, 6},
+      {"double-torus-3-holes.off", 228, 201, 428},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.file);

@@ -8,14 +8,18 @@
 #include <OpenMesh/Core/IO/reader/STLReader.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <vector>
 
@@ -176,6 +180,116 @@ void triangulate_polygon(const std::vector<int>& poly, const std::vector<om::Vec
   out.push_back({poly[ring[0]], poly[ring[1]], poly[ring[2]]});
 }
 
+// An ASCII OFF file (Geomview's format as CGAL, MeshLab and others write it): '#' comments
+// anywhere, an optional [ST][C][N][4][n]OFF keyword (the counts may follow on its line), then
+// one vertex and one face per line, each line's extra numbers (normals, colors, texture
+// coordinates) ignored. OpenMesh's reader stops at a comment before the keyword and reads
+// comment lines between the records as numbers, which turned valid files into NaN coordinates
+// or out-of-range indices. Binary OFF is left to OpenMesh (returns false). Throws IOError naming
+// the line of a malformed record.
+bool read_off_text(const std::string& path, SoupImporter& soup) {
+  std::ifstream in(path);
+  if (!in) throw IOError("cannot read mesh '" + path + "': cannot open the file");
+  int line_number = 0;
+  std::string line;
+  // The next line with a token, its comment removed, as views into `line`; false at the end.
+  auto next_record = [&](std::vector<std::string_view>& tokens) {
+    while (std::getline(in, line)) {
+      ++line_number;
+      const std::string_view text = std::string_view(line).substr(0, line.find('#'));
+      tokens.clear();
+      size_t at = 0;
+      while ((at = text.find_first_not_of(" \t\r\f\v", at)) != std::string_view::npos) {
+        const size_t end = std::min(text.find_first_of(" \t\r\f\v", at), text.size());
+        tokens.push_back(text.substr(at, end - at));
+        at = end;
+      }
+      if (!tokens.empty()) return true;
+    }
+    return false;
+  };
+  auto fail = [&](const std::string& what) -> IOError {
+    return IOError("cannot read mesh '" + path + "': OFF line " + std::to_string(line_number) + ": " + what);
+  };
+  auto number = [&](std::string_view token, const char* what, int index) {
+    const std::string_view digits = token.size() > 1 && token[0] == '+' ? token.substr(1) : token;
+    double v = 0;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+    if (ec != std::errc() || end != digits.data() + digits.size())
+      throw fail("expected a number for " + std::string(what) + " " + std::to_string(index) + ", got '" +
+                 std::string(token) + "'");
+    return v;
+  };
+  // what, and the face it belongs to if face >= 0, name the number in the error.
+  auto count = [&](std::string_view token, const char* what, int face = -1) {
+    int v = 0;
+    const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), v);
+    if (ec != std::errc() || end != token.data() + token.size() || v < 0)
+      throw fail("expected a non-negative integer for " + std::string(what) +
+                 (face >= 0 ? " of face " + std::to_string(face) : std::string()) + ", got '" + std::string(token) + "'");
+    return v;
+  };
+
+  std::vector<std::string_view> tokens;
+  if (!next_record(tokens)) throw IOError("cannot read mesh '" + path + "': the OFF file is empty");
+  size_t first = 0;
+  bool homogeneous = false;
+  int dimension = 3;
+  const std::string keyword(tokens[0]);
+  if (keyword.size() >= 3 && keyword.compare(keyword.size() - 3, 3, "OFF") == 0) {
+    const std::string prefix = keyword.substr(0, keyword.size() - 3);
+    if (prefix.find_first_not_of("STCN4n") != std::string::npos) throw fail("unknown OFF keyword '" + keyword + "'");
+    homogeneous = prefix.find('4') != std::string::npos;
+    if (tokens.size() > 1 && tokens[1] == "BINARY") return false;
+    first = 1;
+    if (prefix.find('n') != std::string::npos) {  // the dimension comes first
+      if (first == tokens.size()) {
+        if (!next_record(tokens)) throw fail("missing the dimension of an nOFF file");
+        first = 0;
+      }
+      dimension = count(tokens[first++], "the dimension");
+      if (dimension < 2) throw fail("an nOFF dimension below 2");
+    }
+  }
+  if (first == tokens.size()) {
+    if (!next_record(tokens)) throw fail("missing the vertex and face counts");
+    first = 0;
+  }
+  if (tokens.size() - first < 2) throw fail("expected the vertex and face counts");
+  const int nv = count(tokens[first], "the vertex count");
+  const int nf = count(tokens[first + 1], "the face count");
+  const size_t coordinates = static_cast<size_t>(dimension) + (homogeneous ? 1 : 0);
+  // Counts are the file's claim; a bound keeps a corrupt header from asking for gigabytes up front.
+  soup.reserve(static_cast<unsigned>(std::min(nv, 1 << 24)), 0, static_cast<unsigned>(std::min(nf, 1 << 24)));
+  for (int v = 0; v < nv; ++v) {
+    if (!next_record(tokens))
+      throw fail("the file ends at vertex " + std::to_string(v) + " of " + std::to_string(nv));
+    if (tokens.size() < coordinates)
+      throw fail("vertex " + std::to_string(v) + " has " + std::to_string(tokens.size()) + " numbers, expected " +
+                 std::to_string(coordinates));
+    double p[3] = {0, 0, 0};
+    for (int k = 0; k < std::min(dimension, 3); ++k) p[k] = number(tokens[static_cast<size_t>(k)], "vertex", v);
+    if (homogeneous) {
+      const double w = number(tokens[static_cast<size_t>(dimension)], "vertex", v);
+      for (double& x : p) x /= w;  // w == 0 gives inf, which validation reports with the vertex
+    }
+    soup.add_vertex(om::Vec3d(p[0], p[1], p[2]));
+  }
+  SoupImporter::VHandles corners;
+  for (int f = 0; f < nf; ++f) {
+    if (!next_record(tokens)) throw fail("the file ends at face " + std::to_string(f) + " of " + std::to_string(nf));
+    const int n = count(tokens[0], "the corner count", f);
+    if (tokens.size() < static_cast<size_t>(n) + 1)
+      throw fail("face " + std::to_string(f) + " lists " + std::to_string(tokens.size() - 1) + " of its " +
+                 std::to_string(n) + " corners");
+    corners.clear();
+    for (int k = 1; k <= n; ++k)
+      corners.emplace_back(count(tokens[static_cast<size_t>(k)], "a corner", f));
+    soup.add_face(corners);
+  }
+  return true;
+}
+
 std::string format_double(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.17g", v);
@@ -220,10 +334,12 @@ TriMesh read_mesh(const std::string& path) {
   if (ext != ".obj" && ext != ".off" && ext != ".ply" && ext != ".stl")
     throw IOError("cannot read mesh '" + path + "': unsupported format (use OBJ, OFF, PLY or STL)");
   SoupImporter soup;
-  om::IO::Options options;
-  const QuietReaders quiet;
-  if (!om::IO::IOManager().read(path, soup, options))
-    throw IOError("cannot read mesh '" + path + "': the file is malformed or unreadable");
+  if (ext != ".off" || !read_off_text(path, soup)) {
+    om::IO::Options options;
+    const QuietReaders quiet;
+    if (!om::IO::IOManager().read(path, soup, options))
+      throw IOError("cannot read mesh '" + path + "': the file is malformed or unreadable");
+  }
 
   TriMesh mesh;
   const int nv = static_cast<int>(soup.points.size());
