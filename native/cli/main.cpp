@@ -694,6 +694,9 @@ int run_unwrap(const std::vector<std::string>& args) {
     if (obj_stats.polygons_written_as_triangles)
       std::cout << "            " << plural(obj_stats.polygons_written_as_triangles, "polygon")
                 << " written as triangles (outline not recoverable)\n";
+    if (obj_stats.polygons_split_by_seams)
+      std::cout << "            " << plural(obj_stats.polygons_split_by_seams, "polygon")
+                << " written as triangles (a chart seam runs through them)\n";
     std::cout << "\n";
     for (size_t i = 0; i < written.size(); ++i)
       std::cout << (i ? "            " : "written     ") << written[i] << "\n";

@@ -3,6 +3,7 @@ to the atlas's seam edges, no flipped triangles in the read-back UVs, Object and
 failing run that leaves the mesh as it was."""
 
 import math
+import pathlib
 
 import bpy
 import numpy as np
@@ -39,6 +40,21 @@ def subdivided_cube():
 def uv_sphere():
     bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
     return bpy.context.active_object
+
+
+DATA = pathlib.Path(__file__).resolve().parents[1] / "data"
+
+
+def off_object(name):
+    """A plain OFF file of tests/data as a Blender object, its polygons kept."""
+    records = [line.split("#")[0].split() for line in (DATA / name).read_text().splitlines()]
+    records = [r for r in records if r]
+    assert records[0] == ["OFF"]
+    nv, nf = int(records[1][0]), int(records[1][1])
+    verts = [tuple(map(float, r[:3])) for r in records[2 : 2 + nv]]
+    faces = [tuple(map(int, r[1 : 1 + int(r[0])])) for r in records[2 + nv : 2 + nv + nf]]
+    from test_addon import object_from_data
+    return object_from_data(name, verts, faces)
 
 
 def non_manifold_object():
@@ -145,6 +161,16 @@ def test_quad_meshes(scene, make):
     assert any(p.loop_total == 4 for p in obj.data.polygons)
     assert bpy.ops.uv.paragraph_unwrap() == {"FINISHED"}
     check_unwrapped(obj)
+
+
+def test_quad_mesh_whose_handles_are_cut(scene):
+    # Coarse quads of genus 2 that the Reeb graph does not resolve: the charts cut the handles
+    # open along cycles, which must keep to the quads' edges for every loop to get one uv.
+    obj = off_object("double-torus-3-holes.off")
+    assert sum(p.loop_total > 3 for p in obj.data.polygons) > 150
+    assert bpy.ops.uv.paragraph_unwrap() == {"FINISHED"}
+    result = check_unwrapped(obj)
+    assert any("handle cycle" in note for chart in result.charts for note in chart["notes"])
 
 
 def test_seam_pairs_map_to_mesh_edges(scene, addon):

@@ -15,6 +15,7 @@
 #include "paragraph/mesh/topology.h"
 #include "paragraph/param/charts.h"
 #include "paragraph/param/relax.h"
+#include "paragraph/report/obj.h"
 #include "paragraph/segment/segmentation.h"
 
 using namespace paragraph;
@@ -820,6 +821,17 @@ TEST(Charts, CutsFindTheirWayAroundQuadsBetweenManyHoles) {
   }
 }
 
+// One primitive of every face of seg, as segment_mesh would never make it (tests of handles).
+Primitive all_faces_primitive(const Segmentation& seg, int genus) {
+  Primitive all;
+  all.id = 0;
+  all.component = 0;
+  all.type = PrimitiveType::Cone;
+  all.genus = genus;
+  for (int f = 0; f < seg.mesh.num_faces(); ++f) all.faces.push_back(f);
+  return all;
+}
+
 // segment_mesh leaves a handle in a primitive only when every split failed, and says so; the
 // chart then cuts it open along a non-separating cycle and carries on as a body. Here the whole
 // of a torus with one quad missing is made a single primitive by hand: genus 1, one loop.
@@ -833,12 +845,7 @@ TEST(Charts, APrimitiveWithAHandleIsCutOpenAlongACycle) {
   for (const BoundaryLoop& loop : seg.loops)
     if (loop.primitive_b < 0) mesh_loops.push_back(loop);
   ASSERT_EQ(mesh_loops.size(), 1u);
-  Primitive whole;
-  whole.id = 0;
-  whole.component = 0;
-  whole.type = PrimitiveType::Cone;
-  whole.genus = 1;
-  for (int f = 0; f < seg.mesh.num_faces(); ++f) whole.faces.push_back(f);
+  Primitive whole = all_faces_primitive(seg, 1);
   whole.loops = {0};
   mesh_loops[0].id = 0;
   mesh_loops[0].primitive_a = 0;
@@ -863,12 +870,8 @@ TEST(Charts, APrimitiveWithAHandleIsCutOpenAlongACycle) {
   // A whole closed torus as one primitive (no loop at all): cut along one cycle it is a tube,
   // which then goes the body's way, not the square cylinder's.
   Segmentation closed = segment_mesh(torus_mesh, SegmentOptions{});
-  Primitive all = whole;
-  all.faces.clear();
-  for (int f = 0; f < closed.mesh.num_faces(); ++f) all.faces.push_back(f);
-  all.loops.clear();
   closed.loops.clear();
-  closed.primitives = {all};
+  closed.primitives = {all_faces_primitive(closed, 1)};
   closed.primitive_of_face.assign(closed.mesh.num_faces(), 0);
   const Chart tube = parameterize_primitive(closed, build_topology(closed.mesh), 0, o);
   EXPECT_TRUE(tube.injectivity.injective());
@@ -884,6 +887,60 @@ TEST(Charts, APrimitiveWithAHandleIsCutOpenAlongACycle) {
   EXPECT_LT(whole_chart.primitive, 0);
   EXPECT_EQ(euler_characteristic(build_topology(whole_chart.mesh)), 1) << "a disk";
   EXPECT_TRUE(has_note(whole_chart, "component had genus 1: cut open along 1 handle cycle"));
+}
+
+// On a quad mesh a handle's cycle runs along the quads' edges: one along a diagonal would give
+// the quad's two triangles different uvs at its corners, which neither the OBJ export nor a
+// Blender face corner can hold (CGAL's double-torus-3-holes.off failed so). The torus of quads
+// as one closed primitive, and the whole mesh as one chart.
+TEST(Charts, HandleCyclesOfAQuadMeshKeepOffTheDiagonals) {
+  const int nu = 24, nv = 12;
+  TriMesh quads = torus(1, 0.4, nu, nv);
+  quads.polygon_ids.resize(quads.num_faces());
+  for (int f = 0; f < quads.num_faces(); ++f) quads.polygon_ids[f] = f / 2;  // add_quad's two triangles
+  // Vertex at(i, j) = i * nv + j; a quad's diagonal changes both i and j.
+  auto diagonal_steps = [&](const std::vector<std::vector<int>>& cuts) {
+    int n = 0;
+    for (const auto& cut : cuts)
+      for (size_t k = 1; k < cut.size(); ++k) n += cut[k - 1] / nv != cut[k] / nv && cut[k - 1] % nv != cut[k] % nv;
+    return n;
+  };
+  Segmentation seg = segment_mesh(quads, SegmentOptions{});
+  ASSERT_EQ(seg.mesh.num_vertices(), nu * nv);
+  seg.loops.clear();
+  seg.primitives = {all_faces_primitive(seg, 1)};
+  seg.primitive_of_face.assign(seg.mesh.num_faces(), 0);
+  ChartOptions o;
+  o.relax = true;
+  const Chart tube = parameterize_primitive(seg, build_topology(seg.mesh), 0, o);
+  EXPECT_TRUE(tube.injectivity.injective());
+  ASSERT_FALSE(tube.cuts.empty());
+  EXPECT_TRUE(has_note(tube, "primitive had genus 1: cut open along 1 handle cycle"));
+  EXPECT_EQ(diagonal_steps(tube.cuts), 0);
+
+  const Atlas atlas = one_relaxed_chart(seg, "quad torus as one primitive");
+  ASSERT_EQ(atlas.charts.size(), 1u);
+  EXPECT_TRUE(has_note(atlas.charts[0], "component had genus 1: cut open along 1 handle cycle"));
+  EXPECT_EQ(diagonal_steps(atlas.charts[0].cuts), 0);
+
+  // Written as OBJ the quads stay quads; one whose two triangles disagree on a corner's uv (as
+  // where a cut found no way but a diagonal) is written as its two triangles, which keep both.
+  auto f_lines = [](const std::string& obj) {
+    int n = 0;
+    for (size_t at = obj.find("\nf "); at != std::string::npos; at = obj.find("\nf ", at + 1)) ++n;
+    return n;
+  };
+  report::UvObjStats whole, stats;
+  EXPECT_EQ(f_lines(report::uv_obj_polygons(seg, quads, atlas, &whole)), nu * nv);
+  EXPECT_EQ(whole.polygons_split_by_seams, 0);
+  Atlas split = atlas;
+  const int shared = seg.mesh.triangles(1, 0);  // add_quad's triangles (a, b, c) and (a, c, d)
+  ASSERT_EQ(seg.mesh.triangles(0, 0), shared);
+  split.corner_uv.row(3) += Eigen::RowVector2d(1e-3, 0);
+  const std::string obj = report::uv_obj_polygons(seg, quads, split, &stats);
+  EXPECT_EQ(stats.polygons_split_by_seams, 1);
+  EXPECT_EQ(f_lines(obj), nu * nv + 1);
+  EXPECT_EQ(stats.uvs, whole.uvs + 1);
 }
 
 TEST(Charts, ExactModeOnClusteredValuesMakesNoSlivers) {

@@ -26,13 +26,19 @@ def run(*args, check=None):
     return proc
 
 
-def input_face_count(path: Path) -> int:
-    """Faces of an OBJ or OFF file as written (an n-gon counts once)."""
+def input_face_sizes(path: Path) -> list:
+    """Corner counts of the faces of an OBJ or OFF file as written (an n-gon is one face)."""
     if path.suffix == ".obj":
-        return sum(1 for line in path.read_text().splitlines() if line.startswith("f "))
-    tokens = [t for line in path.read_text().splitlines() for t in line.split("#")[0].split()]
-    assert tokens[0] == "OFF"
-    return int(tokens[2])
+        return [len(line.split()) - 1 for line in path.read_text().splitlines() if line.startswith("f ")]
+    records = [line.split("#")[0].split() for line in path.read_text().splitlines()]
+    records = [r for r in records if r]
+    assert records[0] == ["OFF"]
+    nv, nf = int(records[1][0]), int(records[1][1])
+    return [int(r[0]) for r in records[2 + nv : 2 + nv + nf]]
+
+
+def input_face_count(path: Path) -> int:
+    return len(input_face_sizes(path))
 
 
 def write_nonmanifold_obj(path: Path) -> None:
@@ -368,7 +374,7 @@ def test_help_lists_unwrap():
         assert opt in out
 
 
-@pytest.mark.parametrize("mesh", ["eight.off", "torus.off", "horse_quad.obj", "eight.open.off"])
+@pytest.mark.parametrize("mesh", ["eight.off", "torus.off", "horse_quad.obj", "eight.open.off", "double-torus-3-holes.off"])
 def test_unwrap_end_to_end(tmp_path, mesh):
     import xml.etree.ElementTree as ET
 
@@ -378,10 +384,7 @@ def test_unwrap_end_to_end(tmp_path, mesh):
     vs, vts, faces = read_uv_obj(paths["obj"])
     src = DATA / mesh
     # The input's polygons, one vt per corner (edges mode): a quad stays a quad.
-    assert len(faces) == input_face_count(src)
-    if src.suffix == ".obj":
-        file_sizes = [len(l.split()) - 1 for l in src.read_text().splitlines() if l.startswith("f ")]
-        assert sorted(len(f) for f in faces) == sorted(file_sizes)
+    assert sorted(len(f) for f in faces) == sorted(input_face_sizes(src))
     for f in faces:
         assert len(f) >= 3
         for v, vt in f:

@@ -1165,7 +1165,8 @@ std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
   const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
   const std::vector<char> on_boundary = on_loops(nv, loops);
   // Primal tree: shortest paths from an inside vertex, edges touching the boundary expensive, so
-  // that the cycle keeps off the boundary where the handle allows.
+  // that the cycle keeps off the boundary where the handle allows, and polygon diagonals dearer
+  // still: a cycle along one would split a polygon between two uvs.
   int root = -1;
   for (int v = 0; v < nv && root < 0; ++v)
     if (!on_boundary[v] && t.vertex_halfedge[v] >= 0) root = v;
@@ -1182,7 +1183,7 @@ std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
     if (d > dist[u]) continue;
     for_each_outgoing(t, u, [&](int h) {
       const int w = he_head(t, h);
-      const double nd = d + 1 + 1000.0 * (on_boundary[u] + on_boundary[w]);
+      const double nd = d + 1 + 1000.0 * (on_boundary[u] + on_boundary[w]) + 1e6 * is_polygon_diagonal(m, t, h);
       if (nd < dist[w]) {
         dist[w] = nd;
         parent[w] = u;
@@ -1193,7 +1194,9 @@ std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
   std::unordered_set<long long> tree;
   for (int v = 0; v < nv; ++v)
     if (parent[v] >= 0) tree.insert(edge_key(v, parent[v]));
-  // Dual tree over faces and one cap per boundary loop, across edges off the primal tree.
+  // Dual tree over faces and one cap per boundary loop, across edges off the primal tree. A face
+  // reached brings the rest of its polygon with it, across the diagonals, so that every diagonal
+  // off the primal tree is in the dual tree and none can close the cycle.
   std::vector<int> loop_of(nv, -1);
   for (size_t l = 0; l < loops.size(); ++l)
     for (int v : loops[l]) loop_of[v] = static_cast<int>(l);
@@ -1202,8 +1205,23 @@ std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
     if (t.twin[h] < 0 && loop_of[t.tail[h]] >= 0) cap_halfedges[loop_of[t.tail[h]]].push_back(h);
   std::vector<char> seen(nf + loops.size(), 0);
   std::unordered_set<long long> crossed;
-  std::vector<int> queue{0};
-  seen[0] = 1;
+  std::vector<int> queue;
+  // Marks a node reached and, for a face, floods the rest of its polygon across its diagonals.
+  auto reach = [&](int node) {
+    seen[node] = 1;
+    queue.push_back(node);
+    for (size_t qi = queue.size() - 1; node < nf && qi < queue.size(); ++qi)
+      for (int k = 0; k < 3; ++k) {
+        const int h = 3 * queue[qi] + k;
+        if (!is_polygon_diagonal(m, t, h) || tree.count(edge_key(t.tail[h], he_head(t, h)))) continue;
+        const int other = he_face(t.twin[h]);
+        if (seen[other]) continue;
+        seen[other] = 1;
+        crossed.insert(edge_key(t.tail[h], he_head(t, h)));
+        queue.push_back(other);
+      }
+  };
+  reach(0);
   for (size_t qi = 0; qi < queue.size(); ++qi) {
     const int node = queue[qi];
     const std::vector<int> hs =
@@ -1213,9 +1231,8 @@ std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
       if (tree.count(edge_key(u, w))) continue;
       const int other = node >= nf ? he_face(h) : t.twin[h] >= 0 ? he_face(t.twin[h]) : nf + loop_of[t.tail[h]];
       if (seen[other]) continue;
-      seen[other] = 1;
       crossed.insert(edge_key(u, w));
-      queue.push_back(other);
+      reach(other);
     }
   }
   // An edge in neither tree closes a non-separating cycle through the primal tree.

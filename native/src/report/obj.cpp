@@ -140,45 +140,52 @@ std::string uv_obj_polygons(const Segmentation& seg, const TriMesh& input, const
   for (int p = 0; p < num_polygons; ++p) {
     const std::vector<int>& faces = faces_of[static_cast<size_t>(p)];
     if (faces.empty()) continue;
-    // One chart, and one UV per corner vertex.
-    const int c0 = chart[static_cast<size_t>(faces[0])];
-    std::unordered_map<int, Eigen::Index> uv_row;  // vertex -> corner row
-    for (const int f : faces) {
-      const int c = chart[static_cast<size_t>(f)];
-      if (c != c0)
-        throw InvalidInputError("OBJ export: input face " + std::to_string(p) + " lies in two charts (" +
-                                std::to_string(c0) + " and " + std::to_string(c) +
-                                "); its corners would need two UVs (use --boundary edges, or write triangles)");
-      for (int k = 0; k < 3; ++k) {
-        const int v = mesh.triangles(f, k);
-        const Eigen::Index row = 3 * static_cast<Eigen::Index>(f) + k;
-        const auto [it, inserted] = uv_row.emplace(v, row);
-        if (!inserted && (atlas.corner_uv.row(it->second) - atlas.corner_uv.row(row)).cwiseAbs().maxCoeff() > 1e-12)
-          throw InvalidInputError("OBJ export: input face " + std::to_string(p) + " has two UVs at vertex " +
-                                  std::to_string(v) + " (a seam of chart " + std::to_string(c0) +
-                                  " runs through the polygon)");
-      }
-    }
-    std::vector<int> outline = faces.size() == 1
-                                   ? std::vector<int>{mesh.triangles(faces[0], 0), mesh.triangles(faces[0], 1),
-                                                      mesh.triangles(faces[0], 2)}
-                                   : polygon_outline(mesh, faces);
-    auto write_face = [&](const std::vector<int>& corners) {
+    auto write_face = [&](const std::vector<Eigen::Index>& rows) {
       face_text += 'f';
-      for (const int v : corners) {
-        const Eigen::Index row = uv_row.at(v);
+      for (const Eigen::Index row : rows) {
+        const int v = mesh.triangles(row / 3, static_cast<int>(row % 3));
         const int t = uvs.index(atlas.corner_uv(row, 0), atlas.corner_uv(row, 1));
         face_text += ' ' + std::to_string(v + 1) + '/' + std::to_string(t + 1);
       }
       face_text += '\n';
       ++st.faces;
     };
+    auto write_triangles = [&] {
+      for (const int f : faces) {
+        const Eigen::Index row = 3 * static_cast<Eigen::Index>(f);
+        write_face({row, row + 1, row + 2});
+      }
+    };
+    // One chart, and one UV per corner vertex; else the polygon's triangles keep every uv.
+    const int c0 = chart[static_cast<size_t>(faces[0])];
+    std::unordered_map<int, Eigen::Index> uv_row;  // vertex -> corner row
+    bool one_uv_per_corner = true;
+    for (const int f : faces) {
+      one_uv_per_corner = one_uv_per_corner && chart[static_cast<size_t>(f)] == c0;
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Index row = 3 * static_cast<Eigen::Index>(f) + k;
+        const auto [it, inserted] = uv_row.emplace(mesh.triangles(f, k), row);
+        if (!inserted && (atlas.corner_uv.row(it->second) - atlas.corner_uv.row(row)).cwiseAbs().maxCoeff() > 1e-12)
+          one_uv_per_corner = false;
+      }
+    }
+    if (!one_uv_per_corner) {
+      ++st.polygons_split_by_seams;
+      write_triangles();
+      continue;
+    }
+    const std::vector<int> outline = faces.size() == 1
+                                         ? std::vector<int>{mesh.triangles(faces[0], 0), mesh.triangles(faces[0], 1),
+                                                            mesh.triangles(faces[0], 2)}
+                                         : polygon_outline(mesh, faces);
     if (!outline.empty() && outline.size() == faces.size() + 2) {
-      write_face(outline);
+      std::vector<Eigen::Index> rows;
+      for (const int v : outline) rows.push_back(uv_row.at(v));
+      write_face(rows);
     } else {
       // A polygon with an interior vertex or a pinched outline: its triangles instead.
       ++st.polygons_written_as_triangles;
-      for (const int f : faces) write_face({mesh.triangles(f, 0), mesh.triangles(f, 1), mesh.triangles(f, 2)});
+      write_triangles();
     }
   }
   st.vertices = mesh.num_vertices();

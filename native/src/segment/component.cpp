@@ -68,8 +68,16 @@ std::vector<Fan> pinched_fans(const Topology& t, const Partition& part, int r) {
 // A non-separating cycle of the region, as an ordered vertex cycle, empty if none: tree-cotree
 // with every boundary loop capped by a virtual face. The primal tree is a shortest-path tree
 // in which edges touching the region's boundary are expensive, so the cycle keeps off the
-// boundary whenever the handle allows it.
-std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, int attempt) {
+// boundary whenever the handle allows it. On polygons (polygon_of_face not empty) it keeps off
+// their diagonals too: those are dearer still in the primal tree, and a face brings the rest of
+// its polygon into the dual tree, so no diagonal is left to close the cycle. The strip beside
+// such a cycle is whole polygons, which the region's polygons must stay.
+std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, int attempt,
+                              const std::vector<int>& polygon_of_face) {
+  auto diagonal = [&](int h) {
+    return !polygon_of_face.empty() && t.twin[h] >= 0 &&
+           polygon_of_face[he_face(h)] == polygon_of_face[he_face(t.twin[h])];
+  };
   const RegionTrace& region = part.regions[r];
   std::unordered_map<int, int> cap_of;  // boundary half-edge -> loop index
   std::unordered_set<int> boundary_vertex;
@@ -134,7 +142,7 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
     do {
       if (edge_in_region(h)) {
         const int v = he_head(t, h);
-        const long long w = 1 + 1000LL * (closeness(u) + closeness(v));
+        const long long w = 1 + 1000LL * (closeness(u) + closeness(v)) + 1000000LL * diagonal(h);
         auto it = cost.find(v);
         if (!done.count(v) && (it == cost.end() || c_u + w < it->second)) {
           cost[v] = c_u + w;
@@ -156,8 +164,21 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
   const int cap_base = t.num_faces;
   std::unordered_set<int> dual_seen, dual_edge;
   std::queue<int> dq;
-  dual_seen.insert(region.faces.front());
-  dq.push(region.faces.front());
+  auto reach = [&](int node) {
+    std::vector<int> polygon{node};
+    dual_seen.insert(node);
+    for (size_t i = 0; node < cap_base && i < polygon.size(); ++i)
+      for (int c = 0; c < 3; ++c) {
+        const int h = 3 * polygon[i] + c;
+        if (!diagonal(h) || tree_edge.count(h) || !in_region(he_face(t.twin[h]))) continue;
+        if (!dual_seen.insert(he_face(t.twin[h])).second) continue;
+        dual_edge.insert(h);
+        dual_edge.insert(t.twin[h]);
+        polygon.push_back(he_face(t.twin[h]));
+      }
+    for (int n : polygon) dq.push(n);
+  };
+  reach(region.faces.front());
   while (!dq.empty()) {
     const int node = dq.front();
     dq.pop();
@@ -171,10 +192,9 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
       else if (cap_of.count(h)) other = cap_base + cap_of[h];
       else other = he_face(t.twin[h]);
       if (dual_seen.count(other)) continue;
-      dual_seen.insert(other);
       dual_edge.insert(h);
       if (t.twin[h] >= 0) dual_edge.insert(t.twin[h]);
-      dq.push(other);
+      reach(other);
     }
   }
   // Each leftover edge closes a generator. Rank them by closeness to the boundary, then length;
@@ -385,7 +405,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
       } else {
         // Cut the handle open along one of its cycles: a strip of faces on one side of it
         // becomes its own region (a cylinder around the cut).
-        const std::vector<int> cycle = closed && region.genus == 0 ? std::vector<int>{} : handle_cycle(t, part, r, d - max_depth);
+        const std::vector<int> cycle = closed && region.genus == 0 ? std::vector<int>{} : handle_cycle(t, part, r, d - max_depth, polygon_of_face);
         std::vector<int> strip = cycle.empty() ? std::vector<int>{} : left_strip(t, cycle);
         if (strip.empty()) {
           // No handle cycle (a closed sphere too small to refine): split off one face's star.

@@ -14,6 +14,7 @@ struct UvObjStats {
   int uvs = 0;        // distinct `vt` lines
   int faces = 0;      // `f` lines
   int polygons_written_as_triangles = 0;  // polygons whose outline could not be recovered
+  int polygons_split_by_seams = 0;        // polygons in two charts or cut by a seam: as triangles
 };
 
 // The input's polygons with the atlas UVs. Polygon p is the set of faces f of segmentation.mesh
@@ -21,8 +22,9 @@ struct UvObjStats {
 // and in the segmented mesh's orientation (so uv triangles stay counter-clockwise); its outline
 // is recovered from its triangles. Vertices are those of segmentation.mesh, which in edges mode
 // are the input's. Precondition: the segmentation was made in edges mode (no vertex inserted).
-// Throws InvalidInputError naming the polygon if its triangles lie in two charts or one of its
-// corners would need two UVs (a seam through the polygon).
+// A polygon whose triangles lie in two charts, or one of whose corners would need two UVs (a
+// seam through the polygon, where a cut found no other way), is written as its triangles, which
+// keep every uv, and counted in stats.
 std::string uv_obj_polygons(const Segmentation& segmentation, const TriMesh& input,
                             const param::Atlas& atlas, UvObjStats* stats = nullptr);
 
