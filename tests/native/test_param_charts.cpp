@@ -889,6 +889,54 @@ TEST(Charts, APrimitiveWithAHandleIsCutOpenAlongACycle) {
   EXPECT_TRUE(has_note(whole_chart, "component had genus 1: cut open along 1 handle cycle"));
 }
 
+// A cylinder of CGAL's b9_mesh.off (its primitive 42, 61 long thin triangles) whose cut left
+// an edge between two cut vertices that are not neighbours on the cut, with a vertex of degree
+// 3 inside the triangle they close: on the straight side of the rectangle that vertex and its
+// three triangles mapped flat (3D areas 0.5-0.9, uv areas 1e-19), and one flipped once packed.
+TEST(Charts, ACylinderCutHasNoChords) {
+  Segmentation seg = segment_mesh(load("b9_cylinder.off"), SegmentOptions{});
+  std::vector<BoundaryLoop> mesh_loops;
+  for (const BoundaryLoop& loop : seg.loops)
+    if (loop.primitive_b < 0) mesh_loops.push_back(loop);
+  ASSERT_EQ(mesh_loops.size(), 2u);
+  Primitive tube = all_faces_primitive(seg, 0);
+  tube.type = PrimitiveType::Cylinder;
+  tube.loops = {0, 1};
+  for (int i = 0; i < 2; ++i) {
+    mesh_loops[i].id = i;
+    mesh_loops[i].primitive_a = 0;
+  }
+  seg.loops = mesh_loops;
+  seg.primitives = {tube};
+  seg.primitive_of_face.assign(seg.mesh.num_faces(), 0);
+  ASSERT_TRUE(check_segmentation(seg).empty());
+  const Topology t = build_topology(seg.mesh);
+  for (const bool relax : {false, true}) {
+    SCOPED_TRACE(relax ? "relaxed" : "rectangle");
+    ChartOptions o;
+    o.relax = relax;
+    o.cylinder = CylinderDomain::Rectangle;
+    const Chart chart = parameterize_primitive(seg, t, 0, o);
+    ASSERT_EQ(chart.cuts.size(), 1u);
+    const std::vector<int>& cut = chart.cuts[0];
+    std::set<std::pair<int, int>> edges;
+    for (int f = 0; f < seg.mesh.num_faces(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int a = seg.mesh.triangles(f, k), b = seg.mesh.triangles(f, (k + 1) % 3);
+        edges.insert({std::min(a, b), std::max(a, b)});
+      }
+    for (size_t i = 0; i < cut.size(); ++i)
+      for (size_t j = i + 2; j < cut.size(); ++j)
+        EXPECT_FALSE(edges.count({std::min(cut[i], cut[j]), std::max(cut[i], cut[j])})) << "chord " << i << "-" << j;
+    EXPECT_TRUE(chart.injectivity.injective());
+    EXPECT_EQ(chart.distortion.degenerate, 0);
+    if (relax) {  // the fixed rectangle stretches these long triangles far more (L2 24)
+      EXPECT_LT(chart.distortion.linf_normalized, 10);
+      EXPECT_LT(chart.distortion.l2_normalized, 1.5);
+    }
+  }
+}
+
 // On a quad mesh a handle's cycle runs along the quads' edges: one along a diagonal would give
 // the quad's two triangles different uvs at its corners, which neither the OBJ export nor a
 // Blender face corner can hold (CGAL's double-torus-3-holes.off failed so). The torus of quads

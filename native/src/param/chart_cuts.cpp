@@ -205,8 +205,23 @@ std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, co
       at[v] = path.size();
       path.push_back(v);
     }
+    // No chords: an edge between two path vertices that are not neighbours on it would lie
+    // beside one copy of the cut, both ends on the same straight side of the domain, so its
+    // triangles (and a vertex whose neighbours are all on the path) would map flat. Jumping
+    // from each vertex to the farthest one it is joined to leaves none.
+    std::vector<int> taut{path.front()};
+    for (size_t i = 0; i + 1 < path.size();) {
+      size_t next = i + 1;
+      for_each_outgoing(t, path[i], [&](int h) {
+        if (!allow_diagonals && is_polygon_diagonal(m, t, h)) return;
+        const auto it = at.find(he_head(t, h));
+        if (it != at.end() && it->second > next) next = it->second;
+      });
+      taut.push_back(path[next]);
+      i = next;
+    }
     if (allow_diagonals) notes.push_back("a cut had to cross a polygon diagonal");
-    return path;
+    return taut;
   }
   std::ostringstream msg;
   msg << "chart: no edge path joins two boundary loops (" << loop_a.size() << " and " << loop_b.size()
