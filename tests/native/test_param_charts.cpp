@@ -6,10 +6,12 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <random>
 #include <set>
 #include <string>
 
 #include "param/flatten.h"
+#include "paragraph/errors.h"
 #include "paragraph/mesh/io.h"
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
@@ -934,6 +936,72 @@ TEST(Charts, ACylinderCutHasNoChords) {
       EXPECT_LT(chart.distortion.linf_normalized, 10);
       EXPECT_LT(chart.distortion.l2_normalized, 1.5);
     }
+  }
+}
+
+// Surfaces of genus 1 to 3 riddled with holes, each made one primitive by hand: every handle
+// must be cut open along a cycle that leaves the chart in one piece, so that it ends a disk.
+// With the loops capped by faces, a cycle running along a loop or touching it twice was
+// non-separating on the capped surface but cut the chart apart (CGAL's cheese.off fell into
+// 43 pieces, then failed as "not a disk with holes").
+TEST(Charts, HandleCyclesNeverCutAChartApart) {
+  // With capped loops, 4 of these tori and every other case were cut apart.
+  const std::pair<int, unsigned> cases[] = {{1, 1}, {1, 2}, {1, 3}, {1, 4}, {1, 5}, {1, 6}, {1, 7},
+                                            {1, 8}, {1, 9}, {1, 10}, {2, 3}, {2, 5}, {3, 1}};
+  for (const auto& [genus, seed] : cases) {
+    SCOPED_TRACE("genus " + std::to_string(genus) + ", seed " + std::to_string(seed));
+    const TriMesh whole = genus == 1 ? torus(1, 0.4, 24, 8) : genus_surface(genus, 16);
+    // Holes of one or two faces that share no vertex (so none is pinched), until a fifth of
+    // the faces are gone: most vertices end on a loop, and many handles have no cycle inside.
+    std::mt19937 rng(seed);
+    std::vector<char> drop(whole.num_faces(), 0), used(whole.num_vertices(), 0);
+    const Topology wt = build_topology(whole);
+    for (int tries = 0, dropped = 0; dropped < whole.num_faces() / 5 && tries < 100000; ++tries) {
+      const int f = static_cast<int>(rng() % whole.num_faces());
+      std::vector<int> hole{f};
+      if (rng() % 2) hole.push_back(he_face(wt.twin[3 * f + static_cast<int>(rng() % 3)]));
+      bool free = true;
+      for (int h : hole)
+        for (int k = 0; k < 3; ++k) free = free && !used[whole.triangles(h, k)];
+      if (!free) continue;
+      for (int h : hole) {
+        drop[h] = 1;
+        ++dropped;
+        for (int k = 0; k < 3; ++k) used[whole.triangles(h, k)] = 1;
+      }
+    }
+    TriMesh holed = whole;
+    holed.triangles.resize(0, 3);
+    std::vector<Eigen::Vector3i> kept;
+    for (int f = 0; f < whole.num_faces(); ++f)
+      if (!drop[f]) kept.push_back(whole.triangles.row(f).transpose());
+    holed.triangles.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    for (size_t f = 0; f < kept.size(); ++f) holed.triangles.row(static_cast<Eigen::Index>(f)) = kept[f].transpose();
+    Segmentation seg = segment_mesh(holed, SegmentOptions{});
+    ASSERT_EQ(seg.components.size(), 1u);
+    const Topology t = build_topology(seg.mesh);
+    const auto loops = mesh_boundary_loops(t);
+    const int g = (2 - euler_characteristic(t) - static_cast<int>(loops.size())) / 2;
+    ASSERT_EQ(g, genus);
+    seg.primitives = {all_faces_primitive(seg, g)};
+    seg.primitive_of_face.assign(seg.mesh.num_faces(), 0);
+    seg.loops.clear();
+    for (size_t l = 0; l < loops.size(); ++l) {
+      BoundaryLoop loop;
+      loop.id = static_cast<int>(l);
+      loop.primitive_a = 0;
+      for (int v : loops[l]) loop.vertices.push_back(v);
+      seg.loops.push_back(loop);
+      seg.primitives[0].loops.push_back(static_cast<int>(l));
+    }
+    ChartOptions o;
+    o.relax = false;
+    const Chart chart = parameterize_primitive(seg, t, 0, o);
+    EXPECT_TRUE(has_note(chart, "cut open along " + std::to_string(g) + " handle cycle(s)")) << chart.notes.front();
+    const Topology ct = build_topology(chart.mesh);
+    EXPECT_EQ(face_components(ct).count, 1);
+    EXPECT_EQ(euler_characteristic(ct), 1) << "a disk";
+    EXPECT_TRUE(chart.injectivity.injective());
   }
 }
 

@@ -2,6 +2,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <queue>
 #include <sstream>
@@ -1175,97 +1176,168 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
   return path;
 }
 
-std::vector<int> handle_cycle(const TriMesh& m, const Topology& t) {
+namespace {
+
+// A tree-cotree decomposition of a chart with every boundary loop collapsed to one node, which
+// makes it a closed surface of the same genus. A cycle through a loop's node is, on the chart,
+// a path from that loop to itself; cut open it leaves the chart in one piece whenever the cycle
+// is non-separating on the closed surface, wherever it meets the boundary. (Capping every loop
+// with a face instead does not: a cycle through one boundary vertex can have its two sides
+// joined only across the cap, and CGAL's cheese.off fell apart into 43 pieces so.)
+struct TreeCotree {
+  std::vector<int> node_of;    // chart vertex -> node: itself inside, num_vertices + loop on a loop
+  std::vector<int> parent_he;  // per node: the half-edge from its parent into it; -1 at the root
+  std::vector<double> dist;    // per node, along the primal tree
+  std::vector<std::pair<double, int>> leftover;  // (cost, half-edge) of edges in neither tree
+};
+
+// The primal tree is a shortest-path tree in which edges at the boundary are dear, so that
+// cycles keep inside where the handle allows, and polygon diagonals dearer still; the dual
+// tree, over faces, crosses edges at the boundary first (so that the edges left over are inner
+// ones where they can be), and a face brings the rest of its polygon into it across the
+// diagonals, so that no diagonal is left over to close a cycle (which would split a polygon
+// between two uvs).
+TreeCotree tree_cotree(const TriMesh& m, const Topology& t) {
   const int nv = m.num_vertices(), nf = m.num_faces();
   const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
-  const std::vector<char> on_boundary = on_loops(nv, loops);
-  // Primal tree: shortest paths from an inside vertex, edges touching the boundary expensive, so
-  // that the cycle keeps off the boundary where the handle allows, and polygon diagonals dearer
-  // still: a cycle along one would split a polygon between two uvs.
+  const int nodes = nv + static_cast<int>(loops.size());
+  TreeCotree out;
+  out.node_of.resize(static_cast<size_t>(nv));
+  for (int v = 0; v < nv; ++v) out.node_of[v] = v;
+  for (size_t l = 0; l < loops.size(); ++l)
+    for (int v : loops[l]) out.node_of[v] = nv + static_cast<int>(l);
+  auto on_boundary = [&](int v) { return out.node_of[v] >= nv; };
+  out.parent_he.assign(static_cast<size_t>(nodes), -1);
+  out.dist.assign(static_cast<size_t>(nodes), std::numeric_limits<double>::infinity());
   int root = -1;
   for (int v = 0; v < nv && root < 0; ++v)
-    if (!on_boundary[v] && t.vertex_halfedge[v] >= 0) root = v;
-  if (root < 0) return {};
-  std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
-  std::vector<int> parent(nv, -1);
+    if (!on_boundary(v) && t.vertex_halfedge[v] >= 0) root = v;
+  if (root < 0 && !loops.empty()) root = nv;
+  if (root < 0) return out;
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
-  dist[root] = 0;
+  out.dist[root] = 0;
   heap.push({0.0, root});
   while (!heap.empty()) {
-    const auto [d, u] = heap.top();
+    const auto [d, x] = heap.top();
     heap.pop();
-    if (d > dist[u]) continue;
-    for_each_outgoing(t, u, [&](int h) {
-      const int w = he_head(t, h);
-      const double nd = d + 1 + 1000.0 * (on_boundary[u] + on_boundary[w]) + 1e6 * is_polygon_diagonal(m, t, h);
-      if (nd < dist[w]) {
-        dist[w] = nd;
-        parent[w] = u;
-        heap.push({nd, w});
-      }
-    });
+    if (d > out.dist[x]) continue;
+    auto relax_from = [&](int u) {
+      for_each_outgoing(t, u, [&](int h) {
+        const int y = out.node_of[he_head(t, h)];
+        if (y == x) return;  // along the loop, or a chord of it
+        const double nd = d + 1 + 1000.0 * ((x >= nv) + (y >= nv)) + 1e6 * is_polygon_diagonal(m, t, h);
+        if (nd < out.dist[y]) {
+          out.dist[y] = nd;
+          out.parent_he[y] = h;
+          heap.push({nd, y});
+        }
+      });
+    };
+    if (x < nv) relax_from(x);
+    else
+      for (int u : loops[static_cast<size_t>(x - nv)]) relax_from(u);
   }
   std::unordered_set<long long> tree;
-  for (int v = 0; v < nv; ++v)
-    if (parent[v] >= 0) tree.insert(edge_key(v, parent[v]));
-  // Dual tree over faces and one cap per boundary loop, across edges off the primal tree. A face
-  // reached brings the rest of its polygon with it, across the diagonals, so that every diagonal
-  // off the primal tree is in the dual tree and none can close the cycle.
-  std::vector<int> loop_of(nv, -1);
-  for (size_t l = 0; l < loops.size(); ++l)
-    for (int v : loops[l]) loop_of[v] = static_cast<int>(l);
-  std::vector<std::vector<int>> cap_halfedges(loops.size());
-  for (int h = 0; h < 3 * nf; ++h)
-    if (t.twin[h] < 0 && loop_of[t.tail[h]] >= 0) cap_halfedges[loop_of[t.tail[h]]].push_back(h);
-  std::vector<char> seen(nf + loops.size(), 0);
+  for (int h : out.parent_he)
+    if (h >= 0) tree.insert(edge_key(t.tail[h], he_head(t, h)));
+  std::vector<char> seen(static_cast<size_t>(nf), 0);
   std::unordered_set<long long> crossed;
-  std::vector<int> queue;
-  // Marks a node reached and, for a face, floods the rest of its polygon across its diagonals.
-  auto reach = [&](int node) {
-    seen[node] = 1;
-    queue.push_back(node);
-    for (size_t qi = queue.size() - 1; node < nf && qi < queue.size(); ++qi)
+  std::deque<std::pair<int, long long>> frontier;  // (face, edge key crossed to reach it)
+  std::vector<int> polygon;
+  auto reach = [&](int face, long long key) {
+    if (seen[face]) return false;
+    seen[face] = 1;
+    if (key >= 0) crossed.insert(key);
+    polygon.assign(1, face);
+    for (size_t i = 0; i < polygon.size(); ++i)
       for (int k = 0; k < 3; ++k) {
-        const int h = 3 * queue[qi] + k;
-        if (!is_polygon_diagonal(m, t, h) || tree.count(edge_key(t.tail[h], he_head(t, h)))) continue;
-        const int other = he_face(t.twin[h]);
-        if (seen[other]) continue;
-        seen[other] = 1;
-        crossed.insert(edge_key(t.tail[h], he_head(t, h)));
-        queue.push_back(other);
+        const int h = 3 * polygon[i] + k;
+        const long long diagonal = edge_key(t.tail[h], he_head(t, h));
+        if (!is_polygon_diagonal(m, t, h) || tree.count(diagonal) || seen[he_face(t.twin[h])]) continue;
+        seen[he_face(t.twin[h])] = 1;
+        crossed.insert(diagonal);
+        polygon.push_back(he_face(t.twin[h]));
+      }
+    return true;
+  };
+  auto expand = [&] {
+    for (const int face : polygon)
+      for (int k = 0; k < 3; ++k) {
+        const int h = 3 * face + k;
+        if (t.twin[h] < 0) continue;
+        const int u = t.tail[h], w = he_head(t, h);
+        const long long key = edge_key(u, w);
+        if (tree.count(key) || seen[he_face(t.twin[h])]) continue;
+        if (on_boundary(u) || on_boundary(w)) frontier.push_front({he_face(t.twin[h]), key});
+        else frontier.push_back({he_face(t.twin[h]), key});
       }
   };
-  reach(0);
-  for (size_t qi = 0; qi < queue.size(); ++qi) {
-    const int node = queue[qi];
-    const std::vector<int> hs =
-        node < nf ? std::vector<int>{3 * node, 3 * node + 1, 3 * node + 2} : cap_halfedges[node - nf];
-    for (int h : hs) {
-      const int u = t.tail[h], w = he_head(t, h);
-      if (tree.count(edge_key(u, w))) continue;
-      const int other = node >= nf ? he_face(h) : t.twin[h] >= 0 ? he_face(t.twin[h]) : nf + loop_of[t.tail[h]];
-      if (seen[other]) continue;
-      crossed.insert(edge_key(u, w));
-      reach(other);
-    }
+  if (nf > 0) {
+    reach(0, -1);
+    expand();
   }
-  // An edge in neither tree closes a non-separating cycle through the primal tree.
+  while (!frontier.empty()) {
+    const auto [face, key] = frontier.front();
+    frontier.pop_front();
+    if (reach(face, key)) expand();
+  }
   for (int h = 0; h < 3 * nf; ++h) {
-    const int u = t.tail[h], w = he_head(t, h);
-    if (u > w && t.twin[h] >= 0) continue;  // each interior edge once
-    const long long key = edge_key(u, w);
-    if (tree.count(key) || crossed.count(key) || dist[u] == std::numeric_limits<double>::infinity()) continue;
-    std::vector<int> up{u}, down{w};
-    std::unordered_map<int, size_t> at;
-    for (int v = u; parent[v] >= 0; v = parent[v]) up.push_back(parent[v]);
-    for (size_t i = 0; i < up.size(); ++i) at[up[i]] = i;
-    while (!at.count(down.back())) down.push_back(parent[down.back()]);
-    std::vector<int> cycle(up.begin(), up.begin() + static_cast<long>(at.at(down.back())));
-    for (auto it = down.rbegin(); it != down.rend(); ++it) cycle.push_back(*it);
-    return cycle;  // u ... lca ... w; the edge (w, u) closes it
+    if (t.twin[h] < h) continue;  // each interior edge once; boundary edges are collapsed
+    const int x = out.node_of[t.tail[h]], y = out.node_of[he_head(t, h)];
+    const long long key = edge_key(t.tail[h], he_head(t, h));
+    if (tree.count(key) || crossed.count(key) || !std::isfinite(out.dist[x]) || !std::isfinite(out.dist[y])) continue;
+    out.leftover.emplace_back(out.dist[x] + out.dist[y], h);
   }
-  return {};
+  std::sort(out.leftover.begin(), out.leftover.end());
+  return out;
+}
+
+// The chart vertices of the cycle that left-over half-edge h closes through the primal tree, in
+// order (the last joins the first): from tail(h) up to the common ancestor, down to head(h).
+// Where it passes a loop's node, the walk along the loop between the edges it came and went by
+// is part of it (cutting those boundary edges changes nothing; the cut stays one closed path).
+std::vector<int> cycle_through(const TriMesh& m, const Topology& t, const TreeCotree& tc, int h) {
+  const int nv = m.num_vertices();
+  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  std::vector<std::pair<int, int>> steps;  // directed edges (a, b) of the cycle, in order
+  std::vector<int> up{tc.node_of[t.tail[h]]}, down{tc.node_of[he_head(t, h)]};
+  std::unordered_map<int, size_t> at;
+  for (int x = up.back(); tc.parent_he[x] >= 0;) up.push_back(x = tc.node_of[t.tail[tc.parent_he[x]]]);
+  for (size_t i = 0; i < up.size(); ++i) at[up[i]] = i;
+  while (!at.count(down.back())) down.push_back(tc.node_of[t.tail[tc.parent_he[down.back()]]]);
+  const size_t lca = at.at(down.back());
+  for (size_t i = 0; i < lca; ++i) steps.emplace_back(he_head(t, tc.parent_he[up[i]]), t.tail[tc.parent_he[up[i]]]);
+  for (size_t i = down.size() - 1; i-- > 0;) steps.emplace_back(t.tail[tc.parent_he[down[i]]], he_head(t, tc.parent_he[down[i]]));
+  steps.emplace_back(he_head(t, h), t.tail[h]);
+  // Along a loop from a to b, the shorter way round.
+  auto walk = [&](int a, int b, std::vector<int>& out) {
+    const std::vector<int>& loop = loops[static_cast<size_t>(tc.node_of[a] - nv)];
+    const long n = static_cast<long>(loop.size());
+    const long ia = std::find(loop.begin(), loop.end(), a) - loop.begin();
+    const long ib = std::find(loop.begin(), loop.end(), b) - loop.begin();
+    const long forward = ((ib - ia) % n + n) % n;
+    const long dir = forward <= n - forward ? 1 : -1;
+    for (long i = ia; i != ib;) {
+      i = ((i + dir) % n + n) % n;
+      out.push_back(loop[static_cast<size_t>(i)]);
+    }
+  };
+  std::vector<int> cycle{t.tail[h]};
+  for (const auto& [a, b] : steps) {
+    if (cycle.back() != a) walk(cycle.back(), a, cycle);
+    cycle.push_back(b);
+  }
+  cycle.pop_back();  // back at tail(h)
+  return cycle;
+}
+
+}  // namespace
+
+std::vector<int> handle_cycle(const TriMesh& m, const Topology& t, int attempt) {
+  const TreeCotree tc = tree_cotree(m, t);
+  if (attempt < 0 || attempt >= static_cast<int>(tc.leftover.size())) return {};
+  return cycle_through(m, t, tc, tc.leftover[static_cast<size_t>(attempt)].second);
 }
 
 }  // namespace paragraph::param::detail

@@ -132,9 +132,11 @@ std::vector<int> slit_cut(const Segmentation& seg, const Topology& topology, con
                           std::unordered_set<long long>& cut_edges);
 
 // A non-separating cycle of a chart mesh of genus > 0, as its vertices in order (the last joins
-// the first), found by tree-cotree with every boundary loop capped and kept off the boundary
-// where the handle allows; empty if there is none.
-std::vector<int> handle_cycle(const TriMesh& m, const Topology& t);
+// the first), found by tree-cotree with every boundary loop collapsed to a point, kept off the
+// boundary and polygon diagonals where the handle allows; cut open it leaves the chart in one
+// piece of genus one less. `attempt` picks a later candidate (they come cheapest first); empty
+// if there is none.
+std::vector<int> handle_cycle(const TriMesh& m, const Topology& t, int attempt = 0);
 
 // --- chart_maps.cpp ---------------------------------------------------------------------------
 

@@ -65,30 +65,48 @@ std::vector<std::pair<int, int>> copies_of(const Chart& chart) {
 
 // Cuts a chart extracted from `faces` along cut_edges open along non-separating cycles
 // (tree-cotree) until it has genus 0 or no cycle is left, re-extracting it each time; the
-// cycles join cut_edges and chart.cuts, and a note says what was cut. what: "primitive" or
-// "component", for the note.
+// cycles join cut_edges and chart.cuts, and a note says what was cut. A cycle through the
+// boundary that leaves the chart in pieces, or no lower genus, is taken back and the next
+// candidate tried (a few per handle). what: "primitive" or "component", for the note.
 void cut_handles(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
                  std::unordered_set<long long>& cut_edges, Chart& chart, const char* what) {
+  constexpr int kAttemptsPerHandle = 8;
   auto genus = [](const Topology& t) { return genus_of(t, static_cast<int>(mesh_boundary_loops(t).size())); };
   Topology t = build_topology(chart.mesh);
   const int handles = genus(t);
-  int cut = 0;
-  for (int left = handles; cut < handles && left > 0; ++cut) {
-    const std::vector<int> cycle = handle_cycle(chart.mesh, t);
+  int cut = 0, left = handles;
+  for (int attempt = 0; left > 0 && cut < handles && attempt < kAttemptsPerHandle;) {
+    const std::vector<int> cycle = handle_cycle(chart.mesh, t, attempt);
     if (cycle.size() < 3) break;
     std::vector<int> path;
     for (int v : cycle) path.push_back(chart.vertex_source[v]);
     path.push_back(path.front());
-    for (size_t i = 1; i < path.size(); ++i) cut_edges.insert(edge_key(path[i - 1], path[i]));
-    chart.cuts.push_back(std::move(path));
-    chart.vertex_source.clear();
-    chart.face_source.clear();
-    t = extract_faces(seg, topology, faces, cut_edges, chart);
-    left = genus(t);
+    std::vector<long long> added;
+    for (size_t i = 1; i < path.size(); ++i)
+      if (cut_edges.insert(edge_key(path[i - 1], path[i])).second) added.push_back(edge_key(path[i - 1], path[i]));
+    Chart opened;
+    opened.primitive = chart.primitive;
+    opened.type = chart.type;
+    opened.component = chart.component;
+    Topology opened_t = extract_faces(seg, topology, faces, cut_edges, opened);
+    const int opened_genus = genus(opened_t);
+    if (face_components(opened_t).count != 1 || opened_genus >= left) {
+      for (const long long key : added) cut_edges.erase(key);
+      ++attempt;
+      continue;
+    }
+    opened.notes = std::move(chart.notes);
+    opened.cuts = std::move(chart.cuts);
+    opened.cuts.push_back(std::move(path));
+    chart = std::move(opened);
+    t = std::move(opened_t);
+    left = opened_genus;
+    ++cut;
+    attempt = 0;
   }
   if (handles > 0)
     chart.notes.push_back(std::string("the ") + what + " had genus " + std::to_string(handles) + ": cut open along " +
-                          std::to_string(cut) + " handle cycle(s)" + (genus(t) == 0 ? "" : ", not enough"));
+                          std::to_string(cut) + " handle cycle(s)" + (left == 0 ? "" : ", not enough"));
 }
 
 // The chart's distortion and injectivity, measured on its uv.
