@@ -72,6 +72,17 @@ def plan_seam_edges(mesh, seam_vertex_pairs, source_vertex):
     return found
 
 
+def reversed_polygons(arrays, seg):
+    """Indices of the polygons whose triangles segment() turned round to orient their part
+    consistently: their winding disagrees with their neighbours', so their UVs come out
+    mirrored in their own winding."""
+    mapped = seg.source_vertex[seg.triangles]
+    kept = np.zeros(len(mapped), dtype=bool)
+    for shift in range(3):
+        kept |= np.all(np.roll(mapped, shift, axis=1) == arrays.triangles, axis=1)
+    return np.unique(arrays.polygon_ids[~kept])
+
+
 def summary(result, seams):
     t = result.total
     return (f"Para-Graph: {len(result.charts)} charts, {seams} seam edges, stretch L2 "
@@ -120,6 +131,11 @@ class UV_OT_paragraph_unwrap(bpy.types.Operator):
             if self.write_groups:
                 blender_io.write_segmentation(obj, groups, labels)
         self.report({"INFO"}, summary(result, len(seams)))
+        turned = reversed_polygons(arrays, seg) if seg.reoriented_faces else []
+        if len(turned):
+            self.report({"WARNING"}, f"Para-Graph: {len(turned)} polygons (first {int(turned[0])}) face "
+                        "the other way from their neighbours, so their UVs are mirrored; "
+                        "Mesh > Normals > Recalculate Outside, then unwrap again")
         bad = [c for c in result.charts if not c["injective"]]
         if bad:
             self.report({"WARNING"}, f"Para-Graph: {len(bad)} charts are not injective "

@@ -115,6 +115,25 @@ def triangles_and_corners(obj):
     return pos, tris.reshape(k, 3), loops
 
 
+def execute_unwrap(addon, **settings):
+    """Runs the unwrap operator's execute on the active object with its default settings but
+    `settings`, through a stand-in for the operator, and returns (status, reports): bpy.ops
+    would turn an ERROR report into an exception and swallow the others."""
+    reports = []
+
+    class Operator:
+        pass
+
+    op = Operator()
+    for name, prop in addon.props.unwrap_operator_properties().items():
+        setattr(op, name, prop.keywords.get("default", ""))
+    op.uv_name = "ParaGraph"
+    for name, value in settings.items():
+        setattr(op, name, value)
+    op.report = lambda kind, message: reports.append((kind, message))
+    return addon.operators_uv.UV_OT_paragraph_unwrap.execute(op, bpy.context), reports
+
+
 def check_unwrapped(obj, name="ParaGraph", expect_charts=None):
     mesh = obj.data
     assert name in mesh.uv_layers
@@ -222,19 +241,32 @@ def test_failure_leaves_mesh_untouched(scene, addon):
         bpy.ops.uv.paragraph_unwrap(clear_seams=True, write_groups=True)
     assert mesh_state(obj) == before
     # The return value, seen through execute (bpy.ops turns the ERROR report into an exception).
-    reports = []
-
-    class Operator:
-        pass
-
-    op = Operator()
-    for name, prop in addon.props.unwrap_operator_properties().items():
-        setattr(op, name, prop.keywords.get("default", ""))
-    op.uv_name, op.clear_seams, op.write_groups = "ParaGraph", True, True
-    op.report = lambda kind, message: reports.append((kind, message))
-    assert addon.operators_uv.UV_OT_paragraph_unwrap.execute(op, bpy.context) == {"CANCELLED"}
+    status, reports = execute_unwrap(addon, clear_seams=True, write_groups=True)
+    assert status == {"CANCELLED"}
     assert reports and reports[0][0] == {"ERROR"} and "manifold" in reports[0][1]
     assert mesh_state(obj) == before
+
+
+def test_reversed_polygons_are_reported(scene, addon):
+    # Polygons wound against their neighbours are turned round for the segmentation; in their own
+    # winding their UVs are then mirrored, which the operator says, naming the first.
+    obj = subdivided_cube()
+    flipped = [5, 17, 40]
+    for i in flipped:
+        obj.data.polygons[i].flip()
+    obj.data.update()
+    status, reports = execute_unwrap(addon)
+    assert status == {"FINISHED"}
+    warnings = [m for kind, m in reports if kind == {"WARNING"}]
+    assert len(warnings) == 1 and "3 polygons (first 5) face the other way" in warnings[0]
+    pos, tris, loops = triangles_and_corners(obj)
+    measured = paragraph.measure_distortion(pos, tris, loop_uvs(obj.data, "ParaGraph")[loops].astype(np.float64))
+    assert measured["flipped"] == 2 * len(flipped)  # the quads' triangles, and only those
+    for i in flipped:  # turned back: nothing to say
+        obj.data.polygons[i].flip()
+    obj.data.update()
+    status, reports = execute_unwrap(addon)
+    assert status == {"FINISHED"} and not [m for kind, m in reports if kind == {"WARNING"}]
 
 
 def test_bad_uv_name_changes_nothing(scene):
