@@ -7,6 +7,11 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
+try:
+    import paragraph
+except ImportError:  # reported by the operators (operators.paragraph is None)
+    paragraph = None
+
 GROUP_PREFIX = "PG_"
 FACE_ATTRIBUTE = "paragraph_primitive"
 
@@ -18,7 +23,7 @@ class MeshDataError(ValueError):
 @dataclass
 class MeshArrays:
     positions: np.ndarray    # float64 (n, 3), in the requested space
-    triangles: np.ndarray    # int32 (m, 3), from mesh.loop_triangles
+    triangles: np.ndarray    # int32 (m, 3): mesh.loop_triangles, flat ones mended
     polygon_ids: np.ndarray  # int32 (m,), polygon of each triangle
     num_polygons: int
     triangle_loops: np.ndarray = None  # int32 (m, 3), the loop of each triangle corner
@@ -109,8 +114,26 @@ def read_mesh(obj, world=True):
         mesh.loop_triangle_polygons.foreach_get("value", polygon_ids)
     else:
         mesh.loop_triangles.foreach_get("polygon_index", polygon_ids)
-    return MeshArrays(positions, triangles.reshape(k, 3), polygon_ids, len(mesh.polygons),
-                      triangle_loops.reshape(k, 3), len(mesh.loops))
+    triangles, triangle_loops = triangles.reshape(k, 3), triangle_loops.reshape(k, 3)
+    if paragraph is not None:
+        triangles = _mend_flat_polygons(mesh, positions, triangles, polygon_ids, triangle_loops)
+    return MeshArrays(positions, triangles, polygon_ids, len(mesh.polygons), triangle_loops,
+                      len(mesh.loops))
+
+
+def _mend_flat_polygons(mesh, positions, triangles, polygon_ids, triangle_loops):
+    """Blender may split a polygon with three corners in a line along that line (a triangle of
+    zero area, which segment() rejects); such polygons are triangulated again by the native ear
+    clipping, and their triangle corners (triangle_loops, in place) follow their vertices."""
+    mended_triangles, mended = paragraph.mend_flat_polygons(positions, triangles, polygon_ids)
+    if not len(mended):
+        return triangles
+    rows = np.flatnonzero(np.isin(polygon_ids, mended))
+    for row in rows:
+        polygon = mesh.polygons[int(polygon_ids[row])]
+        loop_of = {v: polygon.loop_start + i for i, v in enumerate(polygon.vertices)}
+        triangle_loops[row] = [loop_of[int(v)] for v in mended_triangles[row]]
+    return mended_triangles
 
 
 def read_custom_field(obj, source, name):

@@ -8,6 +8,7 @@
 #include "bindings.h"
 #include "paragraph/errors.h"
 #include "paragraph/mesh/io.h"
+#include "paragraph/mesh/triangulate.h"
 #include "paragraph/mesh/validate.h"
 
 namespace paragraph::python {
@@ -200,6 +201,23 @@ void bind_mesh(py::module_& m) {
       py::arg("positions"), py::arg("triangles"), py::arg("polygon_ids") = py::none(),
       "Validates a mesh; raises InvalidInputError naming the defect. Returns a report dict with "
       "the consistently oriented triangles.");
+
+  m.def(
+      "mend_flat_polygons",
+      [](py::object positions, py::object triangles, py::object polygon_ids) {
+        TriMesh mesh = mesh_from(positions, triangles, polygon_ids);
+        std::vector<int> mended;
+        {
+          py::gil_scoped_release release;
+          mended = mend_flat_polygons(mesh, ValidationOptions{}.degenerate_tolerance);
+        }
+        py::array_t<int> ids(static_cast<py::ssize_t>(mended.size()));
+        std::copy(mended.begin(), mended.end(), ids.mutable_data());
+        return py::make_tuple(triangles_to_numpy(mesh.triangles), ids);
+      },
+      py::arg("positions"), py::arg("triangles"), py::arg("polygon_ids"),
+      "Triangulates again every polygon whose triangles hold one of zero area. Returns "
+      "(triangles int32 (m,3), mended polygon ids int32).");
 }
 
 }  // namespace paragraph::python

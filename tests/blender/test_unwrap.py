@@ -192,6 +192,24 @@ def test_quad_mesh_whose_handles_are_cut(scene):
     assert any("handle cycle" in note for chart in result.charts for note in chart["notes"])
 
 
+def test_quad_with_three_corners_in_a_line(scene):
+    # Blender splits the quad along its straight side, into a triangle of zero area that the
+    # segmentation refuses (CGAL's mpi.off failed so); the add-on triangulates it again.
+    from test_addon import object_from_data
+    obj = object_from_data("straight", [(0, 0, 0), (1, 0, 0), (2, 0, 0), (2, 1, 0), (1, 1, 0), (0, 1, 0)],
+                           [(0, 1, 2, 4), (2, 3, 4), (0, 4, 5)])
+    obj.data.calc_loop_triangles()
+    assert [0, 1, 2] in [sorted(t.vertices) for t in obj.data.loop_triangles]  # the flat one
+    assert bpy.ops.uv.paragraph_unwrap() == {"FINISHED"}
+    uv = loop_uvs(obj.data, "ParaGraph").astype(np.float64)
+    polygon = obj.data.polygons[0]
+    corners = uv[polygon.loop_start:polygon.loop_start + 4]
+    x, y = corners[:, 0], corners[:, 1]
+    area = 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    assert area > 0  # the quad maps counter-clockwise, its straight side still straight-ish
+    assert bpy.ops.mesh.paragraph_segment() == {"FINISHED"}
+
+
 def test_seam_pairs_map_to_mesh_edges(scene, addon):
     from addon import operators_uv
     mesh = subdivided_cube().data

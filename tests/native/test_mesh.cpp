@@ -10,10 +10,12 @@
 #include <set>
 #include <string>
 
+#include "mesh_from_lists.h"
 #include "paragraph/errors.h"
 #include "paragraph/mesh/io.h"
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
+#include "paragraph/mesh/triangulate.h"
 #include "paragraph/mesh/validate.h"
 
 namespace paragraph {
@@ -325,6 +327,38 @@ TEST(ReadMesh, OffCommentsColorsAndKeywordVariants) {
       EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
     }
   }
+}
+
+// Blender splits a quad (a, b, c, d) into (a, b, c) and (a, c, d) even when a, b and c are in a
+// line (CGAL's mpi.off in Blender: "degenerate face"); mending ear-clips such a polygon again.
+TEST(Triangulate, FlatTrianglesOfAPolygonAreMended) {
+  TriMesh m = mesh_from_lists({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {1, 1, 0}, {3, 0, 0}, {4, 0, 0}, {5, 0, 0}},
+                              {{0, 1, 2}, {0, 2, 3}, {4, 5, 6}});
+  m.polygon_ids.resize(3);
+  m.polygon_ids << 0, 0, 1;  // the quad, and a triangle that is flat itself (nothing to choose)
+  const double tolerance = ValidationOptions{}.degenerate_tolerance;
+  ASSERT_TRUE(is_flat_triangle(m.positions, 0, 1, 2, tolerance));
+  const Triangles before = m.triangles;
+  EXPECT_EQ(mend_flat_polygons(m, tolerance), std::vector<int>{0});
+  std::multiset<int> corners_before, corners_after;
+  for (int f = 0; f < 2; ++f) {
+    EXPECT_FALSE(is_flat_triangle(m.positions, m.triangles(f, 0), m.triangles(f, 1), m.triangles(f, 2), tolerance));
+    const Eigen::Vector3d a = m.positions.row(m.triangles(f, 0)), b = m.positions.row(m.triangles(f, 1)),
+                          c = m.positions.row(m.triangles(f, 2));
+    EXPECT_GT((b - a).cross(c - a).z(), 0) << "the quad's orientation kept";
+    for (int k = 0; k < 3; ++k) {
+      corners_before.insert(before(f, k));
+      corners_after.insert(m.triangles(f, k));
+    }
+  }
+  EXPECT_EQ(std::set<int>(corners_after.begin(), corners_after.end()), (std::set<int>{0, 1, 2, 3}));
+  EXPECT_EQ(m.triangles.row(2), before.row(2));
+  m.triangles.conservativeResize(2, 3);
+  m.polygon_ids.conservativeResize(2);
+  EXPECT_EQ(error_of(m), "");
+  // A triangle soup without polygons, and a mesh with nothing flat, are left alone.
+  TriMesh plain = mesh_from_lists({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, {{0, 1, 2}});
+  EXPECT_TRUE(mend_flat_polygons(plain, tolerance).empty());
 }
 
 TEST(ReadMesh, MissingUnsupportedAndMalformedFilesThrowIOErrorNamingThePath) {

@@ -329,6 +329,25 @@ def test_invalid_input(case):
         assert any(w in message for w in words), message
 
 
+def test_mend_flat_polygons():
+    # A quad split along its three corners in a line (as Blender may), and a flat triangle of
+    # its own: only the quad can be mended, keeping its corners and its rows.
+    pos = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [1, 1, 0], [3, 0, 0], [4, 0, 0], [5, 0, 0]], float)
+    tri = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]])
+    ids = np.array([0, 0, 1])
+    # Unmended it is refused, the triangle named with its polygon.
+    with pytest.raises(paragraph.InvalidInputError, match=r"degenerate face: 1 face \(first: 0 of polygon 7\)"):
+        paragraph.validate_mesh(pos, tri[:2], [7, 7])
+    mended, changed = paragraph.mend_flat_polygons(pos, tri, ids)
+    assert mended.dtype == np.int32 and mended.shape == (3, 3)
+    assert changed.tolist() == [0]
+    assert sorted(set(mended[:2].ravel().tolist())) == [0, 1, 2, 3]
+    assert mended[2].tolist() == [4, 5, 6]
+    paragraph.validate_mesh(pos, mended[:2], ids[:2])  # no longer degenerate
+    with pytest.raises(paragraph.InvalidInputError, match="polygon_ids"):
+        paragraph.mend_flat_polygons(pos, tri, ids[:2])
+
+
 def test_polygon_ids_of_wrong_size():
     pos, tris = _tetra()
     with pytest.raises(paragraph.InvalidInputError, match="polygon_ids"):

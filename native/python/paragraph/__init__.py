@@ -62,6 +62,7 @@ __all__ = [
     "WEIGHTS",
     "atlas_overlaps",
     "measure_distortion",
+    "mend_flat_polygons",
     "read_mesh",
     "segment",
     "unwrap",
@@ -119,6 +120,19 @@ def validate_mesh(positions: ArrayLike, triangles: ArrayLike,
         edge or vertex, non-orientable component, polygon_ids of the wrong size.
     """
     return _core.validate_mesh(positions, triangles, polygon_ids)
+
+
+def mend_flat_polygons(positions: ArrayLike, triangles: ArrayLike,
+                       polygon_ids: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
+    """Triangulates again, by ear clipping, every polygon whose triangles hold one of zero area
+    (as segment() would reject) while the polygon itself need not: a quad with three corners in
+    a line, which Blender's tessellation may split along that line.
+
+    A polygon keeps its corners and its number of triangles, in the same rows; one with no
+    simple outline, or whose ear clipping is flat too, is left as it was.
+    Returns (triangles int32 (m, 3), the ids of the polygons changed, ascending).
+    """
+    return _core.mend_flat_polygons(positions, triangles, polygon_ids)
 
 
 def _option_error(name: str, value, expected: str) -> ValueError:

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "paragraph/errors.h"
+#include "paragraph/mesh/triangulate.h"
 
 namespace paragraph {
 namespace {
@@ -103,82 +104,6 @@ class SoupImporter : public om::IO::BaseImporter {
   size_t n_faces() const override { return corner_start.size() - 1; }
   size_t n_edges() const override { return 0; }
 };
-
-// Triangulates one polygon (corner indices poly, positions pts) by ear clipping in the plane of
-// its Newell normal; appends triangles as index triples. Falls back to a fan when the polygon is
-// degenerate or no ear can be found (self-intersecting input).
-void triangulate_polygon(const std::vector<int>& poly, const std::vector<om::Vec3d>& pts,
-                         std::vector<std::array<int, 3>>& out) {
-  const size_t n = poly.size();
-  if (n < 3) {
-    const int a = n > 0 ? poly[0] : 0;
-    const int b = n > 1 ? poly[1] : a;
-    out.push_back({a, b, b});
-    return;
-  }
-  if (n == 3) {
-    out.push_back({poly[0], poly[1], poly[2]});
-    return;
-  }
-  auto pos = [&](int v) -> om::Vec3d {
-    return v >= 0 && v < static_cast<int>(pts.size()) ? pts[v] : om::Vec3d(0, 0, 0);
-  };
-  auto fan = [&](const std::vector<int>& p) {
-    for (size_t i = 1; i + 1 < p.size(); ++i) out.push_back({p[0], p[i], p[i + 1]});
-  };
-  om::Vec3d normal(0, 0, 0);
-  for (size_t i = 0; i < n; ++i) {
-    const om::Vec3d a = pos(poly[i]), b = pos(poly[(i + 1) % n]);
-    normal += om::Vec3d((a[1] - b[1]) * (a[2] + b[2]), (a[2] - b[2]) * (a[0] + b[0]),
-                        (a[0] - b[0]) * (a[1] + b[1]));
-  }
-  const double len = normal.norm();
-  if (!(len > 0) || !std::isfinite(len)) {
-    fan(poly);
-    return;
-  }
-  normal /= len;
-  // Orthonormal basis (u, w) of the plane with u x w = normal, so the polygon is ccw in 2D.
-  om::Vec3d u = std::abs(normal[0]) < 0.9 ? om::Vec3d(1, 0, 0) : om::Vec3d(0, 1, 0);
-  u = (u - normal * (u | normal)).normalized();
-  const om::Vec3d w = normal % u;
-  std::vector<double> x(n), y(n);
-  for (size_t i = 0; i < n; ++i) {
-    const om::Vec3d p = pos(poly[i]);
-    x[i] = p | u;
-    y[i] = p | w;
-  }
-  auto cross = [&](size_t a, size_t b, size_t c) {
-    return (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a]);
-  };
-  std::vector<size_t> ring(n);
-  for (size_t i = 0; i < n; ++i) ring[i] = i;
-  while (ring.size() > 3) {
-    const size_t m = ring.size();
-    size_t best = m;
-    for (size_t k = 0; k < m && best == m; ++k) {
-      const size_t a = ring[(k + m - 1) % m], b = ring[k], c = ring[(k + 1) % m];
-      if (cross(a, b, c) <= 0) continue;  // reflex or flat corner
-      bool empty = true;
-      for (size_t j = 0; j < m && empty; ++j) {
-        const size_t p = ring[j];
-        if (p == a || p == b || p == c) continue;
-        if (cross(a, b, p) >= 0 && cross(b, c, p) >= 0 && cross(c, a, p) >= 0) empty = false;
-      }
-      if (empty) best = k;
-    }
-    if (best == m) {  // no ear: give up on geometry for the rest
-      std::vector<int> rest;
-      for (size_t i : ring) rest.push_back(poly[i]);
-      fan(rest);
-      return;
-    }
-    const size_t a = ring[(best + m - 1) % m], b = ring[best], c = ring[(best + 1) % m];
-    out.push_back({poly[a], poly[b], poly[c]});
-    ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(best));
-  }
-  out.push_back({poly[ring[0]], poly[ring[1]], poly[ring[2]]});
-}
 
 // An ASCII OFF file (Geomview's format as CGAL, MeshLab and others write it): '#' comments
 // anywhere, an optional [ST][C][N][4][n]OFF keyword (the counts may follow on its line), then
@@ -355,7 +280,7 @@ TriMesh read_mesh(const std::string& path) {
   for (int p = 0; p < np; ++p) {
     poly.assign(soup.corners.begin() + soup.corner_start[p], soup.corners.begin() + soup.corner_start[p + 1]);
     const size_t before = tris.size();
-    triangulate_polygon(poly, soup.points, tris);
+    triangulate_polygon(poly, mesh.positions, tris);
     ids.insert(ids.end(), tris.size() - before, p);
   }
   mesh.triangles.resize(static_cast<Eigen::Index>(tris.size()), 3);

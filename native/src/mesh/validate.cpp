@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "paragraph/errors.h"
+#include "paragraph/mesh/triangulate.h"
 #include "paragraph/parallel.h"
 #include "paragraph/union_find.h"
 
@@ -91,11 +92,18 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
     if (bad.any()) reject("non-finite coordinates (NaN or inf)", bad.count, "vertex", bad.first, "");
   }
 
+  // A face is named by its index, and by its polygon where that differs (a Blender mesh's
+  // triangles are not its polygons).
+  auto face_name = [&](int f) {
+    const int p = input.polygon_of(f);
+    return p == f ? std::to_string(f) : std::to_string(f) + " of polygon " + std::to_string(p);
+  };
+
   // 4. Faces repeating a vertex.
   {
     Findings bad;
     for (int f = 0; f < nf; ++f)
-      if (T(f, 0) == T(f, 1) || T(f, 1) == T(f, 2) || T(f, 2) == T(f, 0)) bad.add(f);
+      if (T(f, 0) == T(f, 1) || T(f, 1) == T(f, 2) || T(f, 2) == T(f, 0)) bad.add(face_name(f));
     if (bad.any()) reject("face repeating a vertex", bad.count, "face", bad.first, "");
   }
 
@@ -103,14 +111,8 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
   // reported in this order.
   Findings degenerate;
   auto find_degenerate = [&]() {
-    for (int f = 0; f < nf; ++f) {
-      const Eigen::Vector3d a = P.row(T(f, 0)), b = P.row(T(f, 1)), c = P.row(T(f, 2));
-      const Eigen::Vector3d e0 = b - a, e1 = c - b, e2 = a - c;
-      const double longest2 = std::max({e0.squaredNorm(), e1.squaredNorm(), e2.squaredNorm()});
-      const Eigen::Vector3d n(e0.y() * e2.z() - e0.z() * e2.y(), e0.z() * e2.x() - e0.x() * e2.z(),
-                              e0.x() * e2.y() - e0.y() * e2.x());
-      if (!(n.norm() > options.degenerate_tolerance * longest2)) degenerate.add(f);
-    }
+    for (int f = 0; f < nf; ++f)
+      if (is_flat_triangle(P, T(f, 0), T(f, 1), T(f, 2), options.degenerate_tolerance)) degenerate.add(face_name(f));
   };
 
   // Half-edge h = 3f + c runs from t[h] to t[next(h)]. Bucket half-edges by tail (counting
@@ -164,7 +166,7 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
     if (!repeated.empty()) {
       std::sort(repeated.begin(), repeated.end());
       Findings bad;
-      for (int f : repeated) bad.add(f);
+      for (int f : repeated) bad.add(face_name(f));
       reject("repeated face", bad.count, "face", bad.first, "with the same vertices as an earlier face");
     }
     std::sort(bad_edges.begin(), bad_edges.end());
@@ -180,7 +182,7 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
     Findings bad;
     for (int f = 0; f < nf; ++f) {
       const int a = mate[3 * f], b = mate[3 * f + 1], c = mate[3 * f + 2];
-      if (a >= 0 && b >= 0 && c >= 0 && a / 3 == b / 3 && b / 3 == c / 3 && a / 3 < f) bad.add(f);
+      if (a >= 0 && b >= 0 && c >= 0 && a / 3 == b / 3 && b / 3 == c / 3 && a / 3 < f) bad.add(face_name(f));
     }
     if (bad.any()) reject("repeated face", bad.count, "face", bad.first, "with the same vertices as an earlier face");
   }

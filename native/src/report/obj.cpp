@@ -5,12 +5,12 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
-#include <map>
 #include <unordered_map>
 #include <utility>
 #include <vector>
 
 #include "paragraph/errors.h"
+#include "paragraph/mesh/triangulate.h"
 
 namespace paragraph::report {
 namespace {
@@ -83,33 +83,6 @@ std::vector<int> chart_of_face(const Segmentation& seg, const param::Atlas& atla
     for (const int f : atlas.charts[c].face_source)
       if (f >= 0 && f < seg.mesh.num_faces()) chart[static_cast<size_t>(f)] = static_cast<int>(c);
   return chart;
-}
-
-// The outline of a polygon from its triangles (all oriented alike): directed edges whose reverse
-// is not among them, chained. Empty if they do not form one simple cycle.
-std::vector<int> polygon_outline(const TriMesh& mesh, const std::vector<int>& faces) {
-  std::map<std::pair<int, int>, int> count;
-  for (const int f : faces)
-    for (int k = 0; k < 3; ++k) ++count[{mesh.triangles(f, k), mesh.triangles(f, (k + 1) % 3)}];
-  std::unordered_map<int, int> next;
-  for (const auto& [e, n] : count) {
-    if (count.count({e.second, e.first})) continue;
-    if (n != 1 || next.count(e.first)) return {};
-    next[e.first] = e.second;
-  }
-  if (next.size() < 3) return {};
-  std::vector<int> loop;
-  int v = faces.empty() ? -1 : mesh.triangles(faces[0], 0);
-  if (!next.count(v)) v = next.begin()->first;
-  const int start = v;
-  do {
-    loop.push_back(v);
-    const auto it = next.find(v);
-    if (it == next.end() || loop.size() > next.size()) return {};
-    v = it->second;
-  } while (v != start);
-  if (loop.size() != next.size()) return {};
-  return loop;
 }
 
 }  // namespace
