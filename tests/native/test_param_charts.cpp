@@ -1005,6 +1005,29 @@ TEST(Charts, HandleCyclesNeverCutAChartApart) {
   }
 }
 
+// CGAL's cactus under height along z: one cylinder holds the arms as protrusions, and its
+// rectangle's barycentric map is crowded beyond what relaxation undoes (L2 39,102, L∞ 565,707).
+// Cut open it is a disk, mapped as a body is: a conformal start and slits from the arms.
+TEST(Charts, ACrowdedCylinderIsMappedAsABody) {
+  Segmentation seg = segment_mesh(load("cactus.off"), height_z(16));
+  AtlasOptions o;
+  o.chart.relax = true;
+  o.layout = ChartLayout::Primitives;
+  o.stretch_threshold = 1.1;  // the front-ends' default, which slits aim at
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "cactus");
+  int crowded = 0;
+  for (const Chart& c : atlas.charts) {
+    if (c.type != PrimitiveType::Cylinder || !has_note(c, "mapped as a body")) continue;
+    ++crowded;
+    EXPECT_TRUE(has_note(c, "cut from its most stretched vertex")) << "the arms are slit open";
+    EXPECT_LT(c.distortion.l2_normalized, 1.1);
+    EXPECT_LT(c.distortion.linf_normalized, 3);
+  }
+  EXPECT_EQ(crowded, 1);
+  EXPECT_LT(atlas.total.l2_normalized, 1.05);
+}
+
 // On a quad mesh a handle's cycle runs along the quads' edges: one along a diagonal would give
 // the quad's two triangles different uvs at its corners, which neither the OBJ export nor a
 // Blender face corner can hold (CGAL's double-torus-3-holes.off failed so). The torus of quads

@@ -346,14 +346,22 @@ def dense_horse():
     return pos, tris
 
 
-def test_a_dense_horse_is_split_until_within_the_threshold(dense_horse):
-    # One chart per primitive: its large cylinders map with stretch in the thousands, and the
-    # contour at the centre of their stretch does not split them cleanly; other contours do,
-    # and the atlas ends within the threshold.
+def test_a_dense_horse_ends_within_the_threshold_per_primitive(dense_horse):
+    # One chart per primitive: its large cylinders' rectangles are crowded (stretch in the
+    # millions). Such a cylinder is mapped as a body (conformal start, slits) where that does
+    # better, else split along a contour of f; either way the atlas ends within the threshold.
+    # (Before cylinders could go the body's way, two splits took it to 1.015 in 11 charts.)
     result = paragraph.unwrap(*dense_horse, charts="primitives")
     assert result.total["flipped"] == 0 and result.total["degenerate"] == 0
     assert result.total["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD
-    assert any(n.startswith("split primitive") for n in result.notes)
+    as_bodies = [c for c in result.charts
+                 if c["type"] == "cylinder" and any("mapped as a body" in n for n in c["notes"])]
+    splits = [n for n in result.notes if n.startswith("split primitive")]
+    assert as_bodies or splits
+    for chart in result.charts:
+        assert chart["injective"]
+        assert chart["l2_normalized"] <= paragraph.DEFAULT_STRETCH_THRESHOLD or chart["primitive"] in [
+            int(n.split()[3]) for n in result.notes if "no contour of f splits it" in n]
 
 
 def test_a_dense_horse_is_one_chart_once_slit(dense_horse):

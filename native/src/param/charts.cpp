@@ -307,8 +307,29 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     const bool rectangle = options.cylinder == CylinderDomain::Rectangle || options.relax;
     const double width = rectangle && cut_length > 0 ? circumference / cut_length : 1.0;
     chart.domain = to_string(rectangle ? CylinderDomain::Rectangle : options.cylinder);
+    const size_t notes_before_map = chart.notes.size();
     chart.uv = map_cylinder(chart, t, boundary, corner_at, width, options);
     measure(chart, boundary);
+    // A cylinder with protrusions (CGAL's cactus under height along z: its arms) crowds the
+    // rectangle's barycentric map beyond what relaxation undoes (L2 39,102). Cut open it is a
+    // disk: mapped as a body is (conformal start, slits), it can relax.
+    constexpr double kFarAbove = 2;  // times the threshold
+    if (options.relax && options.slit_above > 0 && !(chart.distortion.l2_normalized <= kFarAbove * options.slit_above)) {
+      Chart disk = chart;
+      disk.notes.resize(notes_before_map);
+      disk.domain = to_string(options.disk);
+      std::ostringstream note;
+      note << "mapped as a body: the rectangle's map stayed at normalized L2 stretch " << chart.distortion.l2_normalized;
+      if (chart.notes.size() > notes_before_map) note << " (" << chart.notes.back() << ")";
+      disk.notes.push_back(note.str());
+      const size_t disk_notes = disk.notes.size();
+      std::optional<DeferredChart> disk_deferred = map_disk_or_defer(disk, t, boundary, options, -1, false, true);
+      const Primitive& p = seg.primitives[prim];
+      slit_open(seg, topology, p.faces, path_edges(disk.cuts), -1, 4, options, disk, std::move(disk_deferred),
+                disk_notes);
+      if (disk.injectivity.injective() && disk.distortion.l2_normalized < chart.distortion.l2_normalized)
+        chart = std::move(disk);
+    }
   } else {
     t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
