@@ -1028,6 +1028,25 @@ TEST(Charts, ACrowdedCylinderIsMappedAsABody) {
   EXPECT_LT(atlas.total.l2_normalized, 1.05);
 }
 
+// An adaptive split is kept only if its pieces together (the root of their area-weighted mean
+// squared L2) come out below the chart they replace. CGAL's couplingdown under height along z
+// had a body at 2.42 split into three pieces, one of them at 7.43; the atlas ended at 4.84.
+TEST(Charts, AdaptiveSplitsThatRaiseTheStretchAreTakenBack) {
+  Segmentation seg = segment_mesh(load("couplingdown.off"), height_z(16));
+  AtlasOptions o;
+  o.chart.relax = true;
+  o.layout = ChartLayout::Primitives;
+  o.stretch_threshold = 1.1;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "couplingdown");
+  EXPECT_TRUE(check_segmentation(seg).empty());
+  int taken_back = 0;
+  for (const std::string& note : atlas.notes) taken_back += note.find(": taken back") != std::string::npos;
+  EXPECT_GE(taken_back, 1);
+  EXPECT_EQ(atlas.charts.size(), seg.primitives.size());
+  EXPECT_LT(atlas.total.l2_normalized, 2.5);
+}
+
 // On a quad mesh a handle's cycle runs along the quads' edges: one along a diagonal would give
 // the quad's two triangles different uvs at its corners, which neither the OBJ export nor a
 // Blender face corner can hold (CGAL's double-torus-3-holes.off failed so). The torus of quads

@@ -708,6 +708,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       if (worst < 0) break;
       const Chart& c = atlas.charts[worst];
       const std::vector<double> values = split_values(seg, c, options.stretch_threshold);
+      // Kept to take a split back that does not lower the stretch (CGAL's couplingdown along
+      // z: a body at 2.42 split into three, one of them at 7.43).
+      Segmentation before = seg;
       std::vector<int> pieces;
       double value = values.front();
       for (double candidate : values) {
@@ -728,12 +731,31 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         continue;
       }
       ++splits;
+      std::vector<std::string> piece_notes;
+      std::vector<Chart> fresh = chart_primitives(seg, pieces, chart_options, piece_notes);
+      // The pieces' stretch together, as the atlas measures it: the root of the area-weighted
+      // mean of their squared L2.
+      double area = 0, weighted = 0;
+      for (const Chart& piece : fresh) {
+        area += piece.distortion.area_3d;
+        weighted += piece.distortion.area_3d * piece.distortion.l2_normalized * piece.distortion.l2_normalized;
+      }
+      const double pieces_l2 = area > 0 ? std::sqrt(weighted / area) : std::numeric_limits<double>::infinity();
       std::ostringstream note;
-      note << "split primitive " << c.primitive << " (" << to_string(c.type) << ", normalized L2 stretch "
-           << c.distortion.l2_normalized << " > " << options.stretch_threshold << ") along f = " << value
-           << " into " << pieces.size() << " primitives";
+      const bool lower = pieces_l2 < c.distortion.l2_normalized &&
+                         std::all_of(fresh.begin(), fresh.end(), [](const Chart& piece) { return piece.injectivity.injective(); });
+      note << (lower ? "split primitive " : "a split of primitive ") << c.primitive << " (" << to_string(c.type)
+           << ", normalized L2 stretch " << c.distortion.l2_normalized << " > " << options.stretch_threshold
+           << ") along f = " << value << " into " << pieces.size() << " primitives";
+      if (!lower) {
+        note << " would give " << pieces_l2 << ": taken back";
+        atlas.notes.push_back(note.str());
+        refused.insert(c.primitive);
+        seg = std::move(before);
+        continue;
+      }
       atlas.notes.push_back(note.str());
-      std::vector<Chart> fresh = chart_primitives(seg, pieces, chart_options, atlas.notes);
+      atlas.notes.insert(atlas.notes.end(), piece_notes.begin(), piece_notes.end());
       atlas.charts[worst] = std::move(fresh[0]);
       for (size_t i = 1; i < fresh.size(); ++i) atlas.charts.push_back(std::move(fresh[i]));
       // Ids of other primitives do not move in split_primitive, but their types may change
