@@ -133,9 +133,10 @@ class UV_OT_paragraph_unwrap(bpy.types.Operator):
         self.report({"INFO"}, summary(result, len(seams)))
         turned = reversed_polygons(arrays, seg) if seg.reoriented_faces else []
         if len(turned):
-            self.report({"WARNING"}, f"Para-Graph: {len(turned)} polygons (first {int(turned[0])}) face "
-                        "the other way from their neighbours, so their UVs are mirrored; "
-                        "Mesh > Normals > Recalculate Outside, then unwrap again")
+            count = f"{len(turned)} polygons" if len(turned) > 1 else "1 polygon"
+            self.report({"WARNING"}, f"Para-Graph: {count} (first {int(turned[0])}) wound against "
+                        "their neighbours: their UVs are mirrored; Mesh > Normals > Recalculate "
+                        "Outside, then unwrap again")
         bad = [c for c in result.charts if not c["injective"]]
         if bad:
             self.report({"WARNING"}, f"Para-Graph: {len(bad)} charts are not injective "

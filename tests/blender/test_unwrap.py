@@ -276,7 +276,7 @@ def test_reversed_polygons_are_reported(scene, addon):
     status, reports = execute_unwrap(addon)
     assert status == {"FINISHED"}
     warnings = [m for kind, m in reports if kind == {"WARNING"}]
-    assert len(warnings) == 1 and "3 polygons (first 5) face the other way" in warnings[0]
+    assert len(warnings) == 1 and "3 polygons (first 5) wound against their neighbours" in warnings[0]
     pos, tris, loops = triangles_and_corners(obj)
     measured = paragraph.measure_distortion(pos, tris, loop_uvs(obj.data, "ParaGraph")[loops].astype(np.float64))
     assert measured["flipped"] == 2 * len(flipped)  # the quads' triangles, and only those

@@ -294,6 +294,8 @@ TEST(ReadMesh, OffCommentsColorsAndKeywordVariants) {
       "NOFF\n4 4 6\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n0 0 1 0 0 1\n" + faces,
       "4OFF\n4 4 6\n0 0 0 2\n4 0 0 4\n0 1 0 1\n0 0 3 3\n" + faces,
       "nOFF 3\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n" + faces,
+      "\xEF\xBB\xBFoff\r\n4 4 0\r\n0 0 0\r\n1 0 0\r\n0 1 0\r\n0 0 1\r\n" + faces,  // BOM, lower case, CR LF
+      "OFF\r4 4 0\r0\t0 0\r1 0 0\r0 1 0\r0 0 1\r3 0 2 1\r3 0 1 3\r3 0 3 2\r3 1 2 3\r",     // CR alone, a tab
   };
   int i = 0;
   for (const std::string& text : variants) {
@@ -316,6 +318,8 @@ TEST(ReadMesh, OffCommentsColorsAndKeywordVariants) {
       {"# only a comment\nOFF\n", "OFF line 2: missing the vertex and face counts"},
       {"XOFF\n4 4 0\n", "OFF line 1: unknown OFF keyword 'XOFF'"},
       {"OFF\n-4 4 0\n", "OFF line 2: expected a non-negative integer for the vertex count, got '-4'"},
+      {"OFF\n4 4 0\n0 0 1e400\n", "OFF line 3: a number out of range for vertex 0: '1e400'"},
+      {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 x\n", "OFF line 7: expected a non-negative integer for a corner of face 0, got 'x'"},
   };
   for (const auto& [text, message] : bad) {
     const std::string path = temp_file("bad_record.off", text);
@@ -356,6 +360,19 @@ TEST(Triangulate, FlatTrianglesOfAPolygonAreMended) {
   m.triangles.conservativeResize(2, 3);
   m.polygon_ids.conservativeResize(2);
   EXPECT_EQ(error_of(m), "");
+  // Three corners in a line up to rounding (a rotated quad, from a review), the outline
+  // starting at the middle one: that corner is flat by validation's test though not exactly,
+  // and must not become an ear.
+  Positions rotated(4, 3);
+  rotated << 0.9053558666731177, 0.4463745723640113, -0.5369532353602852,  //
+      0.516053570125718, 0.30889198238625665, -1.4477453408135157,          //
+      0.12675127357831817, 0.171409392408502, -2.3585374462667463,          //
+      1.0709140868204248, -0.515376608231682, -1.5604888441030615;
+  ASSERT_TRUE(is_flat_triangle(rotated, 0, 1, 2, tolerance));
+  std::vector<std::array<int, 3>> ears;
+  triangulate_polygon({1, 2, 3, 0}, rotated, ears);
+  ASSERT_EQ(ears.size(), 2u);
+  for (const auto& e : ears) EXPECT_FALSE(is_flat_triangle(rotated, e[0], e[1], e[2], tolerance));
   // A triangle soup without polygons, and a mesh with nothing flat, are left alone.
   TriMesh plain = mesh_from_lists({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, {{0, 1, 2}});
   EXPECT_TRUE(mend_flat_polygons(plain, tolerance).empty());

@@ -10,6 +10,7 @@
 #include <set>
 #include <string>
 
+#include "param/chart_detail.h"
 #include "param/flatten.h"
 #include "paragraph/errors.h"
 #include "paragraph/mesh/io.h"
@@ -19,6 +20,7 @@
 #include "paragraph/param/relax.h"
 #include "paragraph/report/obj.h"
 #include "paragraph/segment/segmentation.h"
+#include "paragraph/union_find.h"
 
 using namespace paragraph;
 using namespace paragraph::param;
@@ -994,6 +996,19 @@ TEST(Charts, HandleCyclesNeverCutAChartApart) {
       seg.loops.push_back(loop);
       seg.primitives[0].loops.push_back(static_cast<int>(l));
     }
+    // The first candidate itself, before cut_handles could check it: the faces stay joined
+    // across every edge off the cycle.
+    const std::vector<int> cycle = detail::handle_cycle(seg.mesh, t, 0);
+    ASSERT_GE(cycle.size(), 3u);
+    std::set<std::pair<int, int>> on_cycle;
+    for (size_t i = 0; i < cycle.size(); ++i)
+      on_cycle.insert(std::minmax(cycle[i], cycle[(i + 1) % cycle.size()]));
+    UnionFind joined(seg.mesh.num_faces());
+    for (int h = 0; h < 3 * seg.mesh.num_faces(); ++h)
+      if (t.twin[h] >= 0 && !on_cycle.count(std::minmax(t.tail[h], he_head(t, h)))) joined.unite(he_face(h), he_face(t.twin[h]));
+    int pieces = 0;
+    for (int f = 0; f < seg.mesh.num_faces(); ++f) pieces += joined.find(f) == f;
+    EXPECT_EQ(pieces, 1) << "the first cycle cuts the chart apart";
     ChartOptions o;
     o.relax = false;
     const Chart chart = parameterize_primitive(seg, t, 0, o);

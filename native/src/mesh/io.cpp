@@ -15,9 +15,11 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
-#include <limits>
 #include <fstream>
+#include <iterator>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -113,21 +115,26 @@ class SoupImporter : public om::IO::BaseImporter {
 // or out-of-range indices. Binary OFF is left to OpenMesh (returns false). Throws IOError naming
 // the line of a malformed record.
 bool read_off_text(const std::string& path, SoupImporter& soup) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw IOError("cannot read mesh '" + path + "': cannot open the file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  size_t at_char = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a UTF-8 byte order mark
   int line_number = 0;
-  std::string line;
-  // The next line with a token, its comment removed, as views into `line`; false at the end.
+  // The next line with a token, its comment removed, as views into `text`; false at the end.
+  // Lines end at LF, CR LF or a lone CR.
   auto next_record = [&](std::vector<std::string_view>& tokens) {
-    while (std::getline(in, line)) {
+    while (at_char < text.size()) {
+      const size_t end = std::min(text.find_first_of("\r\n", at_char), text.size());
+      std::string_view line(text.data() + at_char, end - at_char);
+      at_char = end + (end < text.size() && text[end] == '\r' && end + 1 < text.size() && text[end + 1] == '\n' ? 2 : 1);
       ++line_number;
-      const std::string_view text = std::string_view(line).substr(0, line.find('#'));
+      line = line.substr(0, line.find('#'));
       tokens.clear();
       size_t at = 0;
-      while ((at = text.find_first_not_of(" \t\r\f\v", at)) != std::string_view::npos) {
-        const size_t end = std::min(text.find_first_of(" \t\r\f\v", at), text.size());
-        tokens.push_back(text.substr(at, end - at));
-        at = end;
+      while ((at = line.find_first_not_of(" \t\f\v", at)) != std::string_view::npos) {
+        const size_t stop = std::min(line.find_first_of(" \t\f\v", at), line.size());
+        tokens.push_back(line.substr(at, stop - at));
+        at = stop;
       }
       if (!tokens.empty()) return true;
     }
@@ -140,6 +147,9 @@ bool read_off_text(const std::string& path, SoupImporter& soup) {
     const std::string_view digits = token.size() > 1 && token[0] == '+' ? token.substr(1) : token;
     double v = 0;
     const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+    if (ec == std::errc::result_out_of_range)
+      throw fail("a number out of range for " + std::string(what) + " " + std::to_string(index) + ": '" +
+                 std::string(token) + "'");
     if (ec != std::errc() || end != digits.data() + digits.size())
       throw fail("expected a number for " + std::string(what) + " " + std::to_string(index) + ", got '" +
                  std::string(token) + "'");
@@ -160,12 +170,15 @@ bool read_off_text(const std::string& path, SoupImporter& soup) {
   size_t first = 0;
   bool homogeneous = false;
   int dimension = 3;
-  const std::string keyword(tokens[0]);
+  std::string keyword(tokens[0]);
+  for (char& c : keyword) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   if (keyword.size() >= 3 && keyword.compare(keyword.size() - 3, 3, "OFF") == 0) {
-    const std::string prefix = keyword.substr(0, keyword.size() - 3);
-    if (prefix.find_first_not_of("STCN4n") != std::string::npos) throw fail("unknown OFF keyword '" + keyword + "'");
+    std::string prefix(tokens[0].substr(0, keyword.size() - 3));  // as written: 'n' is not 'N'
+    if (prefix.find_first_not_of("STCN4nstc") != std::string::npos) throw fail("unknown OFF keyword '" + std::string(tokens[0]) + "'");
+    for (char& c : prefix)
+      if (c != 'n') c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
     homogeneous = prefix.find('4') != std::string::npos;
-    if (tokens.size() > 1 && tokens[1] == "BINARY") return false;
+    if (tokens.size() > 1 && (tokens[1] == "BINARY" || tokens[1] == "binary")) return false;
     first = 1;
     if (prefix.find('n') != std::string::npos) {  // the dimension comes first
       if (first == tokens.size()) {
@@ -185,13 +198,13 @@ bool read_off_text(const std::string& path, SoupImporter& soup) {
   const int nf = count(tokens[first + 1], "the face count");
   const size_t coordinates = static_cast<size_t>(dimension) + (homogeneous ? 1 : 0);
   // Counts are the file's claim; a bound keeps a corrupt header from asking for gigabytes up front.
-  soup.reserve(static_cast<unsigned>(std::min(nv, 1 << 24)), 0, static_cast<unsigned>(std::min(nf, 1 << 24)));
+  soup.reserve(static_cast<unsigned>(std::min(nv, 1 << 20)), 0, static_cast<unsigned>(std::min(nf, 1 << 20)));
   for (int v = 0; v < nv; ++v) {
     if (!next_record(tokens))
       throw fail("the file ends at vertex " + std::to_string(v) + " of " + std::to_string(nv));
     if (tokens.size() < coordinates)
       throw fail("vertex " + std::to_string(v) + " has " + std::to_string(tokens.size()) + " numbers, expected " +
-                 std::to_string(coordinates));
+                 std::to_string(coordinates) + " (one vertex per line)");
     double p[3] = {0, 0, 0};
     for (int k = 0; k < std::min(dimension, 3); ++k) p[k] = number(tokens[static_cast<size_t>(k)], "vertex", v);
     if (homogeneous) {
@@ -262,8 +275,13 @@ TriMesh read_mesh(const std::string& path) {
   if (ext != ".off" || !read_off_text(path, soup)) {
     om::IO::Options options;
     const QuietReaders quiet;
-    if (!om::IO::IOManager().read(path, soup, options))
-      throw IOError("cannot read mesh '" + path + "': the file is malformed or unreadable");
+    bool read = false;
+    try {
+      read = om::IO::IOManager().read(path, soup, options);
+    } catch (const std::exception&) {  // a malformed binary file can make a reader over-allocate
+      read = false;
+    }
+    if (!read) throw IOError("cannot read mesh '" + path + "': the file is malformed or unreadable");
   }
 
   TriMesh mesh;

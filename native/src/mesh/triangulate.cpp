@@ -54,22 +54,33 @@ void triangulate_polygon(const std::vector<int>& corners, const Positions& posit
   auto cross = [&](size_t a, size_t b, size_t c) {
     return (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a]);
   };
+  // A corner is flat by validate_mesh's test (its doubled area at most kFlat times its longest
+  // side squared), not only when it is exactly: a corner in a line up to rounding must not
+  // become a triangle of zero area. Corners that flat are ears only when nothing else is.
+  constexpr double kFlat = 1e-12;  // ValidationOptions::degenerate_tolerance
+  auto flat = [&](size_t a, size_t b, size_t c) {
+    const double ab = (x[b] - x[a]) * (x[b] - x[a]) + (y[b] - y[a]) * (y[b] - y[a]);
+    const double bc = (x[c] - x[b]) * (x[c] - x[b]) + (y[c] - y[b]) * (y[c] - y[b]);
+    const double ca = (x[a] - x[c]) * (x[a] - x[c]) + (y[a] - y[c]) * (y[a] - y[c]);
+    return cross(a, b, c) <= kFlat * std::max({ab, bc, ca});
+  };
   std::vector<size_t> ring(n);
   for (size_t i = 0; i < n; ++i) ring[i] = i;
   while (ring.size() > 3) {
     const size_t m = ring.size();
     size_t best = m;
-    for (size_t k = 0; k < m && best == m; ++k) {
-      const size_t a = ring[(k + m - 1) % m], b = ring[k], c = ring[(k + 1) % m];
-      if (cross(a, b, c) <= 0) continue;  // reflex or flat corner
-      bool empty = true;
-      for (size_t j = 0; j < m && empty; ++j) {
-        const size_t p = ring[j];
-        if (p == a || p == b || p == c) continue;
-        if (cross(a, b, p) >= 0 && cross(b, c, p) >= 0 && cross(c, a, p) >= 0) empty = false;
+    for (int strict = 1; strict >= 0 && best == m; --strict)
+      for (size_t k = 0; k < m && best == m; ++k) {
+        const size_t a = ring[(k + m - 1) % m], b = ring[k], c = ring[(k + 1) % m];
+        if (strict ? flat(a, b, c) : cross(a, b, c) <= 0) continue;  // reflex or flat corner
+        bool empty = true;
+        for (size_t j = 0; j < m && empty; ++j) {
+          const size_t p = ring[j];
+          if (p == a || p == b || p == c) continue;
+          if (cross(a, b, p) >= 0 && cross(b, c, p) >= 0 && cross(c, a, p) >= 0) empty = false;
+        }
+        if (empty) best = k;
       }
-      if (empty) best = k;
-    }
     if (best == m) {  // no ear: give up on geometry for the rest
       std::vector<int> rest;
       for (size_t i : ring) rest.push_back(corners[i]);

@@ -61,6 +61,13 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
                             std::to_string(nf) + " or none)");
   }
 
+  // A face is named by its index, and by its polygon where that differs (a Blender mesh's
+  // triangles are not its polygons).
+  auto face_name = [&](int f) {
+    const int p = input.polygon_of(f);
+    return p == f ? std::to_string(f) : std::to_string(f) + " of polygon " + std::to_string(p);
+  };
+
   // 2. Index range.
   {
     Findings bad;
@@ -68,7 +75,7 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
       for (int c = 0; c < 3; ++c) {
         const int v = T(f, c);
         if (v < 0 || v >= nv)
-          bad.add("face " + std::to_string(f) + " corner " + std::to_string(c) + " = " + std::to_string(v));
+          bad.add("face " + face_name(f) + " corner " + std::to_string(c) + " = " + std::to_string(v));
       }
     if (bad.any())
       reject("out-of-range vertex index", bad.count, "corner", bad.first,
@@ -91,13 +98,6 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
     }
     if (bad.any()) reject("non-finite coordinates (NaN or inf)", bad.count, "vertex", bad.first, "");
   }
-
-  // A face is named by its index, and by its polygon where that differs (a Blender mesh's
-  // triangles are not its polygons).
-  auto face_name = [&](int f) {
-    const int p = input.polygon_of(f);
-    return p == f ? std::to_string(f) : std::to_string(f) + " of polygon " + std::to_string(p);
-  };
 
   // 4. Faces repeating a vertex.
   {

@@ -209,7 +209,9 @@ std::vector<int> cut_path(const TriMesh& m, const Topology& t, const UVs& uv, co
     // No chords: an edge between two path vertices that are not neighbours on it would lie
     // beside one copy of the cut, both ends on the same straight side of the domain, so its
     // triangles (and a vertex whose neighbours are all on the path) would map flat. Jumping
-    // from each vertex to the farthest one it is joined to leaves none.
+    // from each vertex to the farthest one it is joined to leaves none, but for polygon
+    // diagonals where those are avoided: a cut along one would split its polygon. Relaxation
+    // undoes the flat triangle such a chord leaves; the fixed rectangle does not.
     std::vector<int> taut{path.front()};
     for (size_t i = 0; i + 1 < path.size();) {
       size_t next = i + 1;

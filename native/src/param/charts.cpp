@@ -730,7 +730,6 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         atlas.notes.push_back(note.str());
         continue;
       }
-      ++splits;
       std::vector<std::string> piece_notes;
       std::vector<Chart> fresh = chart_primitives(seg, pieces, chart_options, piece_notes);
       // The pieces' stretch together, as the atlas measures it: the root of the area-weighted
@@ -742,8 +741,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       }
       const double pieces_l2 = area > 0 ? std::sqrt(weighted / area) : std::numeric_limits<double>::infinity();
       std::ostringstream note;
-      const bool lower = pieces_l2 < c.distortion.l2_normalized &&
-                         std::all_of(fresh.begin(), fresh.end(), [](const Chart& piece) { return piece.injectivity.injective(); });
+      // Injective pieces replace a chart that is not, whatever their stretch.
+      const bool lower = std::all_of(fresh.begin(), fresh.end(), [](const Chart& piece) { return piece.injectivity.injective(); }) &&
+                         (pieces_l2 < c.distortion.l2_normalized || !c.injectivity.injective());
       note << (lower ? "split primitive " : "a split of primitive ") << c.primitive << " (" << to_string(c.type)
            << ", normalized L2 stretch " << c.distortion.l2_normalized << " > " << options.stretch_threshold
            << ") along f = " << value << " into " << pieces.size() << " primitives";
@@ -754,6 +754,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         seg = std::move(before);
         continue;
       }
+      ++splits;
       atlas.notes.push_back(note.str());
       atlas.notes.insert(atlas.notes.end(), piece_notes.begin(), piece_notes.end());
       atlas.charts[worst] = std::move(fresh[0]);

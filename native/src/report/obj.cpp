@@ -188,6 +188,7 @@ std::string uv_obj_triangles(const Segmentation& seg, const param::Atlas& atlas,
     stats->uvs = uvs.size();
     stats->faces = mesh.num_faces();
     stats->polygons_written_as_triangles = 0;
+    stats->polygons_split_by_seams = 0;
   }
   return "# paragraph unwrap: " + std::to_string(mesh.num_faces()) + " triangles, " +
          std::to_string(atlas.charts.size()) + " charts, one vt per face corner\n" + vertex_lines(mesh) +

@@ -10,7 +10,8 @@ namespace paragraph {
 
 // Appends the triangles of polygon `corners` (vertex indices in order, positions by index) to
 // `out`, by ear clipping in the plane of its Newell normal, so that non-convex polygons work and
-// a flat corner (three vertices in a line) is never an ear. Falls back to a fan when the polygon
+// a flat corner (three vertices in a line, up to validate_mesh's tolerance) is an ear only when
+// no other corner is. Falls back to a fan when the polygon
 // is degenerate or no ear is left (self-intersecting input). An n-gon gives n - 2 triangles; a
 // face of fewer than 3 corners one triangle repeating a vertex.
 void triangulate_polygon(const std::vector<int>& corners, const Positions& positions,
