@@ -4,12 +4,16 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
+#include <cmath>
 #include <map>
 #include <string>
+
+#include <Eigen/Geometry>
 
 #include "paragraph/errors.h"
 #include "paragraph/mesh/io.h"
 #include "paragraph/mesh/shapes.h"
+#include "paragraph/reeb/reeb_graph.h"
 #include "paragraph/segment/segmentation.h"
 
 using namespace paragraph;
@@ -253,3 +257,48 @@ INSTANTIATE_TEST_SUITE_P(SharedMeshes, RealMeshes,
                              if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
                            return name;
                          });
+
+namespace paragraph {
+namespace {
+
+// A part flat across the height axis has its ties broken a unit in the last place apart; the
+// middle of such a gap rounds onto a vertex value, and a level there made exact mode insert
+// vertices onto old ones (CGAL's boeing.off: 212 triangles of zero area, one flipped once
+// packed). Levels keep strictly between vertex values, or are left out.
+TEST(ContourLevels, NeverOnAVertexValue) {
+  Eigen::VectorXd flat(9);
+  flat[0] = 6.125;
+  for (int i = 1; i < 9; ++i) flat[i] = std::nextafter(flat[i - 1], 10.0);
+  EXPECT_TRUE(reeb::contour_levels(flat, 16).empty());
+  Eigen::VectorXd mixed(12);
+  mixed << 0, 1, 2, 3, 3, 3, 3, 3, 3, 3, 4, 5;
+  for (int i = 5; i < 10; ++i) mixed[i] = std::nextafter(mixed[i - 1], 10.0);
+  for (int count : {1, 4, 16, 64})
+    for (double level : reeb::contour_levels(mixed, count))
+      for (int i = 0; i < mixed.size(); ++i) EXPECT_NE(level, mixed[i]) << count << " levels";
+
+  // In exact mode a sphere beside a flat disk (across the height axis z) gets its contours,
+  // the disk none, and no triangle of zero area.
+  TriMesh sphere = uv_sphere(12, 24), plate = disk(4, 16);
+  TriMesh both;
+  both.positions.resize(sphere.num_vertices() + plate.num_vertices(), 3);
+  both.positions << sphere.positions, (plate.positions.rowwise() + Eigen::RowVector3d(3, 0, 0.25));
+  both.triangles.resize(sphere.num_faces() + plate.num_faces(), 3);
+  both.triangles << sphere.triangles, (plate.triangles.array() + sphere.num_vertices()).matrix();
+  SegmentOptions o;
+  o.field.axis = Eigen::Vector3d(0, 0, 1);
+  o.boundary = BoundaryMode::Exact;
+  const Segmentation seg = segment_mesh(both, o);
+  EXPECT_TRUE(check_segmentation(seg).empty());
+  int flat_faces = 0;
+  for (int f = 0; f < seg.mesh.num_faces(); ++f) {
+    const Eigen::Vector3d a = seg.mesh.positions.row(seg.mesh.triangles(f, 0)), b = seg.mesh.positions.row(seg.mesh.triangles(f, 1)),
+                          c = seg.mesh.positions.row(seg.mesh.triangles(f, 2));
+    flat_faces += !((b - a).cross(c - a).norm() > 0);
+  }
+  EXPECT_EQ(flat_faces, 0);
+  EXPECT_GT(seg.mesh.num_vertices(), both.num_vertices()) << "the sphere's contours are inserted";
+}
+
+}  // namespace
+}  // namespace paragraph

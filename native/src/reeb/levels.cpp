@@ -27,15 +27,18 @@ std::vector<double> contour_levels(const Eigen::VectorXd& f, int count) {
     auto last = std::upper_bound(sorted.begin(), sorted.end(), target + 0.25 * spacing);
     if (first != sorted.begin()) --first;  // the gaps that reach into the window from outside
     if (last == sorted.end()) --last;
+    // Only gaps with a double strictly inside count: between values a unit in the last place
+    // apart (a flat part whose ties were broken, as CGAL's boeing.off under height) the middle
+    // rounds onto a vertex value, and exact mode then inserted vertices onto old ones.
     double level = target, widest = -1;
     for (auto it = first; it != last; ++it) {
-      const double gap = *(it + 1) - *it;
-      if (gap > widest) {
+      const double gap = *(it + 1) - *it, middle = 0.5 * (*it + *(it + 1));
+      if (gap > widest && middle > *it && middle < *(it + 1)) {
         widest = gap;
-        level = 0.5 * (*it + *(it + 1));
+        level = middle;
       }
     }
-    if (!(widest > 0)) continue;  // all values equal here: no room
+    if (!(widest > 0)) continue;  // all values equal here, or a unit apart: no room
     if (levels.empty() || level > levels.back()) levels.push_back(level);
   }
   return levels;
