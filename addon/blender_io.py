@@ -128,11 +128,13 @@ def _mend_flat_polygons(mesh, positions, triangles, polygon_ids, triangle_loops)
     mended_triangles, mended = paragraph.mend_flat_polygons(positions, triangles, polygon_ids)
     if not len(mended):
         return triangles
-    rows = np.flatnonzero(np.isin(polygon_ids, mended))
-    for row in rows:
-        polygon = mesh.polygons[int(polygon_ids[row])]
-        loop_of = {v: polygon.loop_start + i for i, v in enumerate(polygon.vertices)}
-        triangle_loops[row] = [loop_of[int(v)] for v in mended_triangles[row]]
+    loop_of = {}  # polygon -> {vertex: its loop}
+    for row in np.flatnonzero(np.isin(polygon_ids, mended)):
+        p = int(polygon_ids[row])
+        if p not in loop_of:
+            polygon = mesh.polygons[p]
+            loop_of[p] = {v: polygon.loop_start + i for i, v in enumerate(polygon.vertices)}
+        triangle_loops[row] = [loop_of[p][int(v)] for v in mended_triangles[row]]
     return mended_triangles
 
 

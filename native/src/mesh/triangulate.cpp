@@ -54,15 +54,15 @@ void triangulate_polygon(const std::vector<int>& corners, const Positions& posit
   auto cross = [&](size_t a, size_t b, size_t c) {
     return (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a]);
   };
-  // A corner is flat by validate_mesh's test (its doubled area at most kFlat times its longest
-  // side squared), not only when it is exactly: a corner in a line up to rounding must not
-  // become a triangle of zero area. Corners that flat are ears only when nothing else is.
+  // A corner is flat by validate_mesh's own test, not only when it is exactly: a corner in a
+  // line up to rounding must not become a triangle of zero area. Corners that flat are ears
+  // only when nothing else is.
   constexpr double kFlat = 1e-12;  // ValidationOptions::degenerate_tolerance
+  // (A file's corner may be out of range here, before validation reports it.)
+  auto in_range = [&](size_t i) { return corners[i] >= 0 && corners[i] < positions.rows(); };
   auto flat = [&](size_t a, size_t b, size_t c) {
-    const double ab = (x[b] - x[a]) * (x[b] - x[a]) + (y[b] - y[a]) * (y[b] - y[a]);
-    const double bc = (x[c] - x[b]) * (x[c] - x[b]) + (y[c] - y[b]) * (y[c] - y[b]);
-    const double ca = (x[a] - x[c]) * (x[a] - x[c]) + (y[a] - y[c]) * (y[a] - y[c]);
-    return cross(a, b, c) <= kFlat * std::max({ab, bc, ca});
+    return cross(a, b, c) <= 0 || (in_range(a) && in_range(b) && in_range(c) &&
+                                   is_flat_triangle(positions, corners[a], corners[b], corners[c], kFlat));
   };
   std::vector<size_t> ring(n);
   for (size_t i = 0; i < n; ++i) ring[i] = i;

@@ -1187,6 +1187,7 @@ namespace {
 // with a face instead does not: a cycle through one boundary vertex can have its two sides
 // joined only across the cap, and CGAL's cheese.off fell apart into 43 pieces so.)
 struct TreeCotree {
+  std::vector<std::vector<int>> loops;  // the chart's boundary loops; loop l is node num_vertices + l
   std::vector<int> node_of;    // chart vertex -> node: itself inside, num_vertices + loop on a loop
   std::vector<int> parent_he;  // per node: the half-edge from its parent into it; -1 at the root
   std::vector<double> dist;    // per node, along the primal tree
@@ -1201,9 +1202,10 @@ struct TreeCotree {
 // between two uvs).
 TreeCotree tree_cotree(const TriMesh& m, const Topology& t) {
   const int nv = m.num_vertices(), nf = m.num_faces();
-  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
-  const int nodes = nv + static_cast<int>(loops.size());
   TreeCotree out;
+  out.loops = mesh_boundary_loops(t);
+  const std::vector<std::vector<int>>& loops = out.loops;
+  const int nodes = nv + static_cast<int>(loops.size());
   out.node_of.resize(static_cast<size_t>(nv));
   for (int v = 0; v < nv; ++v) out.node_of[v] = v;
   for (size_t l = 0; l < loops.size(); ++l)
@@ -1301,7 +1303,6 @@ TreeCotree tree_cotree(const TriMesh& m, const Topology& t) {
 // is part of it (cutting those boundary edges changes nothing; the cut stays one closed path).
 std::vector<int> cycle_through(const TriMesh& m, const Topology& t, const TreeCotree& tc, int h) {
   const int nv = m.num_vertices();
-  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
   std::vector<std::pair<int, int>> steps;  // directed edges (a, b) of the cycle, in order
   std::vector<int> up{tc.node_of[t.tail[h]]}, down{tc.node_of[he_head(t, h)]};
   std::unordered_map<int, size_t> at;
@@ -1314,7 +1315,7 @@ std::vector<int> cycle_through(const TriMesh& m, const Topology& t, const TreeCo
   steps.emplace_back(he_head(t, h), t.tail[h]);
   // Along a loop from a to b, the shorter way round.
   auto walk = [&](int a, int b, std::vector<int>& out) {
-    const std::vector<int>& loop = loops[static_cast<size_t>(tc.node_of[a] - nv)];
+    const std::vector<int>& loop = tc.loops[static_cast<size_t>(tc.node_of[a] - nv)];
     const long n = static_cast<long>(loop.size());
     const long ia = std::find(loop.begin(), loop.end(), a) - loop.begin();
     const long ib = std::find(loop.begin(), loop.end(), b) - loop.begin();
