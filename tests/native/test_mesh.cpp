@@ -191,6 +191,23 @@ TEST(Topology, BoundaryLoopsAndBoundaryHalfedges) {
   EXPECT_THROW(build_topology(with_non_manifold_edge()), InvalidInputError);
 }
 
+TEST(Topology, BoundaryLoopsOfBrokenTwinsThrowInsteadOfTurningForever) {
+  // Two faces whose twins are inconsistent: from half-edge 0 (on the boundary) the turn toward
+  // the next boundary half-edge enters face 1 and keeps landing on half-edge 4.
+  Topology t;
+  t.num_vertices = 4;
+  t.num_faces = 2;
+  t.tail = {0, 1, 2, 1, 3, 2};
+  t.twin = {-1, 3, -1, 1, 3, -1};
+  t.vertex_halfedge = {0, 1, 2, 4};
+  try {
+    mesh_boundary_loops(t);
+    FAIL() << "no error";
+  } catch (const TopologyError& e) {
+    EXPECT_NE(std::string(e.what()).find("never reach the boundary"), std::string::npos) << e.what();
+  }
+}
+
 // ---------------------------------------------------------------- io
 
 TEST(ReadMesh, ObjQuadsAndNonConvexPolygonsAreTriangulated) {

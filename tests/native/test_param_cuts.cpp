@@ -164,13 +164,16 @@ TEST(TipCuts, BothCoresGiveTheSequentialPaths) {
 
 namespace {
 
-void expect_same_topology(const Topology& derived, const TriMesh& mesh, const std::string& what) {
+// Whether they are the same: a chart whose derived topology is wrong is not walked further.
+bool expect_same_topology(const Topology& derived, const TriMesh& mesh, const std::string& what) {
   const Topology built = build_topology(mesh);
   EXPECT_EQ(derived.num_vertices, built.num_vertices) << what;
   EXPECT_EQ(derived.num_faces, built.num_faces) << what;
   EXPECT_EQ(derived.tail, built.tail) << what;
   EXPECT_EQ(derived.twin, built.twin) << what;
   EXPECT_EQ(derived.vertex_halfedge, built.vertex_halfedge) << what;
+  return derived.num_vertices == built.num_vertices && derived.num_faces == built.num_faces &&
+         derived.tail == built.tail && derived.twin == built.twin && derived.vertex_halfedge == built.vertex_halfedge;
 }
 
 }  // namespace
@@ -203,7 +206,7 @@ TEST(DerivedTopology, ExtractedAndCutChartsHaveTheTopologyOfTheirMesh) {
       Chart chart;
       const Topology t = extract_faces(seg, seg.topology, faces, cut, chart);
       const std::string what = file + ", " + std::to_string(faces.size()) + " faces";
-      expect_same_topology(t, chart.mesh, what);
+      if (!expect_same_topology(t, chart.mesh, what)) continue;
       with_copies += chart.mesh.num_vertices() > static_cast<int>(std::set<int>(chart.vertex_source.begin(), chart.vertex_source.end()).size());
       ++checked;
       // Joining the chart's loops by a tree of paths cuts it open along those edges at once; a

@@ -98,9 +98,17 @@ std::vector<std::vector<int>> mesh_boundary_loops(const Topology& t) {
     while (!seen[h]) {
       seen[h] = 1;
       loop.push_back(t.tail[h]);
-      // Next boundary half-edge: from the head, turn ccw until the boundary.
+      // Next boundary half-edge: from the head, turn ccw until the boundary. On a topology
+      // that build_topology made this ends within the head's fan; a hand-made or damaged one
+      // could turn forever, so the turns are bounded by the half-edge count.
       int n = he_next(h);
-      while (t.twin[n] >= 0) n = he_next(t.twin[n]);
+      for (int turns = 0; t.twin[n] >= 0; ++turns) {
+        if (turns >= nh)
+          throw TopologyError("mesh_boundary_loops: the faces around vertex " + std::to_string(t.tail[n]) +
+                              " never reach the boundary after half-edge " + std::to_string(h) +
+                              " (the twins do not form a manifold fan)");
+        n = he_next(t.twin[n]);
+      }
       h = n;
     }
     loops.push_back(std::move(loop));
