@@ -693,7 +693,7 @@ int run_unwrap(const std::vector<std::string>& args) {
               << plural(obj_stats.vertices, "vertex", "vertices") << ", " << obj_stats.uvs << " vt\n";
     if (obj_stats.polygons_written_as_triangles)
       std::cout << "            " << plural(obj_stats.polygons_written_as_triangles, "polygon")
-                << " written as triangles (outline not recoverable)\n";
+                << " written as triangles (no outline, or read back it would split into other triangles)\n";
     if (obj_stats.polygons_split_by_seams)
       std::cout << "            " << plural(obj_stats.polygons_split_by_seams, "polygon")
                 << " written as triangles (a chart seam runs through them)\n";

@@ -409,6 +409,78 @@ TEST(ReadMesh, MissingUnsupportedAndMalformedFilesThrowIOErrorNamingThePath) {
   EXPECT_THROW(read_mesh(bad_off), IOError);
 }
 
+TEST(ReadMesh, ObjPolygonWithAHoleBridgedByARepeatedEdgeKeepsAllOfItsArea) {
+  // A 4 x 4 square with a 2 x 2 square hole, as one face whose outline goes round the outside,
+  // in along a bridge (corners 1 and 5), round the hole and back out along the same bridge:
+  // corners repeat a vertex. Every triangle must lie inside the ring, all of it covered.
+  const std::string path = temp_file("keyhole.obj",
+                                     "v 0 0 0\nv 4 0 0\nv 4 4 0\nv 0 4 0\n"
+                                     "v 1 1 0\nv 1 3 0\nv 3 3 0\nv 3 1 0\n"
+                                     "f 1 2 3 4 1 5 6 7 8 5\n");
+  const TriMesh m = read_mesh(path);
+  ASSERT_EQ(m.num_faces(), 8);  // 10 corners, 8 triangles
+  double area = 0;
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const Eigen::Vector3d a = m.positions.row(m.triangles(f, 0)), b = m.positions.row(m.triangles(f, 1)),
+                          c = m.positions.row(m.triangles(f, 2));
+    const double z = (b - a).cross(c - a).z() / 2;
+    EXPECT_GT(z, 0) << "face " << f;
+    area += z;
+  }
+  EXPECT_NEAR(area, 16.0 - 4.0, 1e-12);
+  const ValidMesh valid = validate_mesh(m);
+  EXPECT_EQ(valid.report.boundary_loops, 2);
+  EXPECT_EQ(genus_of(valid), 0);
+}
+
+TEST(ReadMesh, ObjStatementsIndicesAndContinuedLines) {
+  // v/vt/vn corners, negative (relative) indices, a face before the vertices it uses, a line
+  // continued by a backslash, CR LF endings, a comment after a record and statements to ignore.
+  const std::string path = temp_file("forms.obj",
+                                     "# comment\r\nmtllib x.mtl\r\no thing\r\nf 1/1/1 2/2/2 3/3/3\r\n"
+                                     "v 0 0 0\r\nv 1 0 0 1.0\r\nv 0 1 0 0.5 0.5 0.5\r\nvt 0 0\r\nvn 0 0 1\r\n"
+                                     "v 1 1 0 # the fourth\r\ng part\r\nusemtl m\r\ns off\r\nf -3//1 \\\r\n -2//1 -1//1\r\n"
+                                     "l 1 2\r\n");
+  const TriMesh m = read_mesh(path);
+  EXPECT_EQ(m.num_vertices(), 4);
+  ASSERT_EQ(m.num_faces(), 2);
+  EXPECT_EQ(m.triangles(0, 0), 0);
+  EXPECT_EQ(m.triangles(1, 0) + m.triangles(1, 1) + m.triangles(1, 2), 1 + 2 + 3);
+  EXPECT_EQ(m.positions(3, 0), 1.0);
+}
+
+TEST(ReadMesh, MalformedObjFilesNameTheLine) {
+  auto message = [](const std::string& name, const std::string& text) {
+    try {
+      read_mesh(temp_file(name, text));
+    } catch (const IOError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string square = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n";
+  auto expect_has = [](const std::string& what, const std::string& part) {
+    EXPECT_NE(what.find(part), std::string::npos) << what;
+  };
+  expect_has(message("zero.obj", square + "f 1 2 3\nf 0 3 4\n"), "OBJ line 6: corner 1 refers to vertex 0");
+  expect_has(message("large.obj", square + "f 1 2 3\nf 1 3 9\nf 1 3 4\n"), "OBJ line 6: corner 3 refers to vertex 9, but the file has 4 vertices");
+  expect_has(message("behind.obj", square + "f -1 -2 -5\n"), "OBJ line 5: corner 3 refers to vertex -5, but only 4 vertices come before it");
+  expect_has(message("short.obj", square + "f 1 2\n"), "OBJ line 5: a face of 2 corners");
+  expect_has(message("empty_f.obj", square + "f\n"), "OBJ line 5: a face of 0 corners");
+  expect_has(message("word.obj", square + "f 1 2 x\n"), "OBJ line 5: expected a vertex index for corner 3, got 'x'");
+  expect_has(message("coordinate.obj", "v 0 0 0\nv 1 zero 0\n"), "OBJ line 2: expected a number for vertex 2, got 'zero'");
+  expect_has(message("two.obj", "v 0 0\n"), "OBJ line 1: vertex 1 has 2 coordinates");
+  // UTF-16 (here little-endian with its byte order mark, and big-endian without one).
+  std::string le = "\xFF\xFE", be;
+  for (char c : square + "f 1 2 3\n") {
+    le += c, le += '\0';
+    be += '\0', be += c;
+  }
+  expect_has(message("le.obj", le), "the OBJ file is UTF-16 text");
+  expect_has(message("be.obj", be), "the OBJ file is UTF-16 text");
+  expect_has(message("be.off", be), "the OFF file is UTF-16 text");
+}
+
 TEST(ReadMesh, NonManifoldInputIsKeptNotDropped) {
   // Three triangles on one edge: OpenMesh's own mesh builder would drop the third.
   const std::string path = temp_file("fin.obj", "v 0 0 0\nv 1 0 0\nv 0.5 1 0\nv 0.5 -1 0\nv 0.5 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n");

@@ -3,7 +3,10 @@
 // packed atlas without overlap on real meshes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <random>
@@ -1104,8 +1107,31 @@ TEST(Charts, HandleCyclesOfAQuadMeshKeepOffTheDiagonals) {
     return n;
   };
   report::UvObjStats whole, stats;
-  EXPECT_EQ(f_lines(report::uv_obj_polygons(seg, quads, atlas, &whole)), nu * nv);
+  const std::string whole_obj = report::uv_obj_polygons(seg, quads, atlas, &whole);
+  EXPECT_EQ(f_lines(whole_obj), nu * nv);
   EXPECT_EQ(whole.polygons_split_by_seams, 0);
+  EXPECT_EQ(whole.polygons_written_as_triangles, 0);
+  // Read back, every quad splits into the triangles its UVs were made on (add_quad's (a, b, c)
+  // and (a, c, d), where ear clipping from the first corner would cut the other diagonal).
+  {
+    const std::string path = (std::filesystem::temp_directory_path() / "paragraph_quad_torus_uv.obj").string();
+    write_file_atomic(path, whole_obj);
+    const TriMesh back = read_mesh(path);
+    std::filesystem::remove(path);
+    auto triangles_of_polygons = [](const TriMesh& m, const Eigen::VectorXi& polygon) {
+      std::map<int, std::set<std::array<int, 3>>> out;
+      for (int f = 0; f < m.num_faces(); ++f) {
+        std::array<int, 3> t{m.triangles(f, 0), m.triangles(f, 1), m.triangles(f, 2)};
+        std::rotate(t.begin(), std::min_element(t.begin(), t.end()), t.end());
+        out[polygon[f]].insert(t);
+      }
+      return out;
+    };
+    Eigen::VectorXi polygon_of_segmented(seg.mesh.num_faces());
+    for (int f = 0; f < seg.mesh.num_faces(); ++f) polygon_of_segmented[f] = quads.polygon_of(seg.source_face[f]);
+    ASSERT_EQ(back.num_faces(), seg.mesh.num_faces());
+    EXPECT_EQ(triangles_of_polygons(back, back.polygon_ids), triangles_of_polygons(seg.mesh, polygon_of_segmented));
+  }
   Atlas split = atlas;
   const int shared = seg.mesh.triangles(1, 0);  // add_quad's triangles (a, b, c) and (a, c, d)
   ASSERT_EQ(seg.mesh.triangles(0, 0), shared);

@@ -2,7 +2,6 @@
 
 #include <OpenMesh/Core/IO/IOManager.hh>
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
-#include <OpenMesh/Core/IO/reader/OBJReader.hh>
 #include <OpenMesh/Core/IO/reader/OFFReader.hh>
 #include <OpenMesh/Core/IO/reader/PLYReader.hh>
 #include <OpenMesh/Core/IO/reader/STLReader.hh>
@@ -107,43 +106,61 @@ class SoupImporter : public om::IO::BaseImporter {
   size_t n_edges() const override { return 0; }
 };
 
-// An ASCII OFF file (Geomview's format as CGAL, MeshLab and others write it): '#' comments
-// anywhere, an optional [ST][C][N][4][n]OFF keyword (the counts may follow on its line), then
-// one vertex and one face per line, each line's extra numbers (normals, colors, texture
-// coordinates) ignored. OpenMesh's reader stops at a comment before the keyword and reads
-// comment lines between the records as numbers, which turned valid files into NaN coordinates
-// or out-of-range indices. Binary OFF is left to OpenMesh (returns false). Throws IOError naming
-// the line of a malformed record.
-bool read_off_text(const std::string& path, SoupImporter& soup) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IOError("cannot read mesh '" + path + "': cannot open the file");
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  size_t at_char = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a UTF-8 byte order mark
-  int line_number = 0;
-  // The next line with a token, its comment removed, as views into `text`; false at the end.
-  // Lines end at LF, CR LF or a lone CR.
-  auto next_record = [&](std::vector<std::string_view>& tokens) {
-    while (at_char < text.size()) {
-      const size_t end = std::min(text.find_first_of("\r\n", at_char), text.size());
-      std::string_view line(text.data() + at_char, end - at_char);
-      at_char = end + (end < text.size() && text[end] == '\r' && end + 1 < text.size() && text[end + 1] == '\n' ? 2 : 1);
-      ++line_number;
+// A text mesh file read record by record: a record is a line's whitespace-separated tokens, its
+// '#' comment removed; lines end at LF, CR LF or a lone CR, and blank ones are skipped. With
+// continuation (OBJ), a line ending in a backslash goes on on the next one. A UTF-8 byte order
+// mark is skipped; UTF-16 text (a byte order mark, or every other byte NUL) is refused by name,
+// where a reader would otherwise find no records or garbage in it.
+class TextRecords {
+ public:
+  TextRecords(const std::string& path, const char* format, bool continuation)
+      : path_(path), format_(format), continuation_(continuation) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw IOError("cannot read mesh '" + path + "': cannot open the file");
+    text_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    // UTF-16 without a byte order mark shows as every other byte NUL in ASCII text.
+    const auto byte = [&](size_t i) { return i < text_.size() ? text_[i] : 'x'; };
+    const bool utf16 = text_.compare(0, 2, "\xFF\xFE") == 0 || text_.compare(0, 2, "\xFE\xFF") == 0 ||
+                       (byte(0) != 0 && byte(1) == 0 && byte(2) != 0 && byte(3) == 0) ||
+                       (byte(0) == 0 && byte(1) != 0 && byte(2) == 0 && byte(3) != 0);
+    if (utf16)
+      throw IOError("cannot read mesh '" + path + "': the " + format_ +
+                    " file is UTF-16 text; save it as UTF-8 or ASCII");
+    at_ = text_.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
+  }
+
+  // The next record's tokens (views into the file's text); false at the end.
+  bool next(std::vector<std::string_view>& tokens) {
+    tokens.clear();
+    while (at_ < text_.size()) {
+      const size_t end = std::min(text_.find_first_of("\r\n", at_), text_.size());
+      std::string_view line(text_.data() + at_, end - at_);
+      at_ = end + (end < text_.size() && text_[end] == '\r' && end + 1 < text_.size() && text_[end + 1] == '\n' ? 2 : 1);
+      ++line_number_;
       line = line.substr(0, line.find('#'));
-      tokens.clear();
+      const size_t last = line.find_last_not_of(" \t\f\v");
+      const bool continued = continuation_ && last != std::string_view::npos && line[last] == '\\';
+      if (continued) line = line.substr(0, last);
       size_t at = 0;
       while ((at = line.find_first_not_of(" \t\f\v", at)) != std::string_view::npos) {
         const size_t stop = std::min(line.find_first_of(" \t\f\v", at), line.size());
         tokens.push_back(line.substr(at, stop - at));
         at = stop;
       }
-      if (!tokens.empty()) return true;
+      if (!continued && !tokens.empty()) return true;
     }
-    return false;
-  };
-  auto fail = [&](const std::string& what) -> IOError {
-    return IOError("cannot read mesh '" + path + "': OFF line " + std::to_string(line_number) + ": " + what);
-  };
-  auto number = [&](std::string_view token, const char* what, int index) {
+    return !tokens.empty();
+  }
+  // The line the last record ended on.
+  int line_number() const { return line_number_; }
+  // An error at that line, or at an earlier one.
+  IOError fail(const std::string& what, int line = -1) const {
+    return IOError("cannot read mesh '" + path_ + "': " + format_ + " line " +
+                   std::to_string(line < 0 ? line_number_ : line) + ": " + what);
+  }
+  // A decimal number (a leading '+' allowed, as C's strtod does) of `what` `index` (named in
+  // the error: "vertex 7").
+  double number(std::string_view token, const char* what, long long index) const {
     const std::string_view digits = token.size() > 1 && token[0] == '+' ? token.substr(1) : token;
     double v = 0;
     const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
@@ -154,7 +171,28 @@ bool read_off_text(const std::string& path, SoupImporter& soup) {
       throw fail("expected a number for " + std::string(what) + " " + std::to_string(index) + ", got '" +
                  std::string(token) + "'");
     return v;
-  };
+  }
+
+ private:
+  std::string path_;
+  const char* format_;
+  bool continuation_;
+  std::string text_;
+  size_t at_ = 0;
+  int line_number_ = 0;
+};
+
+// An ASCII OFF file (Geomview's format as CGAL, MeshLab and others write it): '#' comments
+// anywhere, an optional [ST][C][N][4][n]OFF keyword (the counts may follow on its line), then
+// one vertex and one face per line, each line's extra numbers (normals, colors, texture
+// coordinates) ignored. OpenMesh's reader stops at a comment before the keyword and reads
+// comment lines between the records as numbers, which turned valid files into NaN coordinates
+// or out-of-range indices. Binary OFF is left to OpenMesh (returns false). Throws IOError naming
+// the line of a malformed record.
+bool read_off_text(const std::string& path, SoupImporter& soup) {
+  TextRecords file(path, "OFF", false);
+  auto fail = [&](const std::string& what) { return file.fail(what); };
+  auto next_record = [&](std::vector<std::string_view>& tokens) { return file.next(tokens); };
   // what, and the face it belongs to if face >= 0, name the number in the error.
   auto count = [&](std::string_view token, const char* what, int face = -1) {
     int v = 0;
@@ -206,9 +244,9 @@ bool read_off_text(const std::string& path, SoupImporter& soup) {
       throw fail("vertex " + std::to_string(v) + " has " + std::to_string(tokens.size()) + " numbers, expected " +
                  std::to_string(coordinates) + " (one vertex per line)");
     double p[3] = {0, 0, 0};
-    for (int k = 0; k < std::min(dimension, 3); ++k) p[k] = number(tokens[static_cast<size_t>(k)], "vertex", v);
+    for (int k = 0; k < std::min(dimension, 3); ++k) p[k] = file.number(tokens[static_cast<size_t>(k)], "vertex", v);
     if (homogeneous) {
-      const double w = number(tokens[static_cast<size_t>(dimension)], "vertex", v);
+      const double w = file.number(tokens[static_cast<size_t>(dimension)], "vertex", v);
       for (double& x : p) x /= w;  // w == 0 gives inf, which validation reports with the vertex
     }
     soup.add_vertex(om::Vec3d(p[0], p[1], p[2]));
@@ -226,6 +264,63 @@ bool read_off_text(const std::string& path, SoupImporter& soup) {
     soup.add_face(corners);
   }
   return true;
+}
+
+// An OBJ file's polygons (Wavefront's format as Blender, Maya and most tools write it): 'v'
+// vertices (x y z; a weight or a color after them ignored) and 'f' faces of 3 or more corners,
+// each 'v', 'v/vt', 'v/vt/vn' or 'v//vn' with a vertex index from 1, or from -1 back for the
+// vertices read so far; every other statement (texture coordinates, normals, groups, materials,
+// lines, curves) is ignored, and a line ending in a backslash goes on on the next. OpenMesh's
+// reader dropped the corners of a face that repeat a vertex (the bridge of a polygon with a
+// hole, whose triangles were then left out), skipped faces of fewer than 3 corners, and named
+// no line for a bad index. Throws IOError naming the line of a malformed record.
+void read_obj_text(const std::string& path, SoupImporter& soup) {
+  TextRecords file(path, "OBJ", true);
+  std::vector<std::string_view> tokens;
+  SoupImporter::VHandles corners;
+  // Positive indices may point past the vertices read so far (a few writers put the faces
+  // first), so they are checked at the end: the largest, its corner and its line.
+  int largest = -1, largest_corner = 0, largest_line = 0;
+  while (file.next(tokens)) {
+    if (tokens[0] == "v") {
+      const int v = static_cast<int>(soup.points.size());
+      if (tokens.size() < 4)
+        throw file.fail("vertex " + std::to_string(v + 1) + " has " + std::to_string(tokens.size() - 1) +
+                        " coordinates, expected x y z");
+      double p[3];
+      for (size_t k = 0; k < 3; ++k) p[k] = file.number(tokens[k + 1], "vertex", v + 1);
+      soup.add_vertex(om::Vec3d(p[0], p[1], p[2]));
+    } else if (tokens[0] == "f" || tokens[0] == "fo") {  // "fo": the format's old name for a face
+      if (tokens.size() < 4)
+        throw file.fail("a face of " + std::to_string(tokens.size() - 1) + " corners (at least 3 expected)");
+      const int read_so_far = static_cast<int>(soup.points.size());
+      corners.clear();
+      for (size_t k = 1; k < tokens.size(); ++k) {
+        const std::string_view field = tokens[k].substr(0, tokens[k].find('/'));
+        int index = 0;
+        const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), index);
+        if (ec != std::errc() || end != field.data() + field.size())
+          throw file.fail("expected a vertex index for corner " + std::to_string(k) + ", got '" + std::string(tokens[k]) + "'");
+        if (index == 0)
+          throw file.fail("corner " + std::to_string(k) + " refers to vertex 0 (OBJ vertex indices start at 1)");
+        if (index < 0 && read_so_far + index < 0)
+          throw file.fail("corner " + std::to_string(k) + " refers to vertex " + std::to_string(index) + ", but only " +
+                          std::to_string(read_so_far) + " vertices come before it");
+        const int vertex = index > 0 ? index - 1 : read_so_far + index;
+        if (vertex > largest) {
+          largest = vertex;
+          largest_corner = static_cast<int>(k);
+          largest_line = file.line_number();
+        }
+        corners.emplace_back(vertex);
+      }
+      soup.add_face(corners);
+    }
+  }
+  if (largest >= static_cast<int>(soup.points.size()))
+    throw file.fail("corner " + std::to_string(largest_corner) + " refers to vertex " + std::to_string(largest + 1) +
+                        ", but the file has " + std::to_string(soup.points.size()) + " vertices",
+                    largest_line);
 }
 
 std::string format_double(double v) {
@@ -263,7 +358,6 @@ TriMesh read_mesh(const std::string& path) {
   if (!std::filesystem::is_regular_file(path, ec))
     throw IOError("cannot read mesh '" + path + "': no such file");
   // Touch the reader singletons so they are registered even in a static OpenMesh build.
-  (void)om::IO::OBJReader();
   (void)om::IO::OFFReader();
   (void)om::IO::PLYReader();
   (void)om::IO::STLReader();
@@ -272,7 +366,9 @@ TriMesh read_mesh(const std::string& path) {
   if (ext != ".obj" && ext != ".off" && ext != ".ply" && ext != ".stl")
     throw IOError("cannot read mesh '" + path + "': unsupported format (use OBJ, OFF, PLY or STL)");
   SoupImporter soup;
-  if (ext != ".off" || !read_off_text(path, soup)) {
+  if (ext == ".obj") {
+    read_obj_text(path, soup);
+  } else if (ext != ".off" || !read_off_text(path, soup)) {
     om::IO::Options options;
     const QuietReaders quiet;
     bool read = false;

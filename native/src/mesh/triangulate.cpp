@@ -76,7 +76,9 @@ void triangulate_polygon(const std::vector<int>& corners, const Positions& posit
         bool empty = true;
         for (size_t j = 0; j < m && empty; ++j) {
           const size_t p = ring[j];
-          if (p == a || p == b || p == c) continue;
+          // A corner repeating a vertex of the ear (the two ends of a bridge into a polygon's
+          // hole) lies on the ear's outline, not inside it.
+          if (corners[p] == corners[a] || corners[p] == corners[b] || corners[p] == corners[c]) continue;
           if (cross(a, b, p) >= 0 && cross(b, c, p) >= 0 && cross(c, a, p) >= 0) empty = false;
         }
         if (empty) best = k;

@@ -1,6 +1,7 @@
 #include "paragraph/report/obj.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -85,6 +86,35 @@ std::vector<int> chart_of_face(const Segmentation& seg, const param::Atlas& atla
   return chart;
 }
 
+
+// The corner of `outline` (the polygon of triangles `faces`) to start the polygon's `f` line at
+// so that read_mesh, triangulating it again, gives back these very triangles (the ones its UVs
+// were made and measured on), or -1 if no start does. Ear clipping takes the first corner's ear
+// first where it can, and a quad read from a file starts one corner after its first triangle's.
+int start_reproducing(const TriMesh& mesh, const std::vector<int>& faces, const std::vector<int>& outline) {
+  auto canonical = [](std::array<int, 3> t) {
+    std::rotate(t.begin(), std::min_element(t.begin(), t.end()), t.end());
+    return t;
+  };
+  std::vector<std::array<int, 3>> wanted;
+  for (const int f : faces) wanted.push_back(canonical({mesh.triangles(f, 0), mesh.triangles(f, 1), mesh.triangles(f, 2)}));
+  std::sort(wanted.begin(), wanted.end());
+  const size_t n = outline.size();
+  const size_t first = static_cast<size_t>(std::find(outline.begin(), outline.end(), mesh.triangles(faces[0], 1)) - outline.begin());
+  std::vector<int> rotated(n);
+  std::vector<std::array<int, 3>> got;
+  for (size_t i = 0; i < n; ++i) {
+    const size_t start = (first + i) % n;
+    for (size_t k = 0; k < n; ++k) rotated[k] = outline[(start + k) % n];
+    got.clear();
+    triangulate_polygon(rotated, mesh.positions, got);
+    for (auto& t : got) t = canonical(t);
+    std::sort(got.begin(), got.end());
+    if (got == wanted) return static_cast<int>(start);
+  }
+  return -1;
+}
+
 }  // namespace
 
 std::string uv_obj_polygons(const Segmentation& seg, const TriMesh& input, const param::Atlas& atlas,
@@ -151,12 +181,14 @@ std::string uv_obj_polygons(const Segmentation& seg, const TriMesh& input, const
                                          ? std::vector<int>{mesh.triangles(faces[0], 0), mesh.triangles(faces[0], 1),
                                                             mesh.triangles(faces[0], 2)}
                                          : polygon_outline(mesh, faces);
-    if (!outline.empty() && outline.size() == faces.size() + 2) {
+    const int start = outline.size() == faces.size() + 2 ? start_reproducing(mesh, faces, outline) : -1;
+    if (start >= 0) {
       std::vector<Eigen::Index> rows;
-      for (const int v : outline) rows.push_back(uv_row.at(v));
+      for (size_t i = 0; i < outline.size(); ++i) rows.push_back(uv_row.at(outline[(start + i) % outline.size()]));
       write_face(rows);
     } else {
-      // A polygon with an interior vertex or a pinched outline: its triangles instead.
+      // A polygon with an interior vertex or a pinched outline, or one that reading the file
+      // would split into other triangles than the ones the UVs were made on: its triangles.
       ++st.polygons_written_as_triangles;
       write_triangles();
     }

@@ -1,6 +1,7 @@
 #pragma once
-// File input/output. Reading goes through OpenMesh's readers (OBJ, OFF, PLY, STL) into a raw
-// polygon soup, so that defects are reported by validate_mesh instead of being silently dropped.
+// File input/output. Reading goes into a raw polygon soup (OBJ and ASCII OFF by our own readers,
+// PLY, STL and binary OFF through OpenMesh's), so that defects are reported by validate_mesh
+// instead of being silently dropped.
 #include <array>
 #include <string>
 #include <vector>
@@ -13,8 +14,9 @@ namespace paragraph {
 // (ear clipping in the polygon's best-fit plane, so non-convex polygons work); polygon_ids holds
 // the file's face index of each triangle. Vertices are kept as in the file (STL corners are welded
 // by OpenMesh's reader), unreferenced ones included; nothing is repaired: defects are left for
-// validate_mesh. A face of fewer than 3 corners becomes a triangle repeating a vertex. Throws
-// IOError naming the path if the file is missing, of an unknown format, or unreadable.
+// validate_mesh. A face of fewer than 3 corners becomes a triangle repeating a vertex (OBJ: an
+// error naming its line). Throws IOError naming the path if the file is missing, of an unknown
+// format, or unreadable, and for OBJ and ASCII OFF the line of a malformed record.
 TriMesh read_mesh(const std::string& path);
 
 // Writes text to path atomically: a temporary file beside it, renamed over it on success, so a

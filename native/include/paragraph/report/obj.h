@@ -13,14 +13,17 @@ struct UvObjStats {
   int vertices = 0;   // `v` lines
   int uvs = 0;        // distinct `vt` lines
   int faces = 0;      // `f` lines
-  int polygons_written_as_triangles = 0;  // polygons whose outline could not be recovered
+  // polygons whose outline could not be recovered, or that read_mesh would split into other
+  // triangles than the atlas's: as triangles
+  int polygons_written_as_triangles = 0;
   int polygons_split_by_seams = 0;        // polygons in two charts or cut by a seam: as triangles
 };
 
 // The input's polygons with the atlas UVs. Polygon p is the set of faces f of segmentation.mesh
 // with input.polygon_of(segmentation.source_face[f]) == p, written in polygon-id (file) order
 // and in the segmented mesh's orientation (so uv triangles stay counter-clockwise); its outline
-// is recovered from its triangles. Vertices are those of segmentation.mesh, which in edges mode
+// is recovered from its triangles, and it starts at the corner from which read_mesh splits it
+// into those triangles again (the UVs were measured on them). Vertices are those of segmentation.mesh, which in edges mode
 // are the input's. Precondition: the segmentation was made in edges mode (no vertex inserted).
 // A polygon whose triangles lie in two charts, or one of whose corners would need two UVs (a
 // seam through the polygon, where a cut found no other way), is written as its triangles, which
