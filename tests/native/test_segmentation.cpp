@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cmath>
 #include <map>
+#include <sstream>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -215,6 +216,25 @@ TEST(Segmentation, SplitsNeverBreakGuarantees) {
       }
       expect_guarantees(seg, "eight.off split " + std::to_string(id));
     }
+  }
+}
+
+// A handle thinner than a band is cut along a cycle with a strip of faces beside it. A strip
+// touching its region's boundary, or pinched at a vertex, was merged back, and undid earlier
+// cuts in cascade: along these directions CGAL's coupling (genus 9) kept 1-3 handles in a
+// primitive, as did the helmet, anchor and turbine of CGAL's data under height.
+TEST(Segmentation, HandleCutsAreNotMergedBack) {
+  const TriMesh coupling = load("couplingdown.off");
+  const std::vector<std::pair<Eigen::Vector3d, int>> cases = {
+      {{2.040919, -2.555665, 0.418099}, 4},   {{-0.567770, -0.452649, -0.215597}, 48},
+      {{-2.019986, -0.231932, -0.865213}, 48}, {{3.323000, 0.225787, -0.352631}, 48},
+      {{-0.390801, 0.481945, -0.238554}, 48}, {{1.545821, 0.545106, -0.505229}, 48}};
+  for (const auto& [axis, levels] : cases) {
+    const Segmentation seg = segment_mesh(coupling, height_along(axis, levels));
+    std::ostringstream what;
+    what << "couplingdown.off along (" << axis.transpose() << "), " << levels << " levels";
+    expect_guarantees(seg, what.str());
+    EXPECT_EQ(total_cycles(seg), 9) << what.str();
   }
 }
 

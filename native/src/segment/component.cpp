@@ -1,6 +1,7 @@
 #include "component.h"
 
 #include <algorithm>
+#include <functional>
 #include <queue>
 #include <sstream>
 #include <unordered_map>
@@ -73,7 +74,8 @@ std::vector<Fan> pinched_fans(const Topology& t, const Partition& part, int r) {
 // its polygon into the dual tree, so no diagonal is left to close the cycle. The strip beside
 // such a cycle is whole polygons, which the region's polygons must stay.
 std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, int attempt,
-                              const std::vector<int>& polygon_of_face) {
+                              const std::vector<int>& polygon_of_face,
+                              const std::function<bool(const std::vector<int>&)>& clear) {
   auto diagonal = [&](int h) {
     return !polygon_of_face.empty() && t.twin[h] >= 0 &&
            polygon_of_face[he_face(h)] == polygon_of_face[he_face(t.twin[h])];
@@ -211,23 +213,43 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
     }
   if (ranked.empty()) return {};
   std::sort(ranked.begin(), ranked.end());
-  const int h = ranked[static_cast<size_t>(attempt) % ranked.size()].second;
-  int u = t.tail[h], v = he_head(t, h);
-  std::vector<int> up, vp;
-  while (u != v) {
-    if (depth[u] >= depth[v]) {
-      up.push_back(u);
-      u = t.tail[parent_he[u]];
-    } else {
-      vp.push_back(v);
-      v = t.tail[parent_he[v]];
+  auto cycle_of = [&](int h) {
+    int u = t.tail[h], v = he_head(t, h);
+    std::vector<int> up, vp;
+    while (u != v) {
+      if (depth[u] >= depth[v]) {
+        up.push_back(u);
+        u = t.tail[parent_he[u]];
+      } else {
+        vp.push_back(v);
+        v = t.tail[parent_he[v]];
+      }
     }
+    // tail(h) -> ... -> lca -> ... -> head(h); the edge back to tail(h) closes it.
+    std::vector<int> cycle(up.begin(), up.end());
+    cycle.push_back(u);
+    cycle.insert(cycle.end(), vp.rbegin(), vp.rend());
+    return cycle;
+  };
+  // From this attempt's generator on, the first whose cycle is clear; else this attempt's.
+  for (size_t k = 0; k < ranked.size(); ++k) {
+    std::vector<int> cycle = cycle_of(ranked[(static_cast<size_t>(attempt) + k) % ranked.size()].second);
+    if (clear(cycle)) return cycle;
   }
-  // tail(h) -> ... -> lca -> ... -> head(h); the edge back to tail(h) closes it.
-  std::vector<int> cycle(up.begin(), up.end());
-  cycle.push_back(u);
-  cycle.insert(cycle.end(), vp.rbegin(), vp.rend());
-  return cycle;
+  return cycle_of(ranked[static_cast<size_t>(attempt) % ranked.size()].second);
+}
+
+// The strip's faces, and with polygons (polygon_of_face not empty) every face of region_faces in
+// a polygon the strip touches: a strip is whole polygons, as the region's polygons must stay.
+std::vector<int> whole_polygons(const std::vector<int>& strip, const std::vector<int>& region_faces,
+                                const std::vector<int>& polygon_of_face) {
+  if (polygon_of_face.empty() || strip.empty()) return strip;
+  std::unordered_set<int> polygons;
+  for (int f : strip) polygons.insert(polygon_of_face[f]);
+  std::unordered_set<int> faces(strip.begin(), strip.end());
+  for (int f : region_faces)
+    if (polygons.count(polygon_of_face[f])) faces.insert(f);
+  return std::vector<int>(faces.begin(), faces.end());
 }
 
 // Faces on the left of a closed vertex path: at each vertex, the fan between the outgoing and
@@ -405,7 +427,44 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
       } else {
         // Cut the handle open along one of its cycles: a strip of faces on one side of it
         // becomes its own region (a cylinder around the cut).
-        const std::vector<int> cycle = closed && region.genus == 0 ? std::vector<int>{} : handle_cycle(t, part, r, d - max_depth, polygon_of_face);
+        // The strip must keep clear of the region's boundary (no vertex on it). A strip that
+        // touches the boundary leaves a loop beside more than one region, and merge_corners
+        // then joins it to a neighbour: at best this cut is undone, and when the neighbour is
+        // the strip of an earlier cut (whose loops this cut redraws), that cut unravels too, in
+        // cascade (CGAL's helmet went genus 3 -> 2 -> 1 and back to 3 again and again, and
+        // kept two handles in a primitive).
+        std::unordered_set<int> boundary_vertices;
+        for (const auto& loop : region.loops)
+          for (int h : loop.halfedges) boundary_vertices.insert(t.tail[h]);
+        // Nor may it pinch: around each of its vertices its faces must be one fan (or all of
+        // the star), else a loop of it is two loops on the other side, which merge_corners
+        // takes for a dirty loop as well (a strip whose far side touches itself at a vertex,
+        // on CGAL's turbine).
+        auto clear = [&](const std::vector<int>& cycle) {
+          const std::vector<int> faces = whole_polygons(left_strip(t, cycle), region.faces, polygon_of_face);
+          if (faces.empty()) return false;
+          const std::unordered_set<int> in_strip(faces.begin(), faces.end());
+          std::unordered_set<int> checked;
+          for (int f : faces)
+            for (int c = 0; c < 3; ++c) {
+              const int v = t.tail[3 * f + c];
+              if (boundary_vertices.count(v)) return false;
+              if (!checked.insert(v).second) continue;
+              // An interior vertex (off the region's boundary): its star is one closed fan.
+              int changes = 0;
+              const int start = t.vertex_halfedge[v];
+              int h = start;
+              do {
+                const int next = he_rotate_cw(t, h);
+                if (next < 0) return false;
+                changes += in_strip.count(he_face(h)) != in_strip.count(he_face(next));
+                h = next;
+              } while (h != start);
+              if (changes > 2) return false;
+            }
+          return true;
+        };
+        const std::vector<int> cycle = closed && region.genus == 0 ? std::vector<int>{} : handle_cycle(t, part, r, d - max_depth, polygon_of_face, clear);
         std::vector<int> strip = cycle.empty() ? std::vector<int>{} : left_strip(t, cycle);
         if (strip.empty()) {
           // No handle cycle (a closed sphere too small to refine): split off one face's star.
@@ -414,16 +473,9 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
         }
         const int rest_label = next_label++, strip_label = next_label++;
         for (int f : region.faces) label[f] = rest_label;
-        std::unordered_set<int> strip_polygons;
-        for (int f : strip)
-          if (part.region_of_face[f] == r) {
-            label[f] = strip_label;
-            if (!polygon_of_face.empty()) strip_polygons.insert(polygon_of_face[f]);
-          }
         // Whole polygons only: the rest of a polygon the strip touches joins the strip.
-        if (!strip_polygons.empty())
-          for (int f : region.faces)
-            if (strip_polygons.count(polygon_of_face[f])) label[f] = strip_label;
+        for (int f : whole_polygons(strip, region.faces, polygon_of_face))
+          if (part.region_of_face[f] == r) label[f] = strip_label;
         note << "cut a handle thinner than a band (region of " << region.faces.size()
              << " faces, genus " << region.genus << ") along a cycle of " << cycle.size() << " vertices";
       }
