@@ -183,13 +183,17 @@ def test_quad_meshes(scene, make):
 
 
 def test_quad_mesh_whose_handles_are_cut(scene):
-    # Coarse quads of genus 2 that the Reeb graph does not resolve: the charts cut the handles
-    # open along cycles, which must keep to the quads' edges for every loop to get one uv.
+    # Coarse quads of genus 2 with 3 holes, each handle only a few polygons around: contours
+    # cannot split them, so the segmentation cuts them along cycles with a strip of whole
+    # polygons beside each (until handle cuts kept clear of their region's loops, one handle
+    # was left to the chart). Every loop gets one uv.
     obj = off_object("double-torus-3-holes.off")
     assert sum(p.loop_total > 3 for p in obj.data.polygons) > 150
     assert bpy.ops.uv.paragraph_unwrap() == {"FINISHED"}
     result = check_unwrapped(obj)
-    assert any("handle cycle" in note for chart in result.charts for note in chart["notes"])
+    assert result.segmentation.cycles == 2
+    assert not result.segmentation.check()
+    assert any("cut a handle" in note for note in result.segmentation.notes)
 
 
 def test_quad_with_three_corners_in_a_line(scene):

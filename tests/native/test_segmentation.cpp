@@ -270,7 +270,11 @@ INSTANTIATE_TEST_SUITE_P(SharedMeshes, RealMeshes,
                                            RealMesh{"eight.open.off", 0}, RealMesh{"eight.hole.off", 2},
                                            RealMesh{"hemisphere.off", 0}, RealMesh{"halftunnel.off", 0},
                                            RealMesh{"horse_quad.obj", 0}, RealMesh{"suzanne.obj", 0},
-                                           RealMesh{"kitten.nf20k.off", 1}, RealMesh{"camelhead.off", 0}),
+                                           RealMesh{"kitten.nf20k.off", 1}, RealMesh{"camelhead.off", 0},
+                                           // Its handles are a few polygons around: 12 of these 15
+                                           // runs kept one in a primitive before handle cycles grew
+                                           // from the region's middle and kept off its loops.
+                                           RealMesh{"double-torus-3-holes.off", 2}),
                          [](const ::testing::TestParamInfo<RealMesh>& info) {
                            std::string name = info.param.file;
                            for (char& c : name)

@@ -120,11 +120,18 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
     const int d = it == hops.end() ? 1000 : it->second;
     return d >= 3 ? 0 : 3 - d;
   };
-  int root = -1;
+  // The tree grows from the vertex farthest from the boundary (the first such), so that its
+  // paths, and the cycles they close, run through the middle of the region.
+  int root = t.tail[3 * region.faces.front()], root_hops = -1;
   for (int f : region.faces)
-    for (int c = 0; c < 3 && root < 0; ++c)
-      if (!boundary_vertex.count(t.tail[3 * f + c])) root = t.tail[3 * f + c];
-  if (root < 0) root = t.tail[3 * region.faces.front()];
+    for (int c = 0; c < 3; ++c) {
+      const int v = t.tail[3 * f + c];
+      const auto it = hops.find(v);
+      if (it != hops.end() && it->second > root_hops) {
+        root = v;
+        root_hops = it->second;
+      }
+    }
   std::unordered_map<int, int> parent_he, depth;
   std::unordered_map<int, long long> cost;
   using Item = std::pair<long long, int>;
@@ -166,19 +173,34 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
   const int cap_base = t.num_faces;
   std::unordered_set<int> dual_seen, dual_edge;
   std::queue<int> dq;
-  auto reach = [&](int node) {
-    std::vector<int> polygon{node};
-    dual_seen.insert(node);
-    for (size_t i = 0; node < cap_base && i < polygon.size(); ++i)
-      for (int c = 0; c < 3; ++c) {
-        const int h = 3 * polygon[i] + c;
-        if (!diagonal(h) || tree_edge.count(h) || !in_region(he_face(t.twin[h]))) continue;
-        if (!dual_seen.insert(he_face(t.twin[h])).second) continue;
-        dual_edge.insert(h);
-        dual_edge.insert(t.twin[h]);
-        polygon.push_back(he_face(t.twin[h]));
+  // A node reached brings along, before the search goes on, the rest of its polygon and the cap
+  // of every loop it lies on, and a cap every face along its loop not reached yet. So the loops'
+  // edges go to the dual tree wherever they can, and the generators are left interior edges:
+  // a loop edge left over closes a cycle along the boundary, whose strip is never clear (a
+  // genus-1 region of a polygonal double torus with 3 holes had both of its generators there).
+  auto reach = [&](int first) {
+    std::vector<int> stack{first};
+    dual_seen.insert(first);
+    auto take = [&](int h, int other) {
+      if (tree_edge.count(h) || !dual_seen.insert(other).second) return;
+      dual_edge.insert(h);
+      if (t.twin[h] >= 0) dual_edge.insert(t.twin[h]);
+      stack.push_back(other);
+    };
+    while (!stack.empty()) {
+      const int node = stack.back();
+      stack.pop_back();
+      dq.push(node);
+      if (node >= cap_base) {
+        for (int h : region.loops[node - cap_base].halfedges) take(h, he_face(h));
+        continue;
       }
-    for (int n : polygon) dq.push(n);
+      for (int c = 0; c < 3; ++c) {
+        const int h = 3 * node + c;
+        if (const auto cap = cap_of.find(h); cap != cap_of.end()) take(h, cap_base + cap->second);
+        else if (diagonal(h) && in_region(he_face(t.twin[h]))) take(h, he_face(t.twin[h]));
+      }
+    }
   };
   reach(region.faces.front());
   while (!dq.empty()) {
