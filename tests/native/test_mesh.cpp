@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "mesh_from_lists.h"
@@ -565,6 +566,12 @@ TEST(WriteMesh, ObjRoundTripColoredPlyAndAtomicWrite) {
 TEST(Validate, BrokenSyntheticShapesAreRejectedWithTheDefectAndAnIndex) {
   std::string e = error_of(pinched_cones());
   EXPECT_NE(e.find("non-manifold vertex: 1 vertex (first: 0)"), std::string::npos) << e;
+  // Where it is, for files whose vertex numbers are the reader's (STL).
+  std::ostringstream apex;
+  apex.precision(9);
+  apex << "the first at (" << pinched_cones().positions(0, 0) << ", " << pinched_cones().positions(0, 1) << ", "
+       << pinched_cones().positions(0, 2) << ")";
+  EXPECT_NE(e.find(apex.str()), std::string::npos) << e;
   // The fans are walked without assuming an orientation: with every other face reversed the
   // apex is still two fans (and nothing else is reported before it).
   TriMesh mixed = pinched_cones();
@@ -575,6 +582,7 @@ TEST(Validate, BrokenSyntheticShapesAreRejectedWithTheDefectAndAnIndex) {
   EXPECT_NE(e.find("degenerate face: 1 face (first: 2)"), std::string::npos) << e;
   e = error_of(with_non_manifold_edge());
   EXPECT_NE(e.find("non-manifold edge: 1 edge (first: (0, 1))"), std::string::npos) << e;
+  EXPECT_NE(e.find("; the first from ("), std::string::npos) << e;
   e = error_of(mobius_strip());
   EXPECT_NE(e.find("non-orientable component: 1 component"), std::string::npos) << e;
 }

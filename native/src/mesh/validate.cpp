@@ -30,6 +30,15 @@ constexpr size_t kShown = 5;
   throw InvalidInputError(msg.str());
 }
 
+// "(x, y, z)" of vertex v: where a file without shared vertices (STL, whose corners the reader
+// welds) lets the user find it.
+std::string position_of(const Positions& P, long long v) {
+  std::ostringstream out;
+  out.precision(9);
+  out << '(' << P(v, 0) << ", " << P(v, 1) << ", " << P(v, 2) << ')';
+  return out.str();
+}
+
 // Collects up to kShown example descriptions while counting every occurrence.
 struct Findings {
   size_t count = 0;
@@ -39,9 +48,11 @@ struct Findings {
     ++count;
   }
   void add(long long index) {
+    if (count == 0) first_index = index;
     if (first.size() < kShown) first.push_back(std::to_string(index));
     ++count;
   }
+  long long first_index = -1;  // the first index added as a number
   bool any() const { return count > 0; }
 };
 
@@ -173,7 +184,9 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
     bad_edges.erase(std::unique(bad_edges.begin(), bad_edges.end()), bad_edges.end());
     Findings bad;
     for (const auto& [a, c] : bad_edges) bad.add("(" + std::to_string(a) + ", " + std::to_string(c) + ")");
-    reject("non-manifold edge", bad.count, "edge", bad.first, "shared by more than two faces");
+    reject("non-manifold edge", bad.count, "edge", bad.first,
+           "shared by more than two faces; the first from " + position_of(P, bad_edges.front().first) + " to " +
+               position_of(P, bad_edges.front().second));
   }
 
   // 7. Repeated faces on manifold edges: two faces with the same vertex set then share all three
@@ -286,7 +299,8 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
   };
   run_both(find_pinched, orient);
   if (pinched.any())
-    reject("non-manifold vertex", pinched.count, "vertex", pinched.first, "where separate fans of faces meet");
+    reject("non-manifold vertex", pinched.count, "vertex", pinched.first,
+           "where separate fans of faces meet; the first at " + position_of(P, pinched.first_index));
   if (non_orientable.any())
     reject("non-orientable component", non_orientable.count, "component", non_orientable.first,
            "(listed by their lowest face index)");
