@@ -8,6 +8,9 @@
 #include <fstream>
 #include <limits>
 #include <set>
+#include <cstring>
+#include <cstdint>
+#include <algorithm>
 #include <sstream>
 #include <string>
 
@@ -47,6 +50,20 @@ std::string temp_file(const std::string& name, const std::string& text) {
   const fs::path p = dir / name;
   std::ofstream(p, std::ios::binary) << text;
   return p.string();
+}
+
+// The IOError read_mesh gives for a file of this name and text ("no error" if none).
+std::string read_error(const std::string& name, const std::string& text) {
+  try {
+    read_mesh(temp_file(name, text));
+  } catch (const IOError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+void expect_has(const std::string& what, const std::string& part) {
+  EXPECT_NE(what.find(part), std::string::npos) << what;
 }
 
 std::string error_of(const TriMesh& m) {
@@ -451,35 +468,95 @@ TEST(ReadMesh, ObjStatementsIndicesAndContinuedLines) {
 }
 
 TEST(ReadMesh, MalformedObjFilesNameTheLine) {
-  auto message = [](const std::string& name, const std::string& text) {
-    try {
-      read_mesh(temp_file(name, text));
-    } catch (const IOError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   const std::string square = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n";
-  auto expect_has = [](const std::string& what, const std::string& part) {
-    EXPECT_NE(what.find(part), std::string::npos) << what;
-  };
-  expect_has(message("zero.obj", square + "f 1 2 3\nf 0 3 4\n"), "OBJ line 6: corner 1 refers to vertex 0");
-  expect_has(message("large.obj", square + "f 1 2 3\nf 1 3 9\nf 1 3 4\n"), "OBJ line 6: corner 3 refers to vertex 9, but the file has 4 vertices");
-  expect_has(message("behind.obj", square + "f -1 -2 -5\n"), "OBJ line 5: corner 3 refers to vertex -5, but only 4 vertices come before it");
-  expect_has(message("short.obj", square + "f 1 2\n"), "OBJ line 5: a face of 2 corners");
-  expect_has(message("empty_f.obj", square + "f\n"), "OBJ line 5: a face of 0 corners");
-  expect_has(message("word.obj", square + "f 1 2 x\n"), "OBJ line 5: expected a vertex index for corner 3, got 'x'");
-  expect_has(message("coordinate.obj", "v 0 0 0\nv 1 zero 0\n"), "OBJ line 2: expected a number for vertex 2, got 'zero'");
-  expect_has(message("two.obj", "v 0 0\n"), "OBJ line 1: vertex 1 has 2 coordinates");
+  expect_has(read_error("zero.obj", square + "f 1 2 3\nf 0 3 4\n"), "OBJ line 6: corner 1 refers to vertex 0");
+  expect_has(read_error("large.obj", square + "f 1 2 3\nf 1 3 9\nf 1 3 4\n"), "OBJ line 6: corner 3 refers to vertex 9, but the file has 4 vertices");
+  expect_has(read_error("behind.obj", square + "f -1 -2 -5\n"), "OBJ line 5: corner 3 refers to vertex -5, but only 4 vertices come before it");
+  expect_has(read_error("short.obj", square + "f 1 2\n"), "OBJ line 5: a face of 2 corners");
+  expect_has(read_error("empty_f.obj", square + "f\n"), "OBJ line 5: a face of 0 corners");
+  expect_has(read_error("word.obj", square + "f 1 2 x\n"), "OBJ line 5: expected a vertex index for corner 3, got 'x'");
+  expect_has(read_error("coordinate.obj", "v 0 0 0\nv 1 zero 0\n"), "OBJ line 2: expected a number for vertex 2, got 'zero'");
+  expect_has(read_error("two.obj", "v 0 0\n"), "OBJ line 1: vertex 1 has 2 coordinates");
   // UTF-16 (here little-endian with its byte order mark, and big-endian without one).
   std::string le = "\xFF\xFE", be;
   for (char c : square + "f 1 2 3\n") {
     le += c, le += '\0';
     be += '\0', be += c;
   }
-  expect_has(message("le.obj", le), "the OBJ file is UTF-16 text");
-  expect_has(message("be.obj", be), "the OBJ file is UTF-16 text");
-  expect_has(message("be.off", be), "the OFF file is UTF-16 text");
+  expect_has(read_error("le.obj", le), "the OBJ file is UTF-16 text");
+  expect_has(read_error("be.obj", be), "the OBJ file is UTF-16 text");
+  expect_has(read_error("be.off", be), "the OFF file is UTF-16 text");
+}
+
+TEST(ReadMesh, PlyAsciiAndBinaryOfBothByteOrdersWithPropertiesToReadPast) {
+  // A quad and a triangle; the vertices carry a color and a list before z, the faces a flag,
+  // and an element the reader knows nothing of comes first.
+  const double positions[5][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0.5, 0.5, 1.0 / 3}};
+  const std::string header_start = "ply\nformat ";
+  const std::string header_end =
+      " 1.0\ncomment made by hand\nCreated by an old exporter without the comment keyword\n"
+      "element camera 1\nproperty float fov\n"
+      "element vertex 5\nproperty double x\nproperty float y\nproperty uchar red\nproperty list uchar short nbrs\n"
+      "property double z\nelement face 2\nproperty list uchar uint vertex_indices\nproperty int flag\nend_header\n";
+  std::string ascii = header_start + "ascii" + header_end + "60\n";
+  for (const auto& q : positions) {
+    std::ostringstream line;
+    line.precision(17);
+    line << q[0] << ' ' << q[1] << " 255 2 7 8 " << q[2] << '\n';
+    ascii += line.str();
+  }
+  ascii += "4 0 1 2 3 1\n3 0 1 4 0\n";
+  auto binary = [&](bool big) {
+    std::string out = header_start + (big ? "binary_big_endian" : "binary_little_endian") + header_end;
+    auto put = [&](auto value) {
+      char raw[sizeof value];
+      std::memcpy(raw, &value, sizeof value);
+      const uint16_t one = 1;
+      unsigned char first = 0;
+      std::memcpy(&first, &one, 1);
+      if (big == (first == 1)) std::reverse(raw, raw + sizeof value);
+      out.append(raw, sizeof value);
+    };
+    put(60.0f);
+    for (const auto& q : positions) {
+      put(q[0]), put(static_cast<float>(q[1])), put(uint8_t{255}), put(uint8_t{2}), put(int16_t{7}), put(int16_t{8});
+      put(q[2]);
+    }
+    put(uint8_t{4}), put(0u), put(1u), put(2u), put(3u), put(int32_t{1});
+    put(uint8_t{3}), put(0u), put(1u), put(4u), put(int32_t{0});
+    return out;
+  };
+  const std::pair<std::string, std::string> files[] = {
+      {"ascii.ply", ascii}, {"little.ply", binary(false)}, {"big.ply", binary(true)}};
+  for (const auto& [name, text] : files) {
+    const TriMesh m = read_mesh(temp_file(name, text));
+    ASSERT_EQ(m.num_vertices(), 5) << name;
+    ASSERT_EQ(m.num_faces(), 3) << name;  // the quad's two triangles and the triangle
+    EXPECT_EQ(m.polygon_ids[2], 1) << name;
+    for (int v = 0; v < 5; ++v)
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(m.positions(v, k), positions[v][k]) << name << " vertex " << v;  // doubles kept whole
+  }
+}
+
+TEST(ReadMesh, MalformedPlyFilesSayWhatAndWhere) {
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                           "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  expect_has(read_error("empty.ply", ""), "the PLY file is empty");
+  expect_has(read_error("notply.ply", "solid x\n"), "not a PLY file");
+  expect_has(read_error("noend.ply", "ply\nformat ascii 1.0\nelement vertex 3\n"), "the header has no end_header line");
+  expect_has(read_error("type.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty real x\nend_header\n"),
+             "PLY line 4: unknown property type 'real'");
+  expect_has(read_error("noxyz.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n"),
+             "the vertex element has no x, y and z properties");
+  expect_has(read_error("word.ply", head + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n"), "PLY line 11: expected a number for y of vertex 1, got 'zero'");
+  expect_has(read_error("short.ply", head + "0 0 0\n1 0 0\n0 1 0\n"), "the file ends in face 0 of 1");
+  // One vertex missing: the face's line is read as the third vertex, and says so.
+  expect_has(read_error("fewer.ply", head + "0 0 0\n1 0 0\n3 0 1 2\n"), "PLY line 12: vertex 2 has 4 numbers, more than");
+  expect_has(read_error("list.ply", head + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n"), "PLY line 13: face 0 has 3 numbers, fewer than");
+  expect_has(read_error("count.ply", head + "0 0 0\n1 0 0\n0 1 0\n2.5 0 1 2\n"), "expected an integer for the count of vertex_indices 0");
+  std::string cut = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                    "property float z\nend_header\n" + std::string(20, '\0');
+  expect_has(read_error("cut.ply", cut), "PLY binary data: the file ends in vertex 1 of 2 (it is cut short)");
 }
 
 TEST(ReadMesh, NonManifoldInputIsKeptNotDropped) {

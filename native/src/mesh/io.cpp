@@ -3,7 +3,6 @@
 #include <OpenMesh/Core/IO/IOManager.hh>
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
 #include <OpenMesh/Core/IO/reader/OFFReader.hh>
-#include <OpenMesh/Core/IO/reader/PLYReader.hh>
 #include <OpenMesh/Core/IO/reader/STLReader.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 
@@ -13,12 +12,15 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -153,6 +155,9 @@ class TextRecords {
   }
   // The line the last record ended on.
   int line_number() const { return line_number_; }
+  // The file's bytes, and where the next record starts (a binary body after a text header).
+  const std::string& text() const { return text_; }
+  size_t offset() const { return at_; }
   // An error at that line, or at an earlier one.
   IOError fail(const std::string& what, int line = -1) const {
     return IOError("cannot read mesh '" + path_ + "': " + format_ + " line " +
@@ -323,6 +328,200 @@ void read_obj_text(const std::string& path, SoupImporter& soup) {
                     largest_line);
 }
 
+// A PLY file (Turk's format as scanners, MeshLab and Blender write it), ASCII or binary of
+// either byte order: the vertex element's x, y and z (any scalar type), the face element's
+// vertex_indices (or vertex_index) list, every other element and property read past. OpenMesh's
+// reader took a list property it did not expect for numbers and read the rest of the file out
+// of step (assimp's issue623.ply: 21 vertices of positions and normals mixed, no face), and
+// said only "malformed" of an empty or a truncated file. Throws IOError naming the header line,
+// the ASCII line, or the element a binary file ends in.
+void read_ply(const std::string& path, SoupImporter& soup) {
+  TextRecords file(path, "PLY", false);
+  std::vector<std::string_view> tokens;
+  if (!file.next(tokens)) throw IOError("cannot read mesh '" + path + "': the PLY file is empty");
+  if (tokens[0] != "ply") throw file.fail("not a PLY file (it does not start with 'ply')");
+  enum class Type { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
+  auto type_of = [&](std::string_view name) {
+    static const std::pair<const char*, Type> names[] = {
+        {"char", Type::Int8},     {"int8", Type::Int8},     {"uchar", Type::UInt8},    {"uint8", Type::UInt8},
+        {"short", Type::Int16},   {"int16", Type::Int16},   {"ushort", Type::UInt16},  {"uint16", Type::UInt16},
+        {"int", Type::Int32},     {"int32", Type::Int32},   {"uint", Type::UInt32},    {"uint32", Type::UInt32},
+        {"float", Type::Float32}, {"float32", Type::Float32}, {"double", Type::Float64}, {"float64", Type::Float64}};
+    for (const auto& [n, t] : names)
+      if (name == n) return t;
+    throw file.fail("unknown property type '" + std::string(name) + "'");
+  };
+  struct Property {
+    std::string name;
+    Type type = Type::Float32;
+    bool list = false;
+    Type count_type = Type::UInt8;
+  };
+  struct Element {
+    std::string name;
+    long long count = 0;
+    std::vector<Property> properties;
+  };
+  std::vector<Element> elements;
+  enum class Format { Ascii, Little, Big } format = Format::Ascii;
+  bool has_format = false;
+  for (;;) {
+    if (!file.next(tokens)) throw file.fail("the header has no end_header line");
+    const std::string_view key = tokens[0];
+    if (key == "end_header") break;
+    if (key == "comment" || key == "obj_info") continue;
+    if (key == "format") {
+      if (tokens.size() < 2) throw file.fail("a format line without a format");
+      if (tokens[1] == "ascii") format = Format::Ascii;
+      else if (tokens[1] == "binary_little_endian") format = Format::Little;
+      else if (tokens[1] == "binary_big_endian") format = Format::Big;
+      else throw file.fail("unknown format '" + std::string(tokens[1]) + "'");
+      has_format = true;
+    } else if (key == "element") {
+      long long n = -1;
+      if (tokens.size() >= 3) std::from_chars(tokens[2].data(), tokens[2].data() + tokens[2].size(), n);
+      if (tokens.size() < 3 || n < 0) throw file.fail("expected 'element NAME COUNT'");
+      elements.push_back({std::string(tokens[1]), n, {}});
+    } else if (key == "property") {
+      if (elements.empty()) throw file.fail("a property before any element");
+      Property property;
+      if (tokens.size() >= 5 && tokens[1] == "list") {
+        property.list = true;
+        property.count_type = type_of(tokens[2]);
+        property.type = type_of(tokens[3]);
+        property.name = std::string(tokens[4]);
+      } else if (tokens.size() >= 3 && tokens[1] != "list") {
+        property.type = type_of(tokens[1]);
+        property.name = std::string(tokens[2]);
+      } else {
+        throw file.fail("expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME'");
+      }
+      elements.back().properties.push_back(std::move(property));
+    }
+    // Anything else is passed over, as other readers do: Blender 2.4x wrote its "Created by"
+    // note without the comment keyword.
+  }
+  if (!has_format) throw file.fail("the header has no format line");
+
+  // Values are read one at a time, as text or as bytes, into doubles (every PLY type fits).
+  const std::string& bytes = file.text();
+  size_t at = file.offset();
+  std::vector<std::string_view> line;
+  size_t next_token = 0;
+  const char* element_name = "";
+  long long instance = 0, instances = 0;
+  // An error in the body: at its line in ASCII, in the element and instance in binary.
+  auto fail = [&](const std::string& what) {
+    if (format == Format::Ascii) return file.fail(what);
+    return IOError("cannot read mesh '" + path + "': PLY binary data: " + what);
+  };
+  auto where = [&]() { return std::string(element_name) + " " + std::to_string(instance); };
+  auto ends = [&]() {
+    return fail("the file ends in " + where() + " of " + std::to_string(instances) +
+                (format == Format::Ascii ? "" : " (it is cut short)"));
+  };
+  const uint16_t one = 1;
+  unsigned char first_byte = 0;
+  std::memcpy(&first_byte, &one, 1);
+  const bool swap = (format == Format::Big) == (first_byte == 1);  // the file's order is not ours
+  auto read = [&](Type type, const std::string& what) -> double {
+    if (format == Format::Ascii) {
+      if (next_token >= line.size())
+        throw fail(where() + " has " + std::to_string(line.size()) +
+                   " numbers, fewer than the header's properties take (one " + element_name + " per line)");
+      return file.number(line[next_token++], what.c_str(), instance);
+    }
+    static constexpr size_t size_of[] = {1, 1, 2, 2, 4, 4, 4, 8};
+    const size_t n = size_of[static_cast<int>(type)];
+    if (bytes.size() - at < n) throw ends();
+    unsigned char raw[8];
+    std::memcpy(raw, bytes.data() + at, n);
+    at += n;
+    if (swap) std::reverse(raw, raw + n);
+    auto as = [&](auto value) {
+      std::memcpy(&value, raw, sizeof value);
+      return static_cast<double>(value);
+    };
+    switch (type) {
+      case Type::Int8: return as(int8_t{});
+      case Type::UInt8: return as(uint8_t{});
+      case Type::Int16: return as(int16_t{});
+      case Type::UInt16: return as(uint16_t{});
+      case Type::Int32: return as(int32_t{});
+      case Type::UInt32: return as(uint32_t{});
+      case Type::Float32: return as(float{});
+      case Type::Float64: return as(double{});
+    }
+    return 0;
+  };
+  auto whole = [&](double v, const std::string& what) {
+    if (!(v == std::floor(v)) || v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max())
+      throw fail("expected an integer for " + what + " " + std::to_string(instance) + ", got " + [&] {
+                        std::ostringstream out;
+                        out.precision(17);
+                        out << v;
+                        return out.str();
+                      }());
+    return static_cast<int>(v);
+  };
+  bool has_vertices = false;
+  SoupImporter::VHandles corners;
+  for (const Element& element : elements) {
+    element_name = element.name.c_str();
+    instances = element.count;
+    const bool is_vertex = element.name == "vertex", is_face = element.name == "face";
+    int xyz[3] = {-1, -1, -1}, indices = -1;
+    for (int k = 0; k < static_cast<int>(element.properties.size()); ++k) {
+      const Property& property = element.properties[static_cast<size_t>(k)];
+      for (int c = 0; c < 3; ++c)
+        if (is_vertex && !property.list && property.name == std::string(1, static_cast<char>('x' + c))) xyz[c] = k;
+      if (is_face && property.list && (property.name == "vertex_indices" || property.name == "vertex_index")) indices = k;
+    }
+    if (is_vertex) {
+      if (xyz[0] < 0 || xyz[1] < 0 || xyz[2] < 0) throw file.fail("the vertex element has no x, y and z properties");
+      has_vertices = true;
+      soup.reserve(static_cast<unsigned>(std::min(element.count, 1LL << 20)), 0, 0);
+    }
+    if (is_face && indices < 0) throw file.fail("the face element has no vertex_indices list");
+    // What an error names: "y of vertex" 7, "vertex_indices of face" 3.
+    std::vector<std::string> label, count_label;
+    for (const Property& property : element.properties) {
+      label.push_back(property.name + " of " + element.name);
+      count_label.push_back("the count of " + property.name);
+    }
+    for (instance = 0; instance < element.count; ++instance) {
+      double p[3] = {0, 0, 0};
+      corners.clear();
+      if (format == Format::Ascii) {
+        if (!file.next(line)) throw ends();
+        next_token = 0;
+      }
+      for (int k = 0; k < static_cast<int>(element.properties.size()); ++k) {
+        const Property& property = element.properties[static_cast<size_t>(k)];
+        if (!property.list) {
+          const double v = read(property.type, label[static_cast<size_t>(k)]);
+          for (int c = 0; c < 3; ++c)
+            if (k == xyz[c]) p[c] = v;
+          continue;
+        }
+        const std::string& counted = count_label[static_cast<size_t>(k)];
+        const int n = whole(read(property.count_type, counted), counted);
+        if (n < 0) throw fail("a negative count in " + where());
+        for (int i = 0; i < n; ++i) {
+          const double v = read(property.type, label[static_cast<size_t>(k)]);
+          if (k == indices) corners.emplace_back(whole(v, label[static_cast<size_t>(k)]));
+        }
+      }
+      if (format == Format::Ascii && next_token < line.size())
+        throw fail(where() + " has " + std::to_string(line.size()) + " numbers, more than the header's properties take (" +
+                   std::to_string(next_token) + ", one " + element_name + " per line)");
+      if (is_vertex) soup.add_vertex(om::Vec3d(p[0], p[1], p[2]));
+      if (is_face) soup.add_face(corners);
+    }
+  }
+  if (!has_vertices) throw file.fail("the header declares no vertex element");
+}
+
 std::string format_double(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.17g", v);
@@ -359,7 +558,6 @@ TriMesh read_mesh(const std::string& path) {
     throw IOError("cannot read mesh '" + path + "': no such file");
   // Touch the reader singletons so they are registered even in a static OpenMesh build.
   (void)om::IO::OFFReader();
-  (void)om::IO::PLYReader();
   (void)om::IO::STLReader();
   std::string ext = std::filesystem::path(path).extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -368,6 +566,8 @@ TriMesh read_mesh(const std::string& path) {
   SoupImporter soup;
   if (ext == ".obj") {
     read_obj_text(path, soup);
+  } else if (ext == ".ply") {
+    read_ply(path, soup);
   } else if (ext != ".off" || !read_off_text(path, soup)) {
     om::IO::Options options;
     const QuietReaders quiet;
