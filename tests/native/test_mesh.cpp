@@ -536,6 +536,17 @@ TEST(ReadMesh, PlyAsciiAndBinaryOfBothByteOrdersWithPropertiesToReadPast) {
     for (int v = 0; v < 5; ++v)
       for (int k = 0; k < 3; ++k) EXPECT_EQ(m.positions(v, k), positions[v][k]) << name << " vertex " << v;  // doubles kept whole
   }
+  // A header of lone CRs whose data starts with a byte 10 (an LF), and before the vertices an
+  // element of no properties declared a trillion times.
+  std::string cr = "ply\rformat binary_little_endian 1.0\relement nothing 1099511627776\relement vertex 3\r"
+                   "property uchar x\rproperty uchar y\rproperty uchar z\relement face 1\r"
+                   "property list uchar uchar vertex_indices\rend_header\r";
+  for (const unsigned char byte : {10, 0, 0, 11, 0, 0, 10, 1, 0, 3, 0, 1, 2}) cr += static_cast<char>(byte);
+  const TriMesh crs = read_mesh(temp_file("cr.ply", cr));
+  ASSERT_EQ(crs.num_vertices(), 3);
+  EXPECT_EQ(crs.positions(0, 0), 10);
+  EXPECT_EQ(crs.positions(2, 1), 1);
+  EXPECT_EQ(crs.num_faces(), 1);
 }
 
 TEST(ReadMesh, MalformedPlyFilesSayWhatAndWhere) {
@@ -553,10 +564,22 @@ TEST(ReadMesh, MalformedPlyFilesSayWhatAndWhere) {
   // One vertex missing: the face's line is read as the third vertex, and says so.
   expect_has(read_error("fewer.ply", head + "0 0 0\n1 0 0\n3 0 1 2\n"), "PLY line 12: vertex 2 has 4 numbers, more than");
   expect_has(read_error("list.ply", head + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n"), "PLY line 13: face 0 has 3 numbers, fewer than");
-  expect_has(read_error("count.ply", head + "0 0 0\n1 0 0\n0 1 0\n2.5 0 1 2\n"), "expected an integer for the count of vertex_indices 0");
+  expect_has(read_error("count.ply", head + "0 0 0\n1 0 0\n0 1 0\n2.5 0 1 2\n"),
+             "expected an integer for the count of vertex_indices of face 0, got 2.5");
+  expect_has(read_error("late.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n"),
+             "PLY line 5: the vertex element has no x, y and z properties");  // the end_header line
+  // Binary: counts the bytes cannot hold are refused before any is read (a header that ends the
+  // file, 2^40 vertices), and an element with no properties holds no data however many it has.
+  const std::string binary_xyz = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                                 "property float y\nproperty float z\n";
+  expect_has(read_error("header_only.ply", binary_xyz + "end_header"), "more than the 0 bytes after it can hold");
   std::string cut = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
                     "property float z\nend_header\n" + std::string(20, '\0');
-  expect_has(read_error("cut.ply", cut), "PLY binary data: the file ends in vertex 1 of 2 (it is cut short)");
+  expect_has(read_error("cut.ply", cut), "PLY binary data: the header's element 'vertex' has 2, more than the 20 bytes");
+  // A list longer than the bytes left: found where it happens.
+  std::string list = binary_xyz + "element face 1\nproperty list uchar int vertex_indices\nend_header\n" +
+                     std::string(36, '\0') + "\x03" + std::string(4, '\0');
+  expect_has(read_error("list.ply", list), "PLY binary data: the file ends in face 0 of 1 (it is cut short)");
 }
 
 TEST(ReadMesh, NonManifoldInputIsKeptNotDropped) {

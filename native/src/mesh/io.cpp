@@ -137,7 +137,8 @@ class TextRecords {
     while (at_ < text_.size()) {
       const size_t end = std::min(text_.find_first_of("\r\n", at_), text_.size());
       std::string_view line(text_.data() + at_, end - at_);
-      at_ = end + (end < text_.size() && text_[end] == '\r' && end + 1 < text_.size() && text_[end + 1] == '\n' ? 2 : 1);
+      at_ = std::min(text_.size(), end + (end < text_.size() && text_[end] == '\r' && end + 1 < text_.size() &&
+                                                  text_[end + 1] == '\n' ? 2 : 1));
       ++line_number_;
       line = line.substr(0, line.find('#'));
       const size_t last = line.find_last_not_of(" \t\f\v");
@@ -301,7 +302,8 @@ void read_obj_text(const std::string& path, SoupImporter& soup) {
       const int read_so_far = static_cast<int>(soup.points.size());
       corners.clear();
       for (size_t k = 1; k < tokens.size(); ++k) {
-        const std::string_view field = tokens[k].substr(0, tokens[k].find('/'));
+        std::string_view field = tokens[k].substr(0, tokens[k].find('/'));
+        if (field.size() > 1 && field[0] == '+') field.remove_prefix(1);  // as C's strtol takes it
         int index = 0;
         const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), index);
         if (ec != std::errc() || end != field.data() + field.size())
@@ -379,7 +381,10 @@ void read_ply(const std::string& path, SoupImporter& soup) {
       has_format = true;
     } else if (key == "element") {
       long long n = -1;
-      if (tokens.size() >= 3) std::from_chars(tokens[2].data(), tokens[2].data() + tokens[2].size(), n);
+      if (tokens.size() >= 3) {
+        const auto [end, ec] = std::from_chars(tokens[2].data(), tokens[2].data() + tokens[2].size(), n);
+        if (ec != std::errc() || end != tokens[2].data() + tokens[2].size()) n = -1;
+      }
       if (tokens.size() < 3 || n < 0) throw file.fail("expected 'element NAME COUNT'");
       elements.push_back({std::string(tokens[1]), n, {}});
     } else if (key == "property") {
@@ -402,10 +407,53 @@ void read_ply(const std::string& path, SoupImporter& soup) {
     // note without the comment keyword.
   }
   if (!has_format) throw file.fail("the header has no format line");
+  // The header's elements, checked here so that an error names the end_header line.
+  static constexpr size_t size_of[] = {1, 1, 2, 2, 4, 4, 4, 8};
+  bool has_vertices = false;
+  for (const Element& element : elements) {
+    auto has = [&](const char* name, bool list) {
+      return std::any_of(element.properties.begin(), element.properties.end(),
+                         [&](const Property& q) { return q.list == list && q.name == name; });
+    };
+    if (element.name == "vertex") {
+      if (!has("x", false) || !has("y", false) || !has("z", false))
+        throw file.fail("the vertex element has no x, y and z properties");
+      has_vertices = true;
+    }
+    if (element.name == "face" && !has("vertex_indices", true) && !has("vertex_index", true))
+      throw file.fail("the face element has no vertex_indices list");
+  }
+  if (!has_vertices) throw file.fail("the header declares no vertex element");
+  // Binary data starts right after end_header's line ending, which is the first line's: a file
+  // whose lines end in a lone CR may start its data with a byte 10, which is no LF of the header.
+  size_t body = file.offset();
+  if (format != Format::Ascii) {
+    const std::string& text = file.text();
+    const size_t first_end = text.find_first_of("\r\n");
+    const std::string ending = first_end == std::string::npos ? "\n"
+                               : text[first_end] == '\n'      ? "\n"
+                               : text.compare(first_end, 2, "\r\n") == 0 ? "\r\n"
+                                                                          : "\r";
+    // The records took a CR and an LF after it for one line ending; in a file of lone CRs that
+    // LF is data.
+    if (ending == "\r" && body >= 2 && text[body - 1] == '\n' && text[body - 2] == '\r') --body;
+    // A count the bytes left cannot hold is refused at once (a corrupt header may declare 2^40
+    // vertices of a tiny file); an element of no properties holds no data at all.
+    size_t left = text.size() - std::min(body, text.size());
+    for (const Element& element : elements) {
+      size_t least = 0;  // bytes per instance at the least: a list may be empty
+      for (const Property& q : element.properties) least += size_of[static_cast<int>(q.list ? q.count_type : q.type)];
+      if (least > 0 && static_cast<unsigned long long>(element.count) > left / least)
+        throw IOError("cannot read mesh '" + path + "': PLY binary data: the header's element '" + element.name +
+                      "' has " + std::to_string(element.count) + ", more than the " + std::to_string(left) +
+                      " bytes after it can hold (the file is cut short)");
+      left -= static_cast<size_t>(element.count) * least;
+    }
+  }
 
   // Values are read one at a time, as text or as bytes, into doubles (every PLY type fits).
   const std::string& bytes = file.text();
-  size_t at = file.offset();
+  size_t at = body;
   std::vector<std::string_view> line;
   size_t next_token = 0;
   const char* element_name = "";
@@ -431,9 +479,8 @@ void read_ply(const std::string& path, SoupImporter& soup) {
                    " numbers, fewer than the header's properties take (one " + element_name + " per line)");
       return file.number(line[next_token++], what.c_str(), instance);
     }
-    static constexpr size_t size_of[] = {1, 1, 2, 2, 4, 4, 4, 8};
     const size_t n = size_of[static_cast<int>(type)];
-    if (bytes.size() - at < n) throw ends();
+    if (at > bytes.size() || bytes.size() - at < n) throw ends();
     unsigned char raw[8];
     std::memcpy(raw, bytes.data() + at, n);
     at += n;
@@ -455,7 +502,9 @@ void read_ply(const std::string& path, SoupImporter& soup) {
     return 0;
   };
   auto whole = [&](double v, const std::string& what) {
-    if (!(v == std::floor(v)) || v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max())
+    if (v == std::floor(v) && (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()))
+      throw fail(what + " " + std::to_string(instance) + " is out of range: " + std::to_string(static_cast<long long>(v)));
+    if (!(v == std::floor(v)))
       throw fail("expected an integer for " + what + " " + std::to_string(instance) + ", got " + [&] {
                         std::ostringstream out;
                         out.precision(17);
@@ -464,9 +513,9 @@ void read_ply(const std::string& path, SoupImporter& soup) {
                       }());
     return static_cast<int>(v);
   };
-  bool has_vertices = false;
   SoupImporter::VHandles corners;
   for (const Element& element : elements) {
+    if (element.properties.empty()) continue;  // no data
     element_name = element.name.c_str();
     instances = element.count;
     const bool is_vertex = element.name == "vertex", is_face = element.name == "face";
@@ -477,17 +526,12 @@ void read_ply(const std::string& path, SoupImporter& soup) {
         if (is_vertex && !property.list && property.name == std::string(1, static_cast<char>('x' + c))) xyz[c] = k;
       if (is_face && property.list && (property.name == "vertex_indices" || property.name == "vertex_index")) indices = k;
     }
-    if (is_vertex) {
-      if (xyz[0] < 0 || xyz[1] < 0 || xyz[2] < 0) throw file.fail("the vertex element has no x, y and z properties");
-      has_vertices = true;
-      soup.reserve(static_cast<unsigned>(std::min(element.count, 1LL << 20)), 0, 0);
-    }
-    if (is_face && indices < 0) throw file.fail("the face element has no vertex_indices list");
+    if (is_vertex) soup.reserve(static_cast<unsigned>(std::min(element.count, 1LL << 20)), 0, 0);
     // What an error names: "y of vertex" 7, "vertex_indices of face" 3.
     std::vector<std::string> label, count_label;
     for (const Property& property : element.properties) {
       label.push_back(property.name + " of " + element.name);
-      count_label.push_back("the count of " + property.name);
+      count_label.push_back("the count of " + property.name + " of " + element.name);
     }
     for (instance = 0; instance < element.count; ++instance) {
       double p[3] = {0, 0, 0};
@@ -519,7 +563,6 @@ void read_ply(const std::string& path, SoupImporter& soup) {
       if (is_face) soup.add_face(corners);
     }
   }
-  if (!has_vertices) throw file.fail("the header declares no vertex element");
 }
 
 std::string format_double(double v) {

@@ -103,7 +103,9 @@ int start_reproducing(const TriMesh& mesh, const std::vector<int>& faces, const 
   const size_t first = static_cast<size_t>(std::find(outline.begin(), outline.end(), mesh.triangles(faces[0], 1)) - outline.begin());
   std::vector<int> rotated(n);
   std::vector<std::array<int, 3>> got;
-  for (size_t i = 0; i < n; ++i) {
+  // A few starts at most: the first is right for a polygon read_mesh split, and ear clipping a
+  // large n-gon from every corner would cost O(n^3) for one that no start reproduces.
+  for (size_t i = 0; i < std::min<size_t>(n, 8); ++i) {
     const size_t start = (first + i) % n;
     for (size_t k = 0; k < n; ++k) rotated[k] = outline[(start + k) % n];
     got.clear();
