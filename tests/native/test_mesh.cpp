@@ -582,6 +582,57 @@ TEST(ReadMesh, MalformedPlyFilesSayWhatAndWhere) {
   expect_has(read_error("list.ply", list), "PLY binary data: the file ends in face 0 of 1 (it is cut short)");
 }
 
+TEST(ReadMesh, StlBinaryAndAsciiWeldTheirCornersAndNameWhatIsWrong) {
+  // Two facets sharing an edge, one corner at -0 where the other has +0: four vertices.
+  const float corners[2][3][3] = {{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{1, 0, 0}, {1, 1, 0}, {-0.0f, 1, 0}}};
+  auto binary = [&](const std::string& header) {
+    std::string out = header;
+    out.resize(80, ' ');
+    const uint32_t count = 2;
+    out.append(reinterpret_cast<const char*>(&count), 4);  // the test host is little-endian, as STL is
+    for (const auto& facet : corners) {
+      out.append(12, '\0');  // the normal
+      out.append(reinterpret_cast<const char*>(facet), sizeof facet);
+      out.append(2, '\0');
+    }
+    return out;
+  };
+  std::string ascii = "solid part one\n";
+  for (int f = 0; f < 2; ++f) {
+    ascii += "  facet normal 0 0 1\n    outer loop\n";
+    for (const auto& q : corners[f]) {
+      std::ostringstream line;
+      line << "      vertex " << q[0] << ' ' << q[1] << ' ' << q[2] << '\n';
+      ascii += line.str();
+    }
+    ascii += "    endloop\n  endfacet\n";
+    if (f == 0) ascii += "endsolid part one\nsolid part two\n";  // two solids in one file
+  }
+  ascii += "endsolid\n";
+  for (const auto& [name, text] : {std::pair<std::string, std::string>{"b.stl", binary("binary")},
+                                   {"solid.stl", binary("solid but binary")}, {"a.stl", ascii}}) {
+    const TriMesh m = read_mesh(temp_file(name, text));
+    EXPECT_EQ(m.num_vertices(), 4) << name;
+    ASSERT_EQ(m.num_faces(), 2) << name;
+    EXPECT_EQ(m.triangles(1, 0), 1) << name;
+    EXPECT_EQ(m.triangles(1, 2), 2) << name;  // -0 welded with +0
+  }
+  const std::string facet = "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\n";
+  expect_has(read_error("empty.stl", ""), "the STL file is empty");
+  expect_has(read_error("word.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 blah\n"),
+             "STL line 4: expected a number for a vertex of facet 0, got 'blah'");
+  expect_has(read_error("control.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 \x10 0\n"), "got '\\x10'");
+  expect_has(read_error("four.stl", "solid x\n" + facet + "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+                                    "vertex 0 1 0\nvertex 1 1 0\nendloop\nendfacet\nendsolid\n"),
+             "STL line 15: facet 1 has 4 vertices (3 expected)");
+  expect_has(read_error("two.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nendloop\n"),
+             "STL line 6: facet 0 has 2 vertices (3 expected)");
+  expect_has(read_error("noend.stl", "solid x\n" + facet), "the file ends after facet 1 (no endsolid)");
+  std::string cut = binary("binary");
+  cut.resize(cut.size() - 10);
+  expect_has(read_error("cut.stl", cut), "a binary STL of 2 facets needs 184 bytes, the file has 174");
+}
+
 TEST(ReadMesh, NonManifoldInputIsKeptNotDropped) {
   // Three triangles on one edge: OpenMesh's own mesh builder would drop the third.
   const std::string path = temp_file("fin.obj", "v 0 0 0\nv 1 0 0\nv 0.5 1 0\nv 0.5 -1 0\nv 0.5 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n");

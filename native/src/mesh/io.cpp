@@ -3,7 +3,6 @@
 #include <OpenMesh/Core/IO/IOManager.hh>
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
 #include <OpenMesh/Core/IO/reader/OFFReader.hh>
-#include <OpenMesh/Core/IO/reader/STLReader.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 
 #include <algorithm>
@@ -24,6 +23,7 @@
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <unordered_map>
 #include <vector>
 
 #include "paragraph/errors.h"
@@ -164,6 +164,23 @@ class TextRecords {
     return IOError("cannot read mesh '" + path_ + "': " + format_ + " line " +
                    std::to_string(line < 0 ? line_number_ : line) + ": " + what);
   }
+  // A token as an error shows it: control characters (OpenSCAD's unparseable.stl hides one
+  // among spaces) as \xNN.
+  static std::string shown(std::string_view token) {
+    std::string out;
+    for (const char c : token) {
+      const auto u = static_cast<unsigned char>(c);
+      if (u >= 32 && u != 127) {
+        out += c;
+      } else {
+        static const char hex[] = "0123456789ABCDEF";
+        out += "\\x";
+        out += hex[u >> 4];
+        out += hex[u & 15];
+      }
+    }
+    return out;
+  }
   // A decimal number (a leading '+' allowed, as C's strtod does) of `what` `index` (named in
   // the error: "vertex 7").
   double number(std::string_view token, const char* what, long long index) const {
@@ -172,10 +189,10 @@ class TextRecords {
     const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
     if (ec == std::errc::result_out_of_range)
       throw fail("a number out of range for " + std::string(what) + " " + std::to_string(index) + ": '" +
-                 std::string(token) + "'");
+                 shown(token) + "'");
     if (ec != std::errc() || end != digits.data() + digits.size())
       throw fail("expected a number for " + std::string(what) + " " + std::to_string(index) + ", got '" +
-                 std::string(token) + "'");
+                 shown(token) + "'");
     return v;
   }
 
@@ -565,6 +582,128 @@ void read_ply(const std::string& path, SoupImporter& soup) {
   }
 }
 
+// An STL file, binary or ASCII: every facet a triangle, its corners welded where their
+// coordinates are equal (STL shares no vertices), numbered in the order first met. Binary when
+// the size is the 84 + 50 n bytes its count n says (binary headers may begin "solid" too), else
+// ASCII "solid ... facet normal ... outer loop, vertex x y z three times, endloop, endfacet ...
+// endsolid", the words after endloop, endfacet and endsolid ignored. OpenMesh's ASCII reader
+// took a word for a coordinate and a facet of four vertices in its stride, which came out as
+// "repeated face" (OpenSCAD's invalidvertex.stl and toomanyvertices.stl). Throws IOError naming
+// the line, or the facet where binary data ends.
+void read_stl(const std::string& path, SoupImporter& soup) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IOError("cannot read mesh '" + path + "': cannot open the file");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.empty()) throw IOError("cannot read mesh '" + path + "': the STL file is empty");
+  struct Key {
+    double x, y, z;
+    bool operator==(const Key& o) const { return x == o.x && y == o.y && z == o.z; }
+  };
+  struct KeyHash {
+    size_t operator()(const Key& k) const {
+      // -0 and +0 are one vertex, as they compare equal.
+      auto bits = [](double v) {
+        uint64_t b;
+        v = v == 0 ? 0.0 : v;
+        std::memcpy(&b, &v, sizeof b);
+        return b;
+      };
+      uint64_t h = bits(k.x) * 0x9E3779B97F4A7C15ull;
+      h ^= bits(k.y) + 0x632BE59BD9B4E019ull + (h << 6) + (h >> 2);
+      h ^= bits(k.z) + 0x94D049BB133111EBull + (h << 6) + (h >> 2);
+      return static_cast<size_t>(h ^ (h >> 31));
+    }
+  };
+  std::unordered_map<Key, int, KeyHash> index_of;
+  auto weld = [&](double x, double y, double z) {
+    const auto [it, inserted] = index_of.emplace(Key{x, y, z}, static_cast<int>(soup.points.size()));
+    if (inserted) soup.add_vertex(om::Vec3d(x, y, z));
+    return om::VertexHandle(it->second);
+  };
+  SoupImporter::VHandles corners(3);
+  uint32_t count = 0;
+  if (bytes.size() >= 84) std::memcpy(&count, bytes.data() + 80, 4);  // little-endian, as the format is
+  const uint16_t one = 1;
+  unsigned char first_byte = 0;
+  std::memcpy(&first_byte, &one, 1);
+  if (first_byte != 1) {  // a big-endian host
+    unsigned char raw[4];
+    std::memcpy(raw, &count, 4);
+    std::reverse(raw, raw + 4);
+    std::memcpy(&count, raw, 4);
+  }
+  const bool binary = bytes.size() >= 84 && bytes.size() == 84 + 50ull * count;
+  if (binary) {
+    index_of.reserve(static_cast<size_t>(count) / 2 + 1);
+    soup.reserve(count / 2, 0, count);
+    for (uint32_t f = 0; f < count; ++f) {
+      const char* facet = bytes.data() + 84 + 50ull * f + 12;  // after its normal
+      for (int c = 0; c < 3; ++c) {
+        float q[3];
+        for (int k = 0; k < 3; ++k) {
+          unsigned char raw[4];
+          std::memcpy(raw, facet + 12 * c + 4 * k, 4);
+          if (first_byte != 1) std::reverse(raw, raw + 4);
+          std::memcpy(&q[k], raw, 4);
+        }
+        corners[static_cast<size_t>(c)] = weld(q[0], q[1], q[2]);
+      }
+      soup.add_face(corners);
+    }
+    return;
+  }
+  // Binary data of a size its count does not match may still begin "solid": NUL bytes say so.
+  const bool text = std::string_view(bytes.data(), std::min<size_t>(bytes.size(), 512)).find('\0') == std::string_view::npos;
+  TextRecords file(path, "STL", false);
+  std::vector<std::string_view> tokens;
+  if (!text || !file.next(tokens) || tokens[0] != "solid") {
+    if (bytes.size() >= 84)
+      throw IOError("cannot read mesh '" + path + "': a binary STL of " + std::to_string(count) + " facets needs " +
+                    std::to_string(84 + 50ull * count) + " bytes, the file has " + std::to_string(bytes.size()) +
+                    " (cut short, or not an STL file)");
+    throw IOError("cannot read mesh '" + path + "': not an STL file (ASCII STL starts with 'solid', binary has 84 "
+                  "bytes or more)");
+  }
+  auto expect = [&](const char* word, const char* where) {
+    if (!file.next(tokens)) throw file.fail(std::string("the file ends ") + where + " (no endsolid)");
+    if (tokens[0] != word)
+      throw file.fail("expected '" + std::string(word) + "' " + where + ", got '" + std::string(tokens[0]) + "'");
+  };
+  int facet = 0;
+  for (;;) {
+    if (!file.next(tokens)) throw file.fail("the file ends after facet " + std::to_string(facet) + " (no endsolid)");
+    if (tokens[0] == "endsolid") {
+      // Another solid may follow (one file, several parts).
+      if (!file.next(tokens)) break;
+      if (tokens[0] != "solid") throw file.fail("expected 'solid' or the end after 'endsolid', got '" + std::string(tokens[0]) + "'");
+      continue;
+    }
+    if (tokens[0] != "facet") throw file.fail("expected 'facet' or 'endsolid', got '" + std::string(tokens[0]) + "'");
+    const std::string in_facet = "in facet " + std::to_string(facet);
+    expect("outer", in_facet.c_str());
+    for (int c = 0; c < 3; ++c) {
+      if (!file.next(tokens)) throw file.fail("the file ends " + in_facet);
+      if (tokens[0] == "endloop")
+        throw file.fail("facet " + std::to_string(facet) + " has " + std::to_string(c) + " vertices (3 expected)");
+      if (tokens[0] != "vertex") throw file.fail("expected 'vertex' " + in_facet + ", got '" + std::string(tokens[0]) + "'");
+      if (tokens.size() < 4) throw file.fail("a vertex of facet " + std::to_string(facet) + " with fewer than 3 coordinates");
+      const double x = file.number(tokens[1], "a vertex of facet", facet), y = file.number(tokens[2], "a vertex of facet", facet),
+                   z = file.number(tokens[3], "a vertex of facet", facet);
+      corners[static_cast<size_t>(c)] = weld(x, y, z);
+    }
+    if (!file.next(tokens)) throw file.fail("the file ends " + in_facet);
+    if (tokens[0] == "vertex") {
+      int extra = 1;
+      while (file.next(tokens) && tokens[0] == "vertex") ++extra;
+      throw file.fail("facet " + std::to_string(facet) + " has " + std::to_string(3 + extra) + " vertices (3 expected)");
+    }
+    if (tokens[0] != "endloop") throw file.fail("expected 'endloop' " + in_facet + ", got '" + std::string(tokens[0]) + "'");
+    expect("endfacet", in_facet.c_str());
+    soup.add_face(corners);
+    ++facet;
+  }
+}
+
 std::string format_double(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.17g", v);
@@ -601,7 +740,6 @@ TriMesh read_mesh(const std::string& path) {
     throw IOError("cannot read mesh '" + path + "': no such file");
   // Touch the reader singletons so they are registered even in a static OpenMesh build.
   (void)om::IO::OFFReader();
-  (void)om::IO::STLReader();
   std::string ext = std::filesystem::path(path).extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (ext != ".obj" && ext != ".off" && ext != ".ply" && ext != ".stl")
@@ -611,6 +749,8 @@ TriMesh read_mesh(const std::string& path) {
     read_obj_text(path, soup);
   } else if (ext == ".ply") {
     read_ply(path, soup);
+  } else if (ext == ".stl") {
+    read_stl(path, soup);
   } else if (ext != ".off" || !read_off_text(path, soup)) {
     om::IO::Options options;
     const QuietReaders quiet;

@@ -1,6 +1,6 @@
 #pragma once
-// File input/output. Reading goes into a raw polygon soup (OBJ, PLY and ASCII OFF by our own
-// readers, STL and binary OFF through OpenMesh's), so that defects are reported by validate_mesh
+// File input/output. Reading goes into a raw polygon soup (OBJ, PLY, STL and ASCII OFF by our
+// own readers, binary OFF through OpenMesh's), so that defects are reported by validate_mesh
 // instead of being silently dropped.
 #include <array>
 #include <string>
@@ -13,11 +13,11 @@ namespace paragraph {
 // Reads a polygon mesh (OBJ, OFF, PLY, STL, chosen by extension) and triangulates every n-gon
 // (ear clipping in the polygon's best-fit plane, so non-convex polygons work); polygon_ids holds
 // the file's face index of each triangle. Vertices are kept as in the file (STL corners are welded
-// by OpenMesh's reader), unreferenced ones included; nothing is repaired: defects are left for
+// where their coordinates are equal), unreferenced ones included; nothing is repaired: defects are left for
 // validate_mesh. A face of fewer than 3 corners becomes a triangle repeating a vertex (OBJ: an
 // error naming its line). Throws IOError naming the path if the file is missing, of an unknown
-// format, or unreadable, and for OBJ, ASCII PLY and ASCII OFF the line of a malformed record
-// (binary PLY: the element where the data ends).
+// format, or unreadable, and for OBJ, ASCII PLY, ASCII STL and ASCII OFF the line of a malformed
+// record (binary PLY and STL: what the data lacks).
 TriMesh read_mesh(const std::string& path);
 
 // Writes text to path atomically: a temporary file beside it, renamed over it on success, so a
