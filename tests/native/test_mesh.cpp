@@ -631,6 +631,10 @@ TEST(ReadMesh, StlBinaryAndAsciiWeldTheirCornersAndNameWhatIsWrong) {
   std::string cut = binary("binary");
   cut.resize(cut.size() - 10);
   expect_has(read_error("cut.stl", cut), "a binary STL of 2 facets needs 184 bytes, the file has 174");
+  // Also where the header's bytes look like UTF-16 text.
+  std::string odd = binary(std::string("a\0b\0", 4));
+  odd.resize(odd.size() - 10);
+  expect_has(read_error("odd.stl", odd), "a binary STL of 2 facets needs 184 bytes");
 }
 
 TEST(ReadMesh, NonManifoldInputIsKeptNotDropped) {

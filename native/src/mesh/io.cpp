@@ -654,9 +654,9 @@ void read_stl(const std::string& path, SoupImporter& soup) {
   }
   // Binary data of a size its count does not match may still begin "solid": NUL bytes say so.
   const bool text = std::string_view(bytes.data(), std::min<size_t>(bytes.size(), 512)).find('\0') == std::string_view::npos;
-  TextRecords file(path, "STL", false);
-  std::vector<std::string_view> tokens;
-  if (!text || !file.next(tokens) || tokens[0] != "solid") {
+  const size_t first_word = bytes.find_first_not_of(" \t\r\n", bytes.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0);
+  const bool solid = first_word != std::string::npos && bytes.compare(first_word, 5, "solid") == 0;
+  if (!text || !solid) {
     if (bytes.size() >= 84)
       throw IOError("cannot read mesh '" + path + "': a binary STL of " + std::to_string(count) + " facets needs " +
                     std::to_string(84 + 50ull * count) + " bytes, the file has " + std::to_string(bytes.size()) +
@@ -664,6 +664,9 @@ void read_stl(const std::string& path, SoupImporter& soup) {
     throw IOError("cannot read mesh '" + path + "': not an STL file (ASCII STL starts with 'solid', binary has 84 "
                   "bytes or more)");
   }
+  TextRecords file(path, "STL", false);
+  std::vector<std::string_view> tokens;
+  file.next(tokens);  // "solid" and its name
   auto expect = [&](const char* word, const char* where) {
     if (!file.next(tokens)) throw file.fail(std::string("the file ends ") + where + " (no endsolid)");
     if (tokens[0] != word)
