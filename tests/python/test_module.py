@@ -336,7 +336,7 @@ def test_mend_flat_polygons():
     tri = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]])
     ids = np.array([0, 0, 1])
     # Unmended it is refused, the triangle named with its polygon.
-    with pytest.raises(paragraph.InvalidInputError, match=r"degenerate face: 1 face \(first: 0 of polygon 7\)"):
+    with pytest.raises(paragraph.InvalidInputError, match=r"degenerate face: 1 face \(first: 0 \(polygon 7\)\)"):
         paragraph.validate_mesh(pos, tri[:2], [7, 7])
     mended, changed = paragraph.mend_flat_polygons(pos, tri, ids)
     assert mended.dtype == np.int32 and mended.shape == (3, 3)

@@ -76,7 +76,7 @@ ValidMesh validate_mesh(const TriMesh& input, const ValidationOptions& options) 
   // triangles are not its polygons).
   auto face_name = [&](int f) {
     const int p = input.polygon_of(f);
-    return p == f ? std::to_string(f) : std::to_string(f) + " of polygon " + std::to_string(p);
+    return p == f ? std::to_string(f) : std::to_string(f) + " (polygon " + std::to_string(p) + ")";
   };
 
   // 2. Index range.
