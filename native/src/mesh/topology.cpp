@@ -64,24 +64,14 @@ Topology build_topology(const TriMesh& mesh) {
 FaceComponents face_components(const Topology& t) {
   FaceComponents out;
   out.component_of_face.assign(t.num_faces, -1);
-  std::vector<int> stack;
   for (int seed = 0; seed < t.num_faces; ++seed) {
     if (out.component_of_face[seed] >= 0) continue;
     out.component_of_face[seed] = out.count;
-    stack.push_back(seed);
-    while (!stack.empty()) {
-      const int f = stack.back();
-      stack.pop_back();
-      for (int c = 0; c < 3; ++c) {
-        const int o = t.twin[3 * f + c];
-        if (o < 0) continue;
-        const int g = he_face(o);
-        if (out.component_of_face[g] < 0) {
-          out.component_of_face[g] = out.count;
-          stack.push_back(g);
-        }
-      }
-    }
+    flood_faces(t, seed, [&](int g) {
+      if (out.component_of_face[g] >= 0) return false;
+      out.component_of_face[g] = out.count;
+      return true;
+    });
     ++out.count;
   }
   return out;

@@ -487,24 +487,12 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
           // Nor may it cut the rest of the region apart (a strip whose far side comes back near
           // itself can enclose a few faces: an island merge_corners would merge, on OpenSCAD's
           // tardis).
-          std::vector<int> stack;
-          std::unordered_set<int> reached;
-          for (int f : region.faces)
-            if (!in_strip.count(f)) {
-              stack.push_back(f);
-              reached.insert(f);
-              break;
-            }
-          while (!stack.empty()) {
-            const int f = stack.back();
-            stack.pop_back();
-            for (int c = 0; c < 3; ++c) {
-              const int o = t.twin[3 * f + c];
-              if (o < 0) continue;
-              const int g = he_face(o);
-              if (part.region_of_face[g] == r && !in_strip.count(g) && reached.insert(g).second) stack.push_back(g);
-            }
-          }
+          const auto seed = std::find_if(region.faces.begin(), region.faces.end(), [&](int f) { return !in_strip.count(f); });
+          if (seed == region.faces.end()) return false;
+          std::unordered_set<int> reached{*seed};
+          flood_faces(t, *seed, [&](int g) {
+            return part.region_of_face[g] == r && !in_strip.count(g) && reached.insert(g).second;
+          });
           return reached.size() + in_strip.size() == region.faces.size();
         };
         const std::vector<int> cycle = closed && region.genus == 0 ? std::vector<int>{} : handle_cycle(t, part, r, d - max_depth, polygon_of_face, clear);

@@ -64,6 +64,22 @@ Topology derived_topology(const TriMesh& mesh, Candidate&& candidate) {
   return t;
 }
 
+// Flood fill over shared edges from face seed (which the caller has entered): enter(g) is asked
+// for every face g across an edge of a face entered, and returns whether g is entered now (so
+// it decides both which faces may be crossed into and which were seen).
+template <typename Enter>
+void flood_faces(const Topology& t, int seed, Enter&& enter) {
+  std::vector<int> stack{seed};
+  while (!stack.empty()) {
+    const int f = stack.back();
+    stack.pop_back();
+    for (int c = 0; c < 3; ++c) {
+      const int o = t.twin[3 * f + c];
+      if (o >= 0 && enter(he_face(o))) stack.push_back(he_face(o));
+    }
+  }
+}
+
 // Connected components over shared edges: component id per face, and their count.
 struct FaceComponents {
   std::vector<int> component_of_face;
