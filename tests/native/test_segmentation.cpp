@@ -236,6 +236,15 @@ TEST(Segmentation, HandleCutsAreNotMergedBack) {
     expect_guarantees(seg, what.str());
     EXPECT_EQ(total_cycles(seg), 9) << what.str();
   }
+  // Two neighbouring regions, each holding a handle, cut in the same round: each cut was judged
+  // against loops the other was redrawing, and both were merged back, round after round.
+  const TriMesh double_torus = load("double-torus-3-holes.off");
+  for (int levels : {4, 16}) {
+    const Segmentation seg = segment_mesh(double_torus, height_along({0.9577587, -0.19980213, 0.02425957}, levels));
+    const std::string what = "double-torus-3-holes.off along (0.958, -0.200, 0.024), " + std::to_string(levels) + " levels";
+    expect_guarantees(seg, what);
+    EXPECT_EQ(total_cycles(seg), 2) << what;
+  }
 }
 
 struct RealMesh {

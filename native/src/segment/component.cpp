@@ -509,6 +509,13 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
           if (part.region_of_face[f] == r) label[f] = strip_label;
         note << "cut a handle thinner than a band (region of " << region.faces.size()
              << " faces, genus " << region.genus << ") along a cycle of " << cycle.size() << " vertices";
+        // Its neighbours wait for the next round: a neighbour cut or refined in this round too
+        // would be judged clear against loops this cut is redrawing (a double torus with 3
+        // holes along (0.958, -0.200, 0.024) had both of its genus-1 halves cut at once, round
+        // after round, and both cuts merged back).
+        for (const auto& loop : region.loops)
+          for (int h : loop.halfedges)
+            if (t.twin[h] >= 0) touched[part.region_of_face[he_face(t.twin[h])]] = 1;
       }
       for (int f : region.faces) {
         group[f] = g;
