@@ -66,6 +66,13 @@ void expect_has(const std::string& what, const std::string& part) {
   EXPECT_NE(what.find(part), std::string::npos) << what;
 }
 
+// The signed area of face f seen from +z (positive when counter-clockwise).
+double area_seen_from_z(const TriMesh& m, int f) {
+  const Eigen::Vector3d a = m.positions.row(m.triangles(f, 0)), b = m.positions.row(m.triangles(f, 1)),
+                        c = m.positions.row(m.triangles(f, 2));
+  return (b - a).cross(c - a).z() / 2;
+}
+
 std::string error_of(const TriMesh& m) {
   try {
     validate_mesh(m);
@@ -246,9 +253,7 @@ TEST(ReadMesh, ObjQuadsAndNonConvexPolygonsAreTriangulated) {
   // Every triangle is counter-clockwise seen from +z and the areas add up to each polygon's.
   std::vector<double> area(4, 0);
   for (int f = 0; f < m.num_faces(); ++f) {
-    const Eigen::Vector3d a = m.positions.row(m.triangles(f, 0)), b = m.positions.row(m.triangles(f, 1)),
-                          c = m.positions.row(m.triangles(f, 2));
-    const double z = (b - a).cross(c - a).z() / 2;
+    const double z = area_seen_from_z(m, f);
     EXPECT_GT(z, 0) << "face " << f;
     area[m.polygon_ids[f]] += z;
   }
@@ -439,9 +444,7 @@ TEST(ReadMesh, ObjPolygonWithAHoleBridgedByARepeatedEdgeKeepsAllOfItsArea) {
   ASSERT_EQ(m.num_faces(), 8);  // 10 corners, 8 triangles
   double area = 0;
   for (int f = 0; f < m.num_faces(); ++f) {
-    const Eigen::Vector3d a = m.positions.row(m.triangles(f, 0)), b = m.positions.row(m.triangles(f, 1)),
-                          c = m.positions.row(m.triangles(f, 2));
-    const double z = (b - a).cross(c - a).z() / 2;
+    const double z = area_seen_from_z(m, f);
     EXPECT_GT(z, 0) << "face " << f;
     area += z;
   }

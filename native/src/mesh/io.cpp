@@ -19,7 +19,6 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
-#include <sstream>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -108,6 +107,45 @@ class SoupImporter : public om::IO::BaseImporter {
   size_t n_edges() const override { return 0; }
 };
 
+std::string format_double(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+// The whole file's bytes.
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IOError("cannot read mesh '" + path + "': cannot open the file");
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// Binary PLY and STL say their byte order; this machine's may differ.
+bool host_little_endian() {
+  const uint16_t one = 1;
+  unsigned char first = 0;
+  std::memcpy(&first, &one, 1);
+  return first == 1;
+}
+
+// The T stored at `at`, its bytes reversed first when `swap`.
+template <typename T>
+T load(const char* at, bool swap) {
+  unsigned char raw[sizeof(T)];
+  std::memcpy(raw, at, sizeof raw);
+  if (swap) std::reverse(raw, raw + sizeof raw);
+  T value;
+  std::memcpy(&value, raw, sizeof value);
+  return value;
+}
+
+// A whole token as an integer; false if it is not one, or out of Int's range.
+template <typename Int>
+bool parse_integer(std::string_view token, Int& out) {
+  const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), out);
+  return ec == std::errc() && end == token.data() + token.size();
+}
+
 // A text mesh file read record by record: a record is a line's whitespace-separated tokens, its
 // '#' comment removed; lines end at LF, CR LF or a lone CR, and blank ones are skipped. With
 // continuation (OBJ), a line ending in a backslash goes on on the next one. A UTF-8 byte order
@@ -116,10 +154,10 @@ class SoupImporter : public om::IO::BaseImporter {
 class TextRecords {
  public:
   TextRecords(const std::string& path, const char* format, bool continuation)
-      : path_(path), format_(format), continuation_(continuation) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IOError("cannot read mesh '" + path + "': cannot open the file");
-    text_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+      : TextRecords(path, format, continuation, file_bytes(path)) {}
+  // The file's bytes already read (STL reads them first to tell binary from text).
+  TextRecords(const std::string& path, const char* format, bool continuation, std::string text)
+      : path_(path), format_(format), continuation_(continuation), text_(std::move(text)) {
     // UTF-16 without a byte order mark shows as every other byte NUL in ASCII text.
     const auto byte = [&](size_t i) { return i < text_.size() ? text_[i] : 'x'; };
     const bool utf16 = text_.compare(0, 2, "\xFF\xFE") == 0 || text_.compare(0, 2, "\xFE\xFF") == 0 ||
@@ -219,8 +257,7 @@ bool read_off_text(const std::string& path, SoupImporter& soup) {
   // what, and the face it belongs to if face >= 0, name the number in the error.
   auto count = [&](std::string_view token, const char* what, int face = -1) {
     int v = 0;
-    const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), v);
-    if (ec != std::errc() || end != token.data() + token.size() || v < 0)
+    if (!parse_integer(token, v) || v < 0)
       throw fail("expected a non-negative integer for " + std::string(what) +
                  (face >= 0 ? " of face " + std::to_string(face) : std::string()) + ", got '" + std::string(token) + "'");
     return v;
@@ -322,8 +359,7 @@ void read_obj_text(const std::string& path, SoupImporter& soup) {
         std::string_view field = tokens[k].substr(0, tokens[k].find('/'));
         if (field.size() > 1 && field[0] == '+') field.remove_prefix(1);  // as C's strtol takes it
         int index = 0;
-        const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), index);
-        if (ec != std::errc() || end != field.data() + field.size())
+        if (!parse_integer(field, index))
           throw file.fail("expected a vertex index for corner " + std::to_string(k) + ", got '" + std::string(tokens[k]) + "'");
         if (index == 0)
           throw file.fail("corner " + std::to_string(k) + " refers to vertex 0 (OBJ vertex indices start at 1)");
@@ -380,6 +416,8 @@ void read_ply(const std::string& path, SoupImporter& soup) {
     std::string name;
     long long count = 0;
     std::vector<Property> properties;
+    int xyz[3] = {-1, -1, -1};  // a vertex element's x, y, z properties
+    int indices = -1;           // a face element's vertex_indices (or vertex_index) list
   };
   std::vector<Element> elements;
   enum class Format { Ascii, Little, Big } format = Format::Ascii;
@@ -398,11 +436,7 @@ void read_ply(const std::string& path, SoupImporter& soup) {
       has_format = true;
     } else if (key == "element") {
       long long n = -1;
-      if (tokens.size() >= 3) {
-        const auto [end, ec] = std::from_chars(tokens[2].data(), tokens[2].data() + tokens[2].size(), n);
-        if (ec != std::errc() || end != tokens[2].data() + tokens[2].size()) n = -1;
-      }
-      if (tokens.size() < 3 || n < 0) throw file.fail("expected 'element NAME COUNT'");
+      if (tokens.size() < 3 || !parse_integer(tokens[2], n) || n < 0) throw file.fail("expected 'element NAME COUNT'");
       elements.push_back({std::string(tokens[1]), n, {}});
     } else if (key == "property") {
       if (elements.empty()) throw file.fail("a property before any element");
@@ -427,18 +461,19 @@ void read_ply(const std::string& path, SoupImporter& soup) {
   // The header's elements, checked here so that an error names the end_header line.
   static constexpr size_t size_of[] = {1, 1, 2, 2, 4, 4, 4, 8};
   bool has_vertices = false;
-  for (const Element& element : elements) {
-    auto has = [&](const char* name, bool list) {
-      return std::any_of(element.properties.begin(), element.properties.end(),
-                         [&](const Property& q) { return q.list == list && q.name == name; });
-    };
+  for (Element& element : elements) {
+    for (int k = 0; k < static_cast<int>(element.properties.size()); ++k) {
+      const Property& q = element.properties[static_cast<size_t>(k)];
+      if (element.name == "vertex" && !q.list && q.name.size() == 1 && q.name[0] >= 'x' && q.name[0] <= 'z')
+        element.xyz[q.name[0] - 'x'] = k;
+      if (element.name == "face" && q.list && (q.name == "vertex_indices" || q.name == "vertex_index")) element.indices = k;
+    }
     if (element.name == "vertex") {
-      if (!has("x", false) || !has("y", false) || !has("z", false))
+      if (element.xyz[0] < 0 || element.xyz[1] < 0 || element.xyz[2] < 0)
         throw file.fail("the vertex element has no x, y and z properties");
       has_vertices = true;
     }
-    if (element.name == "face" && !has("vertex_indices", true) && !has("vertex_index", true))
-      throw file.fail("the face element has no vertex_indices list");
+    if (element.name == "face" && element.indices < 0) throw file.fail("the face element has no vertex_indices list");
   }
   if (!has_vertices) throw file.fail("the header declares no vertex element");
   // Binary data starts right after end_header's line ending, which is the first line's: a file
@@ -447,13 +482,10 @@ void read_ply(const std::string& path, SoupImporter& soup) {
   if (format != Format::Ascii) {
     const std::string& text = file.text();
     const size_t first_end = text.find_first_of("\r\n");
-    const std::string ending = first_end == std::string::npos ? "\n"
-                               : text[first_end] == '\n'      ? "\n"
-                               : text.compare(first_end, 2, "\r\n") == 0 ? "\r\n"
-                                                                          : "\r";
+    const bool lone_cr = first_end != std::string::npos && text[first_end] == '\r' && text.compare(first_end, 2, "\r\n") != 0;
     // The records took a CR and an LF after it for one line ending; in a file of lone CRs that
     // LF is data.
-    if (ending == "\r" && body >= 2 && text[body - 1] == '\n' && text[body - 2] == '\r') --body;
+    if (lone_cr && body >= 2 && text[body - 1] == '\n' && text[body - 2] == '\r') --body;
     // A count the bytes left cannot hold is refused at once (a corrupt header may declare 2^40
     // vertices of a tiny file); an element of no properties holds no data at all.
     size_t left = text.size() - std::min(body, text.size());
@@ -485,10 +517,7 @@ void read_ply(const std::string& path, SoupImporter& soup) {
     return fail("the file ends in " + where() + " of " + std::to_string(instances) +
                 (format == Format::Ascii ? "" : " (it is cut short)"));
   };
-  const uint16_t one = 1;
-  unsigned char first_byte = 0;
-  std::memcpy(&first_byte, &one, 1);
-  const bool swap = (format == Format::Big) == (first_byte == 1);  // the file's order is not ours
+  const bool swap = (format == Format::Big) == host_little_endian();  // the file's order is not ours
   auto read = [&](Type type, const std::string& what) -> double {
     if (format == Format::Ascii) {
       if (next_token >= line.size())
@@ -498,23 +527,17 @@ void read_ply(const std::string& path, SoupImporter& soup) {
     }
     const size_t n = size_of[static_cast<int>(type)];
     if (at > bytes.size() || bytes.size() - at < n) throw ends();
-    unsigned char raw[8];
-    std::memcpy(raw, bytes.data() + at, n);
+    const char* value = bytes.data() + at;
     at += n;
-    if (swap) std::reverse(raw, raw + n);
-    auto as = [&](auto value) {
-      std::memcpy(&value, raw, sizeof value);
-      return static_cast<double>(value);
-    };
     switch (type) {
-      case Type::Int8: return as(int8_t{});
-      case Type::UInt8: return as(uint8_t{});
-      case Type::Int16: return as(int16_t{});
-      case Type::UInt16: return as(uint16_t{});
-      case Type::Int32: return as(int32_t{});
-      case Type::UInt32: return as(uint32_t{});
-      case Type::Float32: return as(float{});
-      case Type::Float64: return as(double{});
+      case Type::Int8: return load<int8_t>(value, swap);
+      case Type::UInt8: return load<uint8_t>(value, swap);
+      case Type::Int16: return load<int16_t>(value, swap);
+      case Type::UInt16: return load<uint16_t>(value, swap);
+      case Type::Int32: return load<int32_t>(value, swap);
+      case Type::UInt32: return load<uint32_t>(value, swap);
+      case Type::Float32: return load<float>(value, swap);
+      case Type::Float64: return load<double>(value, swap);
     }
     return 0;
   };
@@ -522,12 +545,7 @@ void read_ply(const std::string& path, SoupImporter& soup) {
     if (v == std::floor(v) && (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()))
       throw fail(what + " " + std::to_string(instance) + " is out of range: " + std::to_string(static_cast<long long>(v)));
     if (!(v == std::floor(v)))
-      throw fail("expected an integer for " + what + " " + std::to_string(instance) + ", got " + [&] {
-                        std::ostringstream out;
-                        out.precision(17);
-                        out << v;
-                        return out.str();
-                      }());
+      throw fail("expected an integer for " + what + " " + std::to_string(instance) + ", got " + format_double(v));
     return static_cast<int>(v);
   };
   SoupImporter::VHandles corners;
@@ -536,13 +554,8 @@ void read_ply(const std::string& path, SoupImporter& soup) {
     element_name = element.name.c_str();
     instances = element.count;
     const bool is_vertex = element.name == "vertex", is_face = element.name == "face";
-    int xyz[3] = {-1, -1, -1}, indices = -1;
-    for (int k = 0; k < static_cast<int>(element.properties.size()); ++k) {
-      const Property& property = element.properties[static_cast<size_t>(k)];
-      for (int c = 0; c < 3; ++c)
-        if (is_vertex && !property.list && property.name == std::string(1, static_cast<char>('x' + c))) xyz[c] = k;
-      if (is_face && property.list && (property.name == "vertex_indices" || property.name == "vertex_index")) indices = k;
-    }
+    const int* xyz = element.xyz;
+    const int indices = element.indices;
     if (is_vertex) soup.reserve(static_cast<unsigned>(std::min(element.count, 1LL << 20)), 0, 0);
     // What an error names: "y of vertex" 7, "vertex_indices of face" 3.
     std::vector<std::string> label, count_label;
@@ -591,9 +604,7 @@ void read_ply(const std::string& path, SoupImporter& soup) {
 // "repeated face" (OpenSCAD's invalidvertex.stl and toomanyvertices.stl). Throws IOError naming
 // the line, or the facet where binary data ends.
 void read_stl(const std::string& path, SoupImporter& soup) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IOError("cannot read mesh '" + path + "': cannot open the file");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string bytes = file_bytes(path);
   if (bytes.empty()) throw IOError("cannot read mesh '" + path + "': the STL file is empty");
   struct Key {
     double x, y, z;
@@ -621,17 +632,8 @@ void read_stl(const std::string& path, SoupImporter& soup) {
     return om::VertexHandle(it->second);
   };
   SoupImporter::VHandles corners(3);
-  uint32_t count = 0;
-  if (bytes.size() >= 84) std::memcpy(&count, bytes.data() + 80, 4);  // little-endian, as the format is
-  const uint16_t one = 1;
-  unsigned char first_byte = 0;
-  std::memcpy(&first_byte, &one, 1);
-  if (first_byte != 1) {  // a big-endian host
-    unsigned char raw[4];
-    std::memcpy(raw, &count, 4);
-    std::reverse(raw, raw + 4);
-    std::memcpy(&count, raw, 4);
-  }
+  const bool swap = !host_little_endian();  // STL is little-endian
+  const uint32_t count = bytes.size() >= 84 ? load<uint32_t>(bytes.data() + 80, swap) : 0;
   const bool binary = bytes.size() >= 84 && bytes.size() == 84 + 50ull * count;
   if (binary) {
     index_of.reserve(static_cast<size_t>(count) / 2 + 1);
@@ -639,14 +641,9 @@ void read_stl(const std::string& path, SoupImporter& soup) {
     for (uint32_t f = 0; f < count; ++f) {
       const char* facet = bytes.data() + 84 + 50ull * f + 12;  // after its normal
       for (int c = 0; c < 3; ++c) {
-        float q[3];
-        for (int k = 0; k < 3; ++k) {
-          unsigned char raw[4];
-          std::memcpy(raw, facet + 12 * c + 4 * k, 4);
-          if (first_byte != 1) std::reverse(raw, raw + 4);
-          std::memcpy(&q[k], raw, 4);
-        }
-        corners[static_cast<size_t>(c)] = weld(q[0], q[1], q[2]);
+        const char* corner = facet + 12 * c;
+        corners[static_cast<size_t>(c)] =
+            weld(load<float>(corner, swap), load<float>(corner + 4, swap), load<float>(corner + 8, swap));
       }
       soup.add_face(corners);
     }
@@ -664,7 +661,7 @@ void read_stl(const std::string& path, SoupImporter& soup) {
     throw IOError("cannot read mesh '" + path + "': not an STL file (ASCII STL starts with 'solid', binary has 84 "
                   "bytes or more)");
   }
-  TextRecords file(path, "STL", false);
+  TextRecords file(path, "STL", false, std::move(bytes));
   std::vector<std::string_view> tokens;
   file.next(tokens);  // "solid" and its name
   auto expect = [&](const char* word, const char* where) {
@@ -705,12 +702,6 @@ void read_stl(const std::string& path, SoupImporter& soup) {
     soup.add_face(corners);
     ++facet;
   }
-}
-
-std::string format_double(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
 }
 
 // OpenMesh's readers print what they skip on its own streams: standard PLY header lines such
