@@ -247,6 +247,32 @@ TEST(Segmentation, HandleCutsAreNotMergedBack) {
   }
 }
 
+// Each clear cut takes one handle off, so a region may need as many cuts as the component has
+// handles: a budget of 26 cuts a region left 35 of the 133 handles of CGAL's cheese in one
+// primitive.
+TEST(Segmentation, EveryHandleOfAHighGenusMeshIsCut) {
+  const Segmentation seg = segment_mesh(load("cheese.off"), SegmentOptions{});
+  ASSERT_EQ(total_genus(seg), 133);
+  expect_guarantees(seg, "cheese.off");
+  EXPECT_EQ(total_cycles(seg), 133);
+}
+
+// On a genus-3 mesh of 19 vertices most handles have no clear strip and their cuts are merged
+// back; given a cut per handle more, the rounds ran on until the whole mesh was one closed
+// genus-3 region. The best partition seen
+// (one handle left) is kept instead of the last.
+TEST(Segmentation, KeepsTheBestPartitionSeen) {
+  const Segmentation seg = segment_mesh(load("3torus.off"), SegmentOptions{});
+  ASSERT_EQ(total_genus(seg), 3);
+  int genus_in_primitives = 0;
+  for (const auto& p : seg.primitives) {
+    genus_in_primitives += p.genus;
+    EXPECT_FALSE(p.loops.empty()) << "primitive " << p.id << " is closed";
+  }
+  EXPECT_LE(genus_in_primitives, 1);
+  EXPECT_EQ(total_cycles(seg) + genus_in_primitives, 3);
+}
+
 struct RealMesh {
   const char* file;
   int genus;

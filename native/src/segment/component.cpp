@@ -374,9 +374,30 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
 
   // Bands that hold a handle (or a closed component no contour crosses) are refined with
   // sub-levels; a handle thinner than that is cut by layers around one of its cycles.
-  const int max_cuts = 2 * (max_depth + 8);
+  // Every clear cut takes one handle off and is never merged back, so a region may need as many
+  // cuts as the component has handles, plus some for cycles that are not clear. (A fixed budget
+  // of 26 left 35 of the 133 handles of CGAL's cheese in one primitive.)
+  const int genus = std::max(0, (2 - euler_characteristic(t) - static_cast<int>(mesh_boundary_loops(t).size())) / 2);
+  const int max_cuts = 2 * (max_depth + 8) + genus;
   std::vector<char> moved(label.size(), 0);  // faces moved across a pinch vertex
+  // What a partition leaves the primitives short of being spheres with holes: handles, closed
+  // regions, vertices where loops touch. A cut that is not clear is merged back, and a region
+  // whose budget runs out stops where it is, so the last round is not always the best (CGAL's
+  // 3torus of 19 vertices ended as one closed genus-3 region after rounds that had left one
+  // handle): the best partition seen is kept.
+  auto defects = [](const Partition& p) {
+    long long d = 0;
+    for (const RegionTrace& region : p.regions) d += std::max(region.genus, 0) + (region.loops.empty() ? 1 : 0) + region.pinched;
+    return d;
+  };
+  long long best_defects = defects(part);
+  bool at_best = true;  // the current partition is the best seen; best_label is saved from it
+  std::vector<int> best_label, best_group;
   for (int round = 0; round < 4 * (max_depth + max_cuts); ++round) {
+    if (at_best) {
+      best_label = label;
+      best_group = group;
+    }
     bool changed = false;
     std::unordered_set<int> repaired;  // pinch vertices repaired in this round
     // Regions whose faces this round relabeled: the partition no longer describes them.
@@ -527,6 +548,18 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
     }
     if (!changed) break;
     part = reeb::merge_corners(t, label, group, value, next_label);
+    const long long now = defects(part);
+    at_best = now <= best_defects;
+    best_defects = std::min(best_defects, now);
+  }
+  if (const long long last = defects(part); last > best_defects) {
+    label = std::move(best_label);
+    group = std::move(best_group);
+    part = reeb::merge_corners(t, label, group, value, next_label);
+    std::ostringstream note;
+    note << "kept an earlier partition: " << defects(part)
+         << " handle(s), closed region(s) or pinch(es) left in its regions against " << last << " at the end";
+    out.notes.push_back(note.str());
   }
 
   // Extended Reeb graph: critical regions are nodes, chains of regular regions are arcs.
