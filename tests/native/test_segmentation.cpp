@@ -3,6 +3,7 @@
 // and Reeb graph cycles == genus on closed orientable surfaces.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <map>
@@ -255,6 +256,27 @@ TEST(Segmentation, EveryHandleOfAHighGenusMeshIsCut) {
   ASSERT_EQ(total_genus(seg), 133);
   expect_guarantees(seg, "cheese.off");
   EXPECT_EQ(total_cycles(seg), 133);
+}
+
+// Once its handles are cut, most of the cheese is one body with 239 loops, and every contour of
+// f through it ran into one of them, which split_primitive refused. The contour now steps around
+// the loops it meets.
+TEST(Segmentation, SplitStepsAroundTheLoopsItMeets) {
+  Segmentation seg = segment_mesh(load("cheese.off"), SegmentOptions{});
+  int body = 0;
+  for (const auto& p : seg.primitives)
+    if (p.faces.size() > seg.primitives[body].faces.size()) body = p.id;
+  const size_t loops = seg.primitives[body].loops.size();
+  ASSERT_GT(loops, 100u);
+  std::vector<double> values;
+  for (int f : seg.primitives[body].faces)
+    values.push_back((seg.field[seg.mesh.triangles(f, 0)] + seg.field[seg.mesh.triangles(f, 1)] +
+                      seg.field[seg.mesh.triangles(f, 2)]) / 3);
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  const std::vector<int> pieces = split_primitive(seg, body, values[values.size() / 2]);
+  EXPECT_GE(pieces.size(), 2u);
+  expect_guarantees(seg, "cheese.off after the split");
+  for (int p : pieces) EXPECT_LT(seg.primitives[p].loops.size(), loops) << "piece " << p;
 }
 
 // On a genus-3 mesh of 19 vertices most handles have no clear strip and their cuts are merged

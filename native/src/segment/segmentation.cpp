@@ -5,6 +5,7 @@
 #include <map>
 #include <numeric>
 #include <sstream>
+#include <unordered_map>
 
 #include <Eigen/Geometry>
 
@@ -15,6 +16,7 @@
 #include "paragraph/parallel.h"
 #include "paragraph/reeb/band_regions.h"
 #include "paragraph/reeb/isocontour.h"
+#include "paragraph/union_find.h"
 
 namespace paragraph {
 namespace {
@@ -408,6 +410,62 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
 
 namespace {
 
+// A contour that runs into one of the primitive's loops leaves a piece whose loop is part
+// contour, part that loop; merge_corners then merges the piece with the primitive across it, and
+// the split is refused. So the contour steps around such a loop: the primitive's faces at the
+// loop's vertices (and the rest of their polygons) all go to the side that holds most of them,
+// together with those of every loop that shares one of these faces (else moving one loop's
+// faces would put the contour back through the next). Loops the contour keeps off are left
+// alone. (CGAL's cheese: every contour of f ran into one of the 239 loops of its largest body.)
+// above: the label of the faces at or above the contour; the others have the primitive's id.
+void step_around_loops(const Segmentation& seg, int id, const std::vector<int>& polygon_of_face, int above,
+                       std::vector<int>& label) {
+  const Primitive& prim = seg.primitives[id];
+  const int nv = seg.mesh.num_vertices();
+  // The primitive's faces at each vertex, and the faces of each of its polygons.
+  std::vector<int> start(static_cast<size_t>(nv) + 1, 0);
+  for (int f : prim.faces)
+    for (int c = 0; c < 3; ++c) ++start[seg.mesh.triangles(f, c) + 1];
+  for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
+  std::vector<int> star(static_cast<size_t>(start[nv]));
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int f : prim.faces)
+      for (int c = 0; c < 3; ++c) star[fill[seg.mesh.triangles(f, c)]++] = f;
+  }
+  std::unordered_map<int, std::vector<int>> polygon_faces;
+  if (!polygon_of_face.empty())
+    for (int f : prim.faces) polygon_faces[polygon_of_face[f]].push_back(f);
+  // owner[f]: the first loop (index into prim.loops) at face f; loops sharing a face are joined.
+  const int loops = static_cast<int>(prim.loops.size());
+  std::unordered_map<int, int> owner;
+  UnionFind joined(loops);
+  for (int i = 0; i < loops; ++i) {
+    auto take = [&](int f) {
+      const auto [at, fresh] = owner.emplace(f, i);
+      if (!fresh) joined.unite(i, at->second);
+    };
+    for (int v : seg.loops[prim.loops[i]].vertices)
+      for (int k = start[v]; k < start[v + 1]; ++k) {
+        const int f = star[k];
+        take(f);
+        if (!polygon_of_face.empty())
+          for (int g : polygon_faces[polygon_of_face[f]]) take(g);
+      }
+  }
+  std::vector<size_t> up(static_cast<size_t>(loops), 0), all(static_cast<size_t>(loops), 0);
+  for (const auto& [f, i] : owner) {
+    const int root = joined.find(i);
+    ++all[root];
+    up[root] += label[f] == above;
+  }
+  for (const auto& [f, i] : owner) {
+    const int root = joined.find(i);
+    if (up[root] == 0 || up[root] == all[root]) continue;
+    label[f] = 2 * up[root] >= all[root] ? above : id;
+  }
+}
+
 // split_primitive without the final check; may leave seg inconsistent when it throws.
 std::vector<int> split_unchecked(Segmentation& seg, int id, double value) {
   if (id < 0 || id >= static_cast<int>(seg.primitives.size()))
@@ -432,6 +490,15 @@ std::vector<int> split_unchecked(Segmentation& seg, int id, double value) {
   if (below == 0 || above == 0) {
     std::ostringstream msg;
     msg << "split_primitive: the contour f = " << value << " does not cross primitive " << id;
+    throw InvalidInputError(msg.str());
+  }
+  step_around_loops(seg, id, polygon_of_face, count, label);
+  below = above = 0;
+  for (int f : seg.primitives[id].faces) ++(label[f] == count ? above : below);
+  if (below == 0 || above == 0) {
+    std::ostringstream msg;
+    msg << "split_primitive: the contour f = " << value << " crosses primitive " << id
+        << " only near its loops: stepping around them leaves nothing on one side";
     throw InvalidInputError(msg.str());
   }
   int next_label = count + 1;
