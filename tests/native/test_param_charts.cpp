@@ -1251,3 +1251,25 @@ TEST(Charts, ComponentsJoinTheirLoopsByOneTree) {
     EXPECT_LT(chart.distortion.l2_normalized, k.max_l2) << k.name;
   }
 }
+
+// Where the primitive to split kept a handle, its pieces may keep it too: of the contours that
+// split it, the one whose pieces keep the fewest handles is taken, not the first. On CGAL's
+// cheese along z (one handle left in a body of 239 loops) the first left the handle in a piece of
+// 7,012 faces at L2 1.91, and the atlas at 1.49 instead of 1.08. Splits are also allowed at all
+// beside a primitive with handles (split_primitive answers for what it breaks).
+TEST(Charts, SplitsOfAPrimitiveWithAHandleKeepTheFewestHandles) {
+  Segmentation seg = segment_mesh(load("cheese.off"), height_z(16));
+  int handles = 0;
+  for (const auto& p : seg.primitives) handles += p.genus;
+  ASSERT_GT(handles, 0) << "every handle is cut now: this test needs another segmentation that keeps one";
+  AtlasOptions o;
+  o.chart.relax = true;
+  o.layout = ChartLayout::Primitives;
+  o.stretch_threshold = 1.1;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "cheese.off along z");
+  int kept = 0;
+  for (const auto& p : seg.primitives) kept += p.genus;
+  EXPECT_LE(kept, handles);
+  EXPECT_LT(atlas.total.l2_normalized, 1.2);
+}

@@ -401,3 +401,20 @@ TEST(LoopPaths, LoopsThatCannotReachEachOtherAreAnError) {
   ASSERT_EQ(loops.size(), 2u);
   EXPECT_THROW(loop_tree_paths(two, t, loops, false), TopologyError);
 }
+
+// The nearest inner loop may be walled off from the inside by other loops (every neighbour of
+// its vertices on them), so that no cut path reaches it until one of those is cut. On CGAL's
+// cheese along z, three adaptive splits leave such a body (primitive 158, loops of 179 and 8
+// vertices); charting it threw, and the throw failed the whole unwrap. The next nearest loop is
+// cut first instead.
+TEST(Cuts, AWalledOffLoopWaitsForTheLoopsAroundIt) {
+  SegmentOptions options;
+  options.field.axis = Eigen::Vector3d(0, 0, 1);
+  Segmentation seg = segment_mesh(read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/cheese.off"), options);
+  const std::pair<int, double> splits[] = {{120, -0.0023139}, {143, 0.0281788}, {158, 0.00730206}};
+  for (const auto& [prim, value] : splits) ASSERT_NO_THROW(split_primitive(seg, prim, value)) << "primitive " << prim;
+  ASSERT_EQ(seg.primitives[158].type, PrimitiveType::Body);
+  const Chart chart = parameterize_primitive(seg, seg.topology, 158);
+  EXPECT_TRUE(chart.injectivity.injective());
+  EXPECT_EQ(chart.cuts.size() + 1, seg.primitives[158].loops.size());
+}

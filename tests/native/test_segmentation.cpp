@@ -279,6 +279,31 @@ TEST(Segmentation, SplitStepsAroundTheLoopsItMeets) {
   for (int p : pieces) EXPECT_LT(seg.primitives[p].loops.size(), loops) << "piece " << p;
 }
 
+// A segmentation that keeps a handle in a primitive may still be split, the split answering only
+// for what it breaks; before, every split of such a mesh was refused for that primitive's genus.
+// On CGAL's elephant with 106 holes every strip around a handle meets a hole (docs/segmentation.md,
+// Known limits), and one body keeps the 3 handles.
+TEST(Segmentation, SplitsBesideAPrimitiveWithHandles) {
+  Segmentation seg = segment_mesh(load("elephant-with-holes.off"), SegmentOptions{});
+  int held = -1;
+  for (const auto& p : seg.primitives)
+    if (p.genus > 0) held = p.id;
+  ASSERT_GE(held, 0) << "no primitive keeps a handle any more: this test needs another such segmentation";
+  const int genus = seg.primitives[held].genus;
+  std::vector<double> values;
+  for (int f : seg.primitives[held].faces)
+    values.push_back((seg.field[seg.mesh.triangles(f, 0)] + seg.field[seg.mesh.triangles(f, 1)] +
+                      seg.field[seg.mesh.triangles(f, 2)]) / 3);
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  const std::vector<int> pieces = split_primitive(seg, held, values[values.size() / 2]);
+  ASSERT_GE(pieces.size(), 2u);
+  int pieces_genus = 0;
+  for (int p : pieces) pieces_genus += seg.primitives[p].genus;
+  EXPECT_LE(pieces_genus, genus);
+  for (const std::string& problem : check_segmentation(seg))
+    EXPECT_NE(problem.find(" has genus "), std::string::npos) << problem;
+}
+
 // On a genus-3 mesh of 19 vertices most handles have no clear strip and their cuts are merged
 // back; given a cut per handle more, the rounds ran on until the whole mesh was one closed
 // genus-3 region. The best partition seen

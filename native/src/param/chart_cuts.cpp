@@ -4,6 +4,7 @@
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <optional>
 #include <queue>
 #include <sstream>
 #include <tuple>
@@ -274,22 +275,21 @@ UVs coarse_cut_map(const TriMesh& m, const std::vector<std::vector<int>>& loops,
                            cut_map(coarse.mesh, build_topology(coarse.mesh), coarse.coarse_vertices(loops[0]), options));
 }
 
-// The shortest segment from the outer loop (loops[0]) to an inner one: its ends (p, q) and the
-// index of the inner loop.
-std::pair<std::pair<int, int>, size_t> shortest_cut_segment(const UVs& uv, const std::vector<std::vector<int>>& loops) {
-  std::pair<int, int> best{-1, -1};
-  size_t nearest = 1;
-  double best_d = std::numeric_limits<double>::infinity();
+// The shortest segment from the outer loop (loops[0]) to each inner one, shortest first: its
+// ends (p, q) and the index of the inner loop.
+struct CutSegment {
+  std::pair<int, int> ends;
+  size_t loop = 0;
+  double length = 0;
+};
+std::vector<CutSegment> cut_segments(const UVs& uv, const std::vector<std::vector<int>>& loops) {
+  std::vector<CutSegment> out;
   for (size_t l = 1; l < loops.size(); ++l) {
     const auto pq = closest_pair(uv, loops[0], loops[l]);
-    const double d = (uv.row(pq.first) - uv.row(pq.second)).norm();
-    if (d < best_d) {
-      best_d = d;
-      best = pq;
-      nearest = l;
-    }
+    out.push_back({pq, l, (uv.row(pq.first) - uv.row(pq.second)).norm()});
   }
-  return {best, nearest};
+  std::stable_sort(out.begin(), out.end(), [](const CutSegment& x, const CutSegment& y) { return x.length < y.length; });
+  return out;
 }
 
 // visit(w) for every neighbour w of v that a cut path may step to: along each outgoing
@@ -639,10 +639,22 @@ Topology cut_to_disk(Chart& chart, Topology t, const ChartOptions& options, bool
       continue;
     }
     const UVs uv = has_coarse_chart(chart.mesh, options) ? coarse_cut_map(chart.mesh, loops, options) : cut_map(chart.mesh, t, loops[0], options);
-    const auto [best, nearest] = shortest_cut_segment(uv, loops);
     const std::vector<char> on_boundary = on_loops(chart.mesh.num_vertices(), loops);
-    const std::vector<int> path = cut_path(chart.mesh, t, uv, loops[0], loops[nearest], best.first, best.second,
-                                           on_boundary, chart.notes);
+    // The nearest inner loop first. A loop that other loops wall off from the inside (its
+    // neighbours all on them) is reached once one of those is cut: the next nearest is tried
+    // (on CGAL's cheese along z a split left such a body).
+    std::vector<int> path;
+    std::optional<TopologyError> unreachable;
+    for (const CutSegment& segment : cut_segments(uv, loops)) {
+      try {
+        path = cut_path(chart.mesh, t, uv, loops[0], loops[segment.loop], segment.ends.first, segment.ends.second,
+                        on_boundary, chart.notes);
+        break;
+      } catch (const TopologyError& e) {
+        if (!unreachable) unreachable = e;
+      }
+    }
+    if (path.empty()) throw *unreachable;
     std::vector<int> cut;
     for (int v : path) cut.push_back(chart.vertex_source[v]);
     chart.cuts.push_back(std::move(cut));
@@ -861,7 +873,7 @@ std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, con
     }
     previous_loops = loops.size();
     const UVs uv = cut_map(chart.mesh, t, loops[0], options);
-    const std::pair<int, int> best = shortest_cut_segment(uv, loops).first;
+    const std::pair<int, int> best = cut_segments(uv, loops).front().ends;
     std::vector<int> path = insert_segment(seg, prim, chart, uv, best.first, best.second);
     if (path.empty()) {
       notes.push_back("exact cut: the shortest segment between two loops of primitive " + std::to_string(prim) +

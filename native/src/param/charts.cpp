@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstddef>
 #include <memory>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -713,15 +714,36 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       Segmentation before = seg;
       std::vector<int> pieces;
       double value = values.front();
+      // The first contour that splits the primitive cleanly; but where the primitive kept a
+      // handle (its pieces may keep it too), the one whose pieces keep the fewest: on CGAL's
+      // cheese along z the first left the handle in a piece of 7,012 faces at L2 1.91, and the
+      // atlas at 1.49 instead of 1.08.
+      const int handles = seg.primitives[c.primitive].genus;
+      int least = std::numeric_limits<int>::max();
+      std::optional<Segmentation> best;  // the split that keeps the fewest handles, if it kept one
       for (double candidate : values) {
         try {
-          pieces = split_primitive(seg, c.primitive, candidate);
-          value = candidate;
-          break;
+          if (handles == 0) {
+            pieces = split_primitive(seg, c.primitive, candidate);
+            value = candidate;
+            break;
+          }
+          Segmentation trial = before;
+          std::vector<int> split = split_primitive(trial, c.primitive, candidate);
+          int kept = 0;
+          for (int p : split) kept += trial.primitives[p].genus;
+          if (kept < least) {
+            least = kept;
+            pieces = std::move(split);
+            value = candidate;
+            best = std::move(trial);
+          }
+          if (least == 0) break;
         } catch (const InvalidInputError&) {
           // That contour does not split the primitive cleanly: the next candidate.
         }
       }
+      if (best) seg = std::move(*best);
       if (pieces.empty()) {
         refused.insert(c.primitive);
         std::ostringstream note;
@@ -731,7 +753,20 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         continue;
       }
       std::vector<std::string> piece_notes;
-      std::vector<Chart> fresh = chart_primitives(seg, pieces, chart_options, piece_notes);
+      std::vector<Chart> fresh;
+      try {
+        fresh = chart_primitives(seg, pieces, chart_options, piece_notes);
+      } catch (const Error& e) {
+        // A piece the charts cannot cut open (on CGAL's cheese along z, a body whose two loops
+        // no path through its inside joins): the chart it would replace stays.
+        std::ostringstream note;
+        note << "a split of primitive " << c.primitive << " along f = " << value << " into " << pieces.size()
+             << " primitives could not be charted (" << e.what() << "): taken back";
+        atlas.notes.push_back(note.str());
+        refused.insert(c.primitive);
+        seg = std::move(before);
+        continue;
+      }
       // The pieces' stretch together, as the atlas measures it: the root of the area-weighted
       // mean of their squared L2.
       double area = 0, weighted = 0;

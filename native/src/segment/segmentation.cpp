@@ -410,6 +410,11 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
 
 namespace {
 
+// check_segmentation's words for a primitive with handles, which split_primitive also reads.
+std::string genus_problem(int id, int genus) {
+  return "primitive " + std::to_string(id) + " has genus " + std::to_string(genus);
+}
+
 // A contour that runs into one of the primitive's loops leaves a piece whose loop is part
 // contour, part that loop; merge_corners then merges the piece with the primitive across it, and
 // the split is refused. So the contour steps around such a loop: the primitive's faces at the
@@ -546,7 +551,24 @@ std::vector<int> split_primitive(Segmentation& seg, int id, double value) {
   // Work on a copy: a refused split leaves the segmentation exactly as it was.
   Segmentation trial = seg;
   const std::vector<int> pieces = split_unchecked(trial, id, value);
-  const std::vector<std::string> problems = check_segmentation(trial);
+  std::vector<std::string> problems = check_segmentation(trial);
+  if (!problems.empty()) {
+    // A segmentation that misses a guarantee already (a handle left in a primitive) may still be
+    // split: the split answers only for what it breaks, and its pieces may keep the handles of
+    // the primitive they come from, but no more. (Else one such primitive barred every split of
+    // the mesh: CGAL's cheese under the geodesic field kept a chart at L2 65.)
+    const std::vector<std::string> known = check_segmentation(seg);
+    int piece_genus = 0;
+    for (int p : pieces) piece_genus += trial.primitives[p].genus;
+    std::vector<std::string> kept_handles;
+    if (piece_genus <= seg.primitives[id].genus)
+      for (int p : pieces)
+        if (trial.primitives[p].genus != 0) kept_handles.push_back(genus_problem(p, trial.primitives[p].genus));
+    problems.erase(std::remove_if(problems.begin(), problems.end(), [&](const std::string& problem) {
+                     return std::find(known.begin(), known.end(), problem) != known.end() ||
+                            std::find(kept_handles.begin(), kept_handles.end(), problem) != kept_handles.end();
+                   }), problems.end());
+  }
   if (!problems.empty()) {
     std::ostringstream msg;
     msg << "split_primitive: splitting primitive " << id << " along f = " << value
@@ -588,7 +610,7 @@ std::vector<std::string> check_segmentation(const Segmentation& seg) {
   for (const auto& prim : seg.primitives) {
     const std::string name = "primitive " + std::to_string(prim.id);
     if (pieces[prim.id] != 1) add(name + " is in " + std::to_string(pieces[prim.id]) + " pieces");
-    if (prim.genus != 0) add(name + " has genus " + std::to_string(prim.genus));
+    if (prim.genus != 0) add(genus_problem(prim.id, prim.genus));
     const int k = static_cast<int>(prim.loops.size());
     if (k < 1) add(name + " has no boundary loop");
     if (prim.type != primitive_type_for_loops(k)) add(name + " has type " + to_string(prim.type) + " but " + std::to_string(k) + " loops");
