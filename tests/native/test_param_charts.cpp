@@ -39,6 +39,15 @@ SegmentOptions height_z(int levels) {
   return o;
 }
 
+// One relaxed chart per primitive, split where its normalized L2 is above 1.1.
+AtlasOptions relaxed_with_splits() {
+  AtlasOptions o;
+  o.chart.relax = true;
+  o.layout = ChartLayout::Primitives;
+  o.stretch_threshold = 1.1;
+  return o;
+}
+
 // The atlas's chart of highest normalized L2 stretch (atlas.charts must not be empty).
 const Chart& most_stretched(const Atlas& atlas) {
   return *std::max_element(atlas.charts.begin(), atlas.charts.end(), [](const Chart& a, const Chart& b) {
@@ -1051,11 +1060,7 @@ TEST(Charts, ACrowdedCylinderIsMappedAsABody) {
 // had a body at 2.42 split into three pieces, one of them at 7.43; the atlas ended at 4.84.
 TEST(Charts, AdaptiveSplitsThatRaiseTheStretchAreTakenBack) {
   Segmentation seg = segment_mesh(load("couplingdown.off"), height_z(16));
-  AtlasOptions o;
-  o.chart.relax = true;
-  o.layout = ChartLayout::Primitives;
-  o.stretch_threshold = 1.1;
-  const Atlas atlas = build_atlas(seg, o);
+  const Atlas atlas = build_atlas(seg, relaxed_with_splits());
   expect_atlas_valid(seg, atlas, "couplingdown");
   EXPECT_TRUE(check_segmentation(seg).empty());
   int taken_back = 0;
@@ -1262,11 +1267,7 @@ TEST(Charts, SplitsOfAPrimitiveWithAHandleKeepTheFewestHandles) {
   int handles = 0;
   for (const auto& p : seg.primitives) handles += p.genus;
   ASSERT_GT(handles, 0) << "every handle is cut now: this test needs another segmentation that keeps one";
-  AtlasOptions o;
-  o.chart.relax = true;
-  o.layout = ChartLayout::Primitives;
-  o.stretch_threshold = 1.1;
-  const Atlas atlas = build_atlas(seg, o);
+  const Atlas atlas = build_atlas(seg, relaxed_with_splits());
   expect_atlas_valid(seg, atlas, "cheese.off along z");
   int kept = 0;
   for (const auto& p : seg.primitives) kept += p.genus;

@@ -57,6 +57,16 @@ SegmentOptions height_along(Eigen::Vector3d axis, int levels = 16) {
 
 TriMesh load(const std::string& name) { return read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/" + name); }
 
+// The median over a primitive's faces of f at their centroids: a contour through its middle.
+double median_f(const Segmentation& seg, int prim) {
+  std::vector<double> values;
+  for (int f : seg.primitives[prim].faces)
+    values.push_back((seg.field[seg.mesh.triangles(f, 0)] + seg.field[seg.mesh.triangles(f, 1)] +
+                      seg.field[seg.mesh.triangles(f, 2)]) / 3);
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+
 }  // namespace
 
 TEST(Segmentation, SphereGivesTwoCones) {
@@ -268,12 +278,7 @@ TEST(Segmentation, SplitStepsAroundTheLoopsItMeets) {
     if (p.faces.size() > seg.primitives[body].faces.size()) body = p.id;
   const size_t loops = seg.primitives[body].loops.size();
   ASSERT_GT(loops, 100u);
-  std::vector<double> values;
-  for (int f : seg.primitives[body].faces)
-    values.push_back((seg.field[seg.mesh.triangles(f, 0)] + seg.field[seg.mesh.triangles(f, 1)] +
-                      seg.field[seg.mesh.triangles(f, 2)]) / 3);
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  const std::vector<int> pieces = split_primitive(seg, body, values[values.size() / 2]);
+  const std::vector<int> pieces = split_primitive(seg, body, median_f(seg, body));
   EXPECT_GE(pieces.size(), 2u);
   expect_guarantees(seg, "cheese.off after the split");
   for (int p : pieces) EXPECT_LT(seg.primitives[p].loops.size(), loops) << "piece " << p;
@@ -290,12 +295,7 @@ TEST(Segmentation, SplitsBesideAPrimitiveWithHandles) {
     if (p.genus > 0) held = p.id;
   ASSERT_GE(held, 0) << "no primitive keeps a handle any more: this test needs another such segmentation";
   const int genus = seg.primitives[held].genus;
-  std::vector<double> values;
-  for (int f : seg.primitives[held].faces)
-    values.push_back((seg.field[seg.mesh.triangles(f, 0)] + seg.field[seg.mesh.triangles(f, 1)] +
-                      seg.field[seg.mesh.triangles(f, 2)]) / 3);
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  const std::vector<int> pieces = split_primitive(seg, held, values[values.size() / 2]);
+  const std::vector<int> pieces = split_primitive(seg, held, median_f(seg, held));
   ASSERT_GE(pieces.size(), 2u);
   int pieces_genus = 0;
   for (int p : pieces) pieces_genus += seg.primitives[p].genus;
