@@ -413,8 +413,25 @@ TEST(Cuts, AWalledOffLoopWaitsForTheLoopsAroundIt) {
   Segmentation seg = segment_mesh(read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/cheese.off"), options);
   const std::pair<int, double> splits[] = {{120, -0.0023139}, {143, 0.0281788}, {158, 0.00730206}};
   for (const auto& [prim, value] : splits) ASSERT_NO_THROW(split_primitive(seg, prim, value)) << "primitive " << prim;
-  ASSERT_EQ(seg.primitives[158].type, PrimitiveType::Body);
+  const Primitive& body = seg.primitives[158];
+  ASSERT_EQ(body.type, PrimitiveType::Body);
+  // The ids and values above are those of today's segmentation: check that they still give a
+  // body with a walled-off loop, every vertex next to it (across the body's faces) on a loop.
+  std::map<int, int> loop_of;
+  for (int li : body.loops)
+    for (int v : seg.loops[li].vertices) loop_of[v] = li;
+  std::map<int, std::set<int>> next_to;
+  for (int f : body.faces)
+    for (int k = 0; k < 3; ++k) next_to[seg.mesh.triangles(f, k)].insert({seg.mesh.triangles(f, (k + 1) % 3), seg.mesh.triangles(f, (k + 2) % 3)});
+  bool walled = false;
+  for (int li : body.loops) {
+    bool all_on_loops = true;
+    for (int v : seg.loops[li].vertices)
+      for (int w : next_to[v]) all_on_loops = all_on_loops && loop_of.count(w);
+    walled = walled || all_on_loops;
+  }
+  ASSERT_TRUE(walled) << "primitive 158 has no walled-off loop any more: this test needs another such body";
   const Chart chart = parameterize_primitive(seg, seg.topology, 158);
   EXPECT_TRUE(chart.injectivity.injective());
-  EXPECT_EQ(chart.cuts.size() + 1, seg.primitives[158].loops.size());
+  EXPECT_EQ(chart.cuts.size() + 1, body.loops.size());
 }

@@ -393,10 +393,12 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
   long long best_defects = defects(part);
   bool at_best = true;  // the current partition is the best seen; best_label is saved from it
   std::vector<int> best_label, best_group;
+  size_t best_notes = 0;  // the notes up to it (later ones describe work a restore undoes)
   for (int round = 0; round < 4 * (max_depth + max_cuts); ++round) {
     if (at_best) {
       best_label = label;
       best_group = group;
+      best_notes = out.notes.size();
     }
     bool changed = false;
     std::unordered_set<int> repaired;  // pinch vertices repaired in this round
@@ -556,6 +558,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
     label = std::move(best_label);
     group = std::move(best_group);
     part = reeb::merge_corners(t, label, group, value, next_label);
+    out.notes.resize(best_notes);
     std::ostringstream note;
     note << "kept an earlier partition: " << defects(part)
          << " handle(s), closed region(s) or pinch(es) left in its regions against " << last << " at the end";

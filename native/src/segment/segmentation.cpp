@@ -410,11 +410,6 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
 
 namespace {
 
-// check_segmentation's words for a primitive with handles, which split_primitive also reads.
-std::string genus_problem(int id, int genus) {
-  return "primitive " + std::to_string(id) + " has genus " + std::to_string(genus);
-}
-
 // A contour that runs into one of the primitive's loops leaves a piece whose loop is part
 // contour, part that loop; merge_corners then merges the piece with the primitive across it, and
 // the split is refused. So the contour steps around such a loop: the primitive's faces at the
@@ -449,12 +444,14 @@ void step_around_loops(const Segmentation& seg, int id, const std::vector<int>& 
     auto take = [&](int f) {
       const auto [at, fresh] = owner.emplace(f, i);
       if (!fresh) joined.unite(i, at->second);
+      return fresh;
     };
+    // A face taken before brought the rest of its polygon along then: each polygon is walked
+    // once, not once per corner of it at a loop (a fan of n triangles around a loop is n^2).
     for (int v : seg.loops[prim.loops[i]].vertices)
       for (int k = start[v]; k < start[v + 1]; ++k) {
         const int f = star[k];
-        take(f);
-        if (!polygon_of_face.empty())
+        if (take(f) && !polygon_of_face.empty())
           for (int g : polygon_faces[polygon_of_face[f]]) take(g);
       }
   }
@@ -547,60 +544,41 @@ std::vector<int> split_unchecked(Segmentation& seg, int id, double value) {
 
 }  // namespace
 
-std::vector<int> split_primitive(Segmentation& seg, int id, double value) {
-  // Work on a copy: a refused split leaves the segmentation exactly as it was.
-  Segmentation trial = seg;
-  const std::vector<int> pieces = split_unchecked(trial, id, value);
-  std::vector<std::string> problems = check_segmentation(trial);
-  if (!problems.empty()) {
-    // A segmentation that misses a guarantee already (a handle left in a primitive) may still be
-    // split: the split answers only for what it breaks, and its pieces may keep the handles of
-    // the primitive they come from, but no more. (Else one such primitive barred every split of
-    // the mesh: CGAL's cheese under the geodesic field kept a chart at L2 65.)
-    const std::vector<std::string> known = check_segmentation(seg);
-    int piece_genus = 0;
-    for (int p : pieces) piece_genus += trial.primitives[p].genus;
-    std::vector<std::string> kept_handles;
-    if (piece_genus <= seg.primitives[id].genus)
-      for (int p : pieces)
-        if (trial.primitives[p].genus != 0) kept_handles.push_back(genus_problem(p, trial.primitives[p].genus));
-    problems.erase(std::remove_if(problems.begin(), problems.end(), [&](const std::string& problem) {
-                     return std::find(known.begin(), known.end(), problem) != known.end() ||
-                            std::find(kept_handles.begin(), kept_handles.end(), problem) != kept_handles.end();
-                   }), problems.end());
-  }
-  if (!problems.empty()) {
-    std::ostringstream msg;
-    msg << "split_primitive: splitting primitive " << id << " along f = " << value
-        << " would break the segmentation's guarantees (" << problems.front() << "); nothing was changed";
-    throw InvalidInputError(msg.str());
-  }
-  seg = std::move(trial);
-  return pieces;
-}
+namespace {
 
-std::vector<std::string> check_segmentation(const Segmentation& seg) {
-  std::vector<std::string> problems;
-  auto add = [&](const std::string& s) {
-    if (problems.size() < 50) problems.push_back(s);
+// A guarantee a segmentation misses, for check_segmentation's report and for split_primitive's
+// comparison of a segmentation before and after a split.
+struct Problem {
+  enum class Kind { Mesh, Primitive, Genus, UnsharedLoops, Component };
+  Kind kind = Kind::Mesh;
+  int primitive = -1;  // Primitive and Genus
+  int count = 0;       // UnsharedLoops: how many loops
+  std::string text;
+  bool operator==(const Problem& o) const { return kind == o.kind && primitive == o.primitive && text == o.text; }
+};
+
+std::vector<Problem> find_problems(const Segmentation& seg) {
+  std::vector<Problem> problems;
+  auto add = [&](Problem::Kind kind, int primitive, std::string text, int count = 0) {
+    problems.push_back({kind, primitive, count, std::move(text)});
   };
   const int nf = seg.mesh.num_faces();
   if (static_cast<int>(seg.primitive_of_face.size()) != nf) {
-    add("primitive_of_face has the wrong size");
+    add(Problem::Kind::Mesh, -1, "primitive_of_face has the wrong size");
     return problems;
   }
   const Topology topology = build_topology(seg.mesh);
   if (seg.topology.tail != topology.tail || seg.topology.twin != topology.twin)
-    add("the stored topology is not that of the mesh (a refinement did not rebuild it)");
+    add(Problem::Kind::Mesh, -1, "the stored topology is not that of the mesh (a refinement did not rebuild it)");
   std::vector<int> covered(nf, 0);
   for (const auto& prim : seg.primitives)
     for (int f : prim.faces) {
-      if (f < 0 || f >= nf) add("primitive " + std::to_string(prim.id) + " has an out-of-range face");
+      if (f < 0 || f >= nf) add(Problem::Kind::Primitive, prim.id, "primitive " + std::to_string(prim.id) + " has an out-of-range face");
       else ++covered[f];
     }
   for (int f = 0; f < nf; ++f)
     if (covered[f] != 1) {
-      add("face " + std::to_string(f) + " is covered " + std::to_string(covered[f]) + " times");
+      add(Problem::Kind::Mesh, -1, "face " + std::to_string(f) + " is covered " + std::to_string(covered[f]) + " times");
       break;
     }
   const reeb::Partition part = reeb::partition_faces(topology, seg.primitive_of_face,
@@ -609,26 +587,76 @@ std::vector<std::string> check_segmentation(const Segmentation& seg) {
   for (const auto& region : part.regions) ++pieces[seg.primitive_of_face[region.faces.front()]];
   for (const auto& prim : seg.primitives) {
     const std::string name = "primitive " + std::to_string(prim.id);
-    if (pieces[prim.id] != 1) add(name + " is in " + std::to_string(pieces[prim.id]) + " pieces");
-    if (prim.genus != 0) add(genus_problem(prim.id, prim.genus));
+    if (pieces[prim.id] != 1) add(Problem::Kind::Primitive, prim.id, name + " is in " + std::to_string(pieces[prim.id]) + " pieces");
+    if (prim.genus != 0) add(Problem::Kind::Genus, prim.id, name + " has genus " + std::to_string(prim.genus));
     const int k = static_cast<int>(prim.loops.size());
-    if (k < 1) add(name + " has no boundary loop");
-    if (prim.type != primitive_type_for_loops(k)) add(name + " has type " + to_string(prim.type) + " but " + std::to_string(k) + " loops");
+    if (k < 1) add(Problem::Kind::Primitive, prim.id, name + " has no boundary loop");
+    if (prim.type != primitive_type_for_loops(k))
+      add(Problem::Kind::Primitive, prim.id, name + " has type " + to_string(prim.type) + " but " + std::to_string(k) + " loops");
   }
-  if (!part.dirty_loops.empty())
-    add(std::to_string(part.dirty_loops.size()) + " boundary loops are not shared by exactly two primitives");
+  int unshared = static_cast<int>(part.dirty_loops.size());
+  if (unshared > 0)
+    add(Problem::Kind::UnsharedLoops, -1, std::to_string(unshared) + " boundary loops are not shared by exactly two primitives", unshared);
   for (const auto& loop : seg.loops)
-    if (loop.primitive_b == -2) add("loop " + std::to_string(loop.id) + " borders several primitives");
+    if (loop.primitive_b == -2) add(Problem::Kind::UnsharedLoops, -1, "loop " + std::to_string(loop.id) + " borders several primitives", 1);
   // Each primitive is a sphere with k holes: sum (2 - k) must equal chi of its component.
   std::map<int, int> chi_sum;
   for (const auto& prim : seg.primitives) chi_sum[prim.component] += 2 - static_cast<int>(prim.loops.size()) - 2 * prim.genus;
   for (const auto& comp : seg.components) {
     const int chi = 2 - 2 * comp.genus - comp.boundary_loops;
     if (chi_sum[comp.component] != chi)
-      add("component " + std::to_string(comp.component) + ": sum of (2 - k) over primitives is " +
+      add(Problem::Kind::Component, -1, "component " + std::to_string(comp.component) + ": sum of (2 - k) over primitives is " +
           std::to_string(chi_sum[comp.component]) + ", expected chi = " + std::to_string(chi));
   }
   return problems;
+}
+
+}  // namespace
+
+std::vector<int> split_primitive(Segmentation& seg, int id, double value) {
+  // Work on a copy: a refused split leaves the segmentation exactly as it was.
+  Segmentation trial = seg;
+  const std::vector<int> pieces = split_unchecked(trial, id, value);
+  std::vector<Problem> problems = find_problems(trial);
+  if (!problems.empty()) {
+    // A segmentation that misses a guarantee already (a handle left in a primitive) may still be
+    // split: the split answers only for what it breaks. Its pieces may keep the handles of the
+    // primitive they come from (by Euler's formula they never hold more); loops not shared by
+    // two primitives may not grow in number (a split renumbers the loops, so they are counted);
+    // every other problem must have been there before, word for word, and not be a piece's.
+    // (Else one such primitive barred every split of the mesh: CGAL's cheese under the geodesic
+    // field kept a chart at L2 65.)
+    const std::vector<Problem> known = find_problems(seg);
+    auto unshared = [](const std::vector<Problem>& list) {
+      int n = 0;
+      for (const Problem& p : list) n += p.kind == Problem::Kind::UnsharedLoops ? p.count : 0;
+      return n;
+    };
+    const bool loops_kept = unshared(problems) <= unshared(known);
+    auto of_piece = [&](const Problem& p) { return std::find(pieces.begin(), pieces.end(), p.primitive) != pieces.end(); };
+    problems.erase(std::remove_if(problems.begin(), problems.end(), [&](const Problem& p) {
+                     if (p.kind == Problem::Kind::Genus && of_piece(p)) return true;
+                     if (p.kind == Problem::Kind::UnsharedLoops) return loops_kept;
+                     return !of_piece(p) && std::find(known.begin(), known.end(), p) != known.end();
+                   }), problems.end());
+  }
+  if (!problems.empty()) {
+    std::ostringstream msg;
+    msg << "split_primitive: splitting primitive " << id << " along f = " << value
+        << " would break the segmentation's guarantees (" << problems.front().text << "); nothing was changed";
+    throw InvalidInputError(msg.str());
+  }
+  seg = std::move(trial);
+  return pieces;
+}
+
+std::vector<std::string> check_segmentation(const Segmentation& seg) {
+  std::vector<std::string> texts;
+  for (Problem& p : find_problems(seg)) {
+    if (texts.size() == 50) break;
+    texts.push_back(std::move(p.text));
+  }
+  return texts;
 }
 
 }  // namespace paragraph
