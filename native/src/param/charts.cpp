@@ -5,8 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstddef>
-#include <memory>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -757,8 +757,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       try {
         fresh = chart_primitives(seg, pieces, chart_options, piece_notes);
       } catch (const Error& e) {
-        // A piece the charts cannot cut open (on CGAL's cheese along z, a body whose two loops
-        // no path through its inside joins): the chart it would replace stays.
+        // A piece the charts cannot cut open (no cut path between two of its loops, say): the
+        // chart it would replace stays. (A piece of CGAL's cheese along z failed the whole
+        // unwrap so, until cut_to_disk waited for walled-off loops.)
         std::ostringstream note;
         note << "a split of primitive " << c.primitive << " along f = " << value << " into " << pieces.size()
              << " primitives could not be charted (" << e.what() << "): taken back";
