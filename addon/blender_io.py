@@ -31,6 +31,21 @@ class MeshArrays:
 
 
 @contextlib.contextmanager
+def busy_cursor(context):
+    """Shows the wait cursor while the body runs: a large mesh takes seconds, and the window
+    does not redraw meanwhile. Nothing without a window."""
+    window = getattr(context, "window", None)
+    if window is None:
+        yield
+        return
+    window.cursor_modal_set("WAIT")
+    try:
+        yield
+    finally:
+        window.cursor_modal_restore()
+
+
+@contextlib.contextmanager
 def object_mode(obj):
     """Runs the body in Object Mode (the mesh data block is stale in Edit Mode) and returns to
     the previous mode afterwards, also on error."""

@@ -109,7 +109,7 @@ class MESH_OT_paragraph_segment(bpy.types.Operator):
         if obj is None:
             return {"CANCELLED"}
         world = self.space == "WORLD"
-        with blender_io.object_mode(obj):
+        with blender_io.busy_cursor(context), blender_io.object_mode(obj):
             try:
                 arrays = blender_io.read_mesh(obj, world=world)
                 custom = None

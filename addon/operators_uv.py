@@ -107,7 +107,8 @@ class UV_OT_paragraph_unwrap(bpy.types.Operator):
         obj = operators.active_mesh_or_report(self, context)
         if obj is None:
             return {"CANCELLED"}
-        with blender_io.object_mode(obj):  # Edit Mode changes are flushed, and restored after
+        # Edit Mode changes are flushed, and the mode restored after.
+        with blender_io.busy_cursor(context), blender_io.object_mode(obj):
             try:
                 mesh = obj.data
                 blender_io.check_uv_layer_name(mesh, self.uv_name)

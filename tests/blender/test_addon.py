@@ -369,3 +369,33 @@ def test_panel_and_menu_draw(scene, addon, field):
     target = Target()
     addon.props.copy_settings(settings, target)
     assert target.levels == 5 and target.field == field and obj is bpy.context.active_object
+
+
+def test_busy_cursor_is_restored_when_the_body_fails(addon):
+    """The operators show the wait cursor while they run (seconds on a large mesh); an error
+    must still give the cursor back. Without a window nothing is done."""
+    from addon import blender_io
+
+    calls = []
+
+    class Window:
+        def cursor_modal_set(self, cursor):
+            calls.append(("set", cursor))
+
+        def cursor_modal_restore(self):
+            calls.append(("restore",))
+
+    class Context:
+        window = Window()
+
+    with pytest.raises(RuntimeError):
+        with blender_io.busy_cursor(Context()):
+            raise RuntimeError("the native call failed")
+    assert calls == [("set", "WAIT"), ("restore",)]
+
+    class NoWindow:
+        window = None
+
+    for context in (NoWindow(), bpy.context):  # the bpy module's own window takes the cursor too
+        with blender_io.busy_cursor(context):
+            pass
