@@ -331,7 +331,7 @@ std::vector<double> polygon_values(const TriMesh& mesh, const Eigen::VectorXd& f
 ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
                                   const std::vector<double>& value,
                                   const std::vector<int>& polygon_of_face,
-                                  const std::vector<double>& levels, int max_depth) {
+                                  const std::vector<double>& levels, int max_depth, int genus) {
   ComponentResult out;
   const int nf = mesh.num_faces();
   std::vector<int> group(nf, 0), depth(nf, 0);
@@ -377,8 +377,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
   // Every clear cut takes one handle off and is never merged back, so a region may need as many
   // cuts as the component has handles, plus some for cycles that are not clear. (A fixed budget
   // of 26 left 35 of the 133 handles of CGAL's cheese in one primitive.)
-  const int genus = std::max(0, (2 - euler_characteristic(t) - static_cast<int>(mesh_boundary_loops(t).size())) / 2);
-  const int max_cuts = 2 * (max_depth + 8) + genus;
+  const int max_cuts = 2 * (max_depth + 8) + std::max(genus, 0);
   std::vector<char> moved(label.size(), 0);  // faces moved across a pinch vertex
   // What a partition leaves the primitives short of being spheres with holes: handles, closed
   // regions, vertices where loops touch. A cut that is not clear is merged back, and a region
@@ -424,14 +423,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
           const int target = part.region_of_face[candidate.across];
           if (touched[target]) continue;
           // Whole polygons only, as for a handle's strip.
-          std::vector<int> fan = candidate.faces;
-          if (!polygon_of_face.empty()) {
-            std::unordered_set<int> polygons;
-            for (int f : fan) polygons.insert(polygon_of_face[f]);
-            fan.clear();
-            for (int f : region.faces)
-              if (polygons.count(polygon_of_face[f])) fan.push_back(f);
-          }
+          const std::vector<int> fan = whole_polygons(candidate.faces, region.faces, polygon_of_face);
           if (std::any_of(fan.begin(), fan.end(), [&](int f) { return moved[f] != 0; })) continue;
           for (int f : fan) {
             label[f] = label[candidate.across];

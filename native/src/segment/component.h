@@ -26,9 +26,10 @@ struct ComponentResult {
 };
 
 // polygon_of_face: empty, or the polygon of each face; a polygon always stays in one region.
+// genus: the component's (as ComponentSummary has it), which bounds the handle cuts it needs.
 ComponentResult segment_component(const TriMesh& mesh, const Topology& topology,
                                   const std::vector<double>& face_value,
                                   const std::vector<int>& polygon_of_face,
-                                  const std::vector<double>& levels, int max_refinement_depth);
+                                  const std::vector<double>& levels, int max_refinement_depth, int genus);
 
 }  // namespace paragraph::segment_detail

@@ -352,7 +352,7 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
       if (cm.vertex_to_input[v] < input_vertices) seg.field[cm.vertex_to_input[v]] = f[v];
     const std::vector<double> value = segment_detail::polygon_values(cm.mesh(), f, polygon_of_face);
     auto result = segment_detail::segment_component(cm.mesh(), *topologies[c], value, polygon_of_face, summary.levels,
-                                                    options.max_refinement_depth);
+                                                    options.max_refinement_depth, summary.genus);
     summary.levels = result.levels;
     // Output face ids for this component.
     auto& to_out = local_to_output_face[c];
