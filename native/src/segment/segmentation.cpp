@@ -594,7 +594,7 @@ std::vector<Problem> find_problems(const Segmentation& seg) {
     if (prim.type != primitive_type_for_loops(k))
       add(Problem::Kind::Primitive, prim.id, name + " has type " + to_string(prim.type) + " but " + std::to_string(k) + " loops");
   }
-  int unshared = static_cast<int>(part.dirty_loops.size());
+  const int unshared = static_cast<int>(part.dirty_loops.size());
   if (unshared > 0)
     add(Problem::Kind::UnsharedLoops, -1, std::to_string(unshared) + " boundary loops are not shared by exactly two primitives", unshared);
   for (const auto& loop : seg.loops)
