@@ -53,6 +53,9 @@ TEST(Coarsen, TheCoarseChartIsAThirdOfTheChartUpToTheThreshold) {
   options.coarse_chart_vertices = 3000;
   EXPECT_EQ(coarsen_options(options, 6000).target_vertices, 2000);
   EXPECT_EQ(coarsen_options(options, 60000).target_vertices, 3000);
+  // The held vertices may raise it by a third at most (beyond that, to twice their number).
+  EXPECT_EQ(coarsen_options(options, 60000).held_limit, 4000);
+  EXPECT_EQ(coarsen_options(ChartOptions{}, 600000).held_limit, 20000);
 }
 
 TEST(Coarsen, KeepsTheDiskItsWholeBoundaryAndItsOrientation) {
@@ -202,6 +205,36 @@ TEST(Coarsen, KeptVerticesAreNeverCollapsedAndNothingElseStaysBehind) {
   EXPECT_TRUE(check_injective(fine.mesh.triangles, *uv, fine.loop).injective());
 }
 
+TEST(Coarsen, HeldVerticesRaiseTheCoarseChartOnlyUpToTheLimit) {
+  // The boundary and two inner rings of the flat disk kept: 360 kept vertices, which with
+  // their neighbours hold 960. Three times that is the coarse chart without a limit; with one,
+  // the limit, but never less than twice the held vertices.
+  const int rings = 60, segments = 120;
+  FlatChart fine = flat_disk(rings, segments);
+  for (int ring : {30, 45})
+    for (int j = 0; j < segments; ++j) fine.keep[1 + (ring - 1) * segments + j] = 1;
+  std::vector<char> held(fine.keep);
+  for (int f = 0; f < fine.mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (fine.keep[fine.mesh.triangles(f, k)])
+        for (int j = 0; j < 3; ++j) held[fine.mesh.triangles(f, j)] = 1;
+  const int held_count = static_cast<int>(std::count(held.begin(), held.end(), 1));
+  ASSERT_EQ(held_count, 960);
+  auto coarse_size = [&](int limit) {
+    CoarsenOptions options;
+    options.target_vertices = 500;
+    options.held_limit = limit;
+    const CoarseChart coarse = coarsen_chart(fine.mesh, fine.keep, options);
+    for (int v = 0; v < fine.mesh.num_vertices(); ++v)
+      if (held[v]) EXPECT_GE(coarse.to_coarse[v], 0) << "held vertex " << v << " collapsed";
+    return coarse.mesh.num_vertices();
+  };
+  EXPECT_EQ(coarse_size(0), 3 * held_count);
+  EXPECT_EQ(coarse_size(4000), 3 * held_count);  // the limit is above three times the held
+  EXPECT_EQ(coarse_size(2400), 2400);
+  EXPECT_EQ(coarse_size(1000), 2 * held_count);
+}
+
 }  // namespace
 }  // namespace paragraph::param::detail
 
@@ -217,7 +250,10 @@ Chart plate_with_holes(int n) {
 }
 
 // The plate with 160 holes cut to a disk loop by loop, with the options of relaxed charts
-// through coarse charts of 3,000 vertices.
+// through coarse charts of 8,000 vertices: enough that three times the held vertices (the
+// cut chart's 3,080 boundary vertices and their neighbours) size its coarse chart, not
+// CoarsenOptions::held_limit (with 3,000, its coarse chart of 6,160 vertices takes a
+// conformal start and the tests below lose the circle's way).
 struct CutPlate {
   Chart chart;
   ChartOptions options;
@@ -226,7 +262,7 @@ struct CutPlate {
 CutPlate cut_plate() {
   CutPlate plate{plate_with_holes(160), {}, {}};
   plate.options.relax = true;
-  plate.options.coarse_chart_vertices = 3000;
+  plate.options.coarse_chart_vertices = 8000;
   plate.t = cut_to_disk(plate.chart, build_topology(plate.chart.mesh), plate.options);
   plate.chart.domain = "circle";
   return plate;

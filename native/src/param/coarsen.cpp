@@ -260,6 +260,12 @@ void mark_next_to_other_half(const Triangles& tris, const std::vector<char>& sid
 CoarsenOptions coarsen_options(const ChartOptions& options, int chart_vertices) {
   CoarsenOptions coarsen;
   coarsen.target_vertices = std::max(std::min(chart_vertices / 3, options.coarse_chart_vertices), 100);
+  // Fertility subdivided three times as one chart (576k faces, 9,940 held vertices) went from
+  // a coarse chart of 29,820 vertices to 20,000 and its relaxation from 0.9 to 0.4 s, at the
+  // same stretch (L2 1.029, L-infinity 3.69 -> 3.63). held_multiple 2 would have done that
+  // too, but also taken bob s3's coarse chart (6,684 held) from 20,052 vertices to the target,
+  // 15,000, where its L-infinity came out 3.44 instead of 2.21.
+  coarsen.held_limit = coarsen.target_vertices + coarsen.target_vertices / 3;
   return coarsen;
 }
 
@@ -287,8 +293,11 @@ CoarseChart coarsen_chart(const TriMesh& chart, const std::vector<char>& keep, c
              side = halves(chart, held);
            });
   Stars& star = *stars;
-  const int target = std::max<long long>(options.target_vertices,
-                                         static_cast<long long>(options.held_multiple) * std::count(held.begin(), held.end(), 1));
+  const long long held_count = std::count(held.begin(), held.end(), 1);
+  long long for_held = options.held_multiple * held_count;
+  if (options.held_limit > 0 && for_held > options.held_limit)
+    for_held = std::max<long long>(options.held_limit, options.held_multiple_beyond * held_count);
+  const int target = static_cast<int>(std::max<long long>(options.target_vertices, for_held));
   std::vector<char> removed(nv, 0);
   std::vector<int> touched(nv, -1);
   int remaining = nv;

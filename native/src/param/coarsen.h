@@ -23,6 +23,11 @@ struct CoarsenOptions {
   // and their neighbours): a coarse chart that is mostly boundary has too few triangles inside
   // to give its boundary the right shape.
   int held_multiple = 3;
+  // ... but beyond held_limit vertices (if > 0) only as many as that or held_multiple_beyond
+  // times the held vertices, whichever is more: a long boundary would otherwise make the coarse
+  // chart, and with it the relaxation, three times as large as the boundary's band.
+  int held_limit = 0;
+  int held_multiple_beyond = 2;
   // A collapse may not turn a triangle's 3D normal by more than this (cosine), nor leave a
   // triangle below this shape quality (4 sqrt(3) area / sum of squared edges; 1 is equilateral)
   // where it was above it.
@@ -30,7 +35,8 @@ struct CoarsenOptions {
   double min_quality = 0.3;
 };
 
-// A third of the chart's vertices, but at most options.coarse_chart_vertices (at least 100).
+// A third of the chart's vertices, but at most options.coarse_chart_vertices (at least 100);
+// the held vertices may raise that by a third at most.
 CoarsenOptions coarsen_options(const ChartOptions& options, int chart_vertices);
 
 // The chart at its coarsest and the record of the collapses that led there.
