@@ -196,6 +196,21 @@ def test_quad_mesh_whose_handles_are_cut(scene):
     assert any("cut a handle" in note for note in result.segmentation.notes)
 
 
+def test_wireframe_of_quads(scene):
+    # The Wireframe modifier's struts are a few quads around: the segmentation leaves handles
+    # in a primitive that no contour splits, and its chart is replaced by disks grown on it,
+    # each quad whole in one of them (every loop gets one uv).
+    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=2)
+    obj = bpy.context.object
+    obj.modifiers.new("wire", "WIREFRAME").thickness = 0.03
+    bpy.ops.object.modifier_apply(modifier="wire")
+    assert all(p.loop_total == 4 for p in obj.data.polygons)
+    assert bpy.ops.uv.paragraph_unwrap() == {"FINISHED"}
+    result = check_unwrapped(obj)
+    assert any("disk charts of bounded curvature instead" in note for note in result.notes)
+    assert result.total["l2_normalized"] < 1.25
+
+
 def test_quad_with_three_corners_in_a_line(scene):
     # Blender splits the quad along its straight side, into a triangle of zero area that the
     # segmentation refuses (CGAL's mpi.off failed so); the add-on triangulates it again.

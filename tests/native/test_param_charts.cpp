@@ -267,7 +267,11 @@ TEST(Charts, AdaptiveSplitsLowerStretch) {
   expect_atlas_valid(adaptive_seg, adaptive, "fertility adaptive");
   EXPECT_TRUE(check_segmentation(adaptive_seg).empty());
   EXPECT_GE(adaptive.charts.size(), plain.charts.size());
-  EXPECT_EQ(adaptive.charts.size(), adaptive_seg.primitives.size());
+  // One chart per primitive, or the disks grown from it (grow_disks.h).
+  std::set<int> charted;
+  for (const Chart& c : adaptive.charts) charted.insert(c.primitive);
+  EXPECT_EQ(charted.size(), adaptive_seg.primitives.size());
+  EXPECT_GE(adaptive.charts.size(), adaptive_seg.primitives.size());
   EXPECT_FALSE(adaptive.notes.empty());
 }
 
@@ -1066,8 +1070,38 @@ TEST(Charts, AdaptiveSplitsThatRaiseTheStretchAreTakenBack) {
   int taken_back = 0;
   for (const std::string& note : atlas.notes) taken_back += note.find(": taken back") != std::string::npos;
   EXPECT_GE(taken_back, 1);
-  EXPECT_EQ(atlas.charts.size(), seg.primitives.size());
+  // Every primitive has its chart, or the disks grown from it where those stretch less
+  // (grow_disks.h).
+  std::set<int> charted;
+  for (const Chart& c : atlas.charts) {
+    ASSERT_GE(c.primitive, 0);
+    ASSERT_LT(c.primitive, static_cast<int>(seg.primitives.size()));
+    charted.insert(c.primitive);
+  }
+  EXPECT_EQ(charted.size(), seg.primitives.size());
   EXPECT_LT(atlas.total.l2_normalized, 2.5);
+}
+
+// A chart that no contour of f splits, a primitive that kept 52 handles of a wireframe's
+// struts: disks grown on it replace it (its chart cut open along the handles stretched 2.30),
+// whole polygons and all, and every other chart no contour splits gets the same chance (a
+// tube of long thin triangles, b9_cylinder, 1.50 -> 1.01).
+TEST(Charts, ChartsNoContourSplitsAreGrownAsDisks) {
+  for (const char* name : {"ico_wireframe.off", "b9_cylinder.off"}) {
+    SCOPED_TRACE(name);
+    Segmentation seg = segment_mesh(load(name), SegmentOptions{});
+    AtlasOptions o = relaxed_with_splits();
+    o.layout = ChartLayout::Auto;
+    const Atlas atlas = build_atlas(seg, o);
+    expect_atlas_valid(seg, atlas, name);
+    int grown = 0;
+    for (const std::string& note : atlas.notes) grown += note.find("disk charts of bounded curvature instead") != std::string::npos;
+    EXPECT_GE(grown, 1);
+    int grown_charts = 0;
+    for (const Chart& c : atlas.charts) grown_charts += has_note(c, "a disk grown from primitive");
+    EXPECT_GT(grown_charts, 1);
+    EXPECT_LT(atlas.total.l2_normalized, std::string(name) == "b9_cylinder.off" ? 1.1 : 1.2);
+  }
 }
 
 // On a quad mesh a handle's cycle runs along the quads' edges: one along a diagonal would give

@@ -6,6 +6,8 @@
 // and u exactly 1 apart, rectangles at one common width, relaxed charts by one translation.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -53,7 +55,10 @@ void expect_chart_valid(const Chart& c, const std::string& what) {
   }
   EXPECT_FALSE(atlas_overlaps(corner, {faces})) << tag << ": chart overlaps itself";
 
-  if (c.primitive < 0 || c.type != PrimitiveType::Cylinder || annulus) return;
+  // A disk grown from a cylinder (charts of last resort, grow_disks.h) has no cut.
+  const bool grown = std::any_of(c.notes.begin(), c.notes.end(),
+                                 [](const std::string& n) { return n.rfind("a disk grown from primitive", 0) == 0; });
+  if (c.primitive < 0 || c.type != PrimitiveType::Cylinder || annulus || grown) return;
   ASSERT_EQ(c.cuts.size(), 1u) << tag;
   ASSERT_EQ(c.cut_copies.size(), c.cuts.front().size()) << tag;
   if (c.domain.find("+relaxed") == std::string::npos) {

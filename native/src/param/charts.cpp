@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "chart_detail.h"
+#include "grow_disks.h"
 #include "paragraph/errors.h"
 #include "paragraph/parallel.h"
 #include "paragraph/union_find.h"
@@ -649,6 +650,49 @@ DistortionReport atlas_distortion(const TriMesh& mesh, const Atlas& atlas) {
 
 }  // namespace
 
+namespace {
+
+// One piece of grow_disks as a chart of the primitive `of` came from, mapped as a disk.
+Chart disk_chart(const Segmentation& seg, const Topology& topology, const Chart& of, const std::vector<int>& faces,
+                 const ChartOptions& options) {
+  Chart chart;
+  chart.primitive = of.primitive;
+  chart.component = of.component;
+  chart.type = of.type;
+  chart.domain = to_string(options.disk);
+  Topology t = extract_faces(seg, topology, faces, {}, chart);
+  const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
+  if (loops.size() != 1 || genus_of(t, 1) != 0)
+    throw TopologyError("a grown piece of " + std::to_string(faces.size()) + " faces is not a disk");
+  chart.notes.push_back("a disk grown from primitive " + std::to_string(of.primitive) + " (" +
+                        std::to_string(faces.size()) + " faces)");
+  // Laid flat exactly where it can be: a map from the circle crushes thin triangles that the
+  // relaxation then cannot bring back (two-triangle pieces of a wireframe cube came out at 1.37).
+  if (std::optional<UVs> unfolded = unfold_tree_disk(chart.mesh, t)) {
+    chart.uv = std::move(*unfolded);
+    measure(chart, loops.front());
+    if (chart.injectivity.injective()) {
+      chart.domain = "unfolded";
+      return chart;
+    }
+  }
+  map_disk_or_defer(chart, std::move(t), loops.front(), options, -1, false, false);
+  return chart;
+}
+
+// The area-weighted root mean square of the charts' normalized L2 stretch, as the atlas
+// measures it over their union.
+double combined_l2(const std::vector<Chart>& charts) {
+  double area = 0, weighted = 0;
+  for (const Chart& c : charts) {
+    area += c.distortion.area_3d;
+    weighted += c.distortion.area_3d * c.distortion.l2_normalized * c.distortion.l2_normalized;
+  }
+  return area > 0 ? std::sqrt(weighted / area) : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
 Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   ChartOptions chart_options = options.chart;
   if (options.stretch_threshold > 0) chart_options.slit_above = options.stretch_threshold;
@@ -697,6 +741,34 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   for (Chart& c : chart_primitives(seg, prims, chart_options, atlas.notes)) atlas.charts.push_back(std::move(c));
 
   if (options.stretch_threshold > 0 && options.layout != ChartLayout::Components) {
+    // The charts of last resort, for a chart that no contour of f splits to less stretch:
+    // disks of bounded curvature (grow_disks.h), which replace it if together they stretch
+    // less. On a wireframe of 960 faces whose struts left 52 handles in one primitive
+    // (tests/data/ico_wireframe.off) that chart went from 2.30 to 69 disks at 1.15 and the
+    // atlas from 2.15 to 1.14; CGAL's cheese from 2.11 to 1.06 (173 -> 757 charts). The note
+    // says which, and is added to the atlas's.
+    auto grow_instead = [&](size_t index, std::ostringstream& note) {
+      const Chart& c = atlas.charts[index];
+      const std::vector<std::vector<int>> disks = grow_disks(seg.mesh, topology, c.face_source);
+      std::vector<std::string> errors;
+      std::vector<Chart> grown;
+      if (disks.size() > 1)
+        grown = chart_all(disks.size(), [&](size_t i) { return disk_chart(seg, topology, c, disks[i], chart_options); },
+                          &errors);
+      const bool charted =
+          !grown.empty() && std::all_of(errors.begin(), errors.end(), [](const std::string& e) { return e.empty(); }) &&
+          std::all_of(grown.begin(), grown.end(), [](const Chart& g) { return g.injectivity.injective(); });
+      const double grown_l2 = charted ? combined_l2(grown) : std::numeric_limits<double>::infinity();
+      if (charted && (grown_l2 < c.distortion.l2_normalized || !c.injectivity.injective())) {
+        note << "; grown into " << grown.size() << " disk charts of bounded curvature instead, normalized L2 stretch "
+             << grown_l2;
+        atlas.charts[index] = std::move(grown[0]);
+        for (size_t i = 1; i < grown.size(); ++i) atlas.charts.push_back(std::move(grown[i]));
+      } else if (!grown.empty()) {
+        note << "; as " << grown.size() << " grown disk charts it would give " << grown_l2;
+      }
+      atlas.notes.push_back(note.str());
+    };
     std::unordered_set<int> refused;
     for (int splits = 0; splits < options.max_splits;) {
       int worst = -1;
@@ -749,7 +821,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         std::ostringstream note;
         note << "chart of primitive " << c.primitive << " has normalized L2 stretch "
              << c.distortion.l2_normalized << " but no contour of f splits it cleanly (" << values.size() << " tried)";
-        atlas.notes.push_back(note.str());
+        grow_instead(worst, note);
         continue;
       }
       std::vector<std::string> piece_notes;
@@ -768,14 +840,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         seg = std::move(before);
         continue;
       }
-      // The pieces' stretch together, as the atlas measures it: the root of the area-weighted
-      // mean of their squared L2.
-      double area = 0, weighted = 0;
-      for (const Chart& piece : fresh) {
-        area += piece.distortion.area_3d;
-        weighted += piece.distortion.area_3d * piece.distortion.l2_normalized * piece.distortion.l2_normalized;
-      }
-      const double pieces_l2 = area > 0 ? std::sqrt(weighted / area) : std::numeric_limits<double>::infinity();
+      const double pieces_l2 = combined_l2(fresh);
       std::ostringstream note;
       // Injective pieces replace a chart that is not, whatever their stretch.
       const bool lower = std::all_of(fresh.begin(), fresh.end(), [](const Chart& piece) { return piece.injectivity.injective(); }) &&
@@ -785,9 +850,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
            << ") along f = " << value << " into " << pieces.size() << " primitives";
       if (!lower) {
         note << " would give " << pieces_l2 << ": taken back";
-        atlas.notes.push_back(note.str());
         refused.insert(c.primitive);
         seg = std::move(before);
+        grow_instead(worst, note);
         continue;
       }
       ++splits;

@@ -1,0 +1,138 @@
+// Disks grown face by face (param/grow_disks.h): the pieces partition the faces, each is a
+// topological disk within its curvature budget, a polygon stays in one piece; a piece without
+// inside vertices unfolds isometrically.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+#include <vector>
+
+#include "param/chart_detail.h"
+#include "param/grow_disks.h"
+#include "paragraph/mesh/shapes.h"
+#include "paragraph/mesh/topology.h"
+#include "paragraph/param/metrics.h"
+
+namespace paragraph::param::detail {
+namespace {
+
+// The faces of mesh as a mesh of their own (vertices renumbered).
+TriMesh submesh(const TriMesh& mesh, const std::vector<int>& faces) {
+  std::vector<int> index(mesh.num_vertices(), -1);
+  TriMesh out;
+  out.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  std::vector<int> source;
+  for (size_t i = 0; i < faces.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      int& v = index[mesh.triangles(faces[i], k)];
+      if (v < 0) {
+        v = static_cast<int>(source.size());
+        source.push_back(mesh.triangles(faces[i], k));
+      }
+      out.triangles(static_cast<Eigen::Index>(i), k) = v;
+    }
+  out.positions.resize(static_cast<Eigen::Index>(source.size()), 3);
+  for (size_t v = 0; v < source.size(); ++v) out.positions.row(static_cast<Eigen::Index>(v)) = mesh.positions.row(source[v]);
+  return out;
+}
+
+double angle_deficit(const TriMesh& mesh, int v) {
+  double sum = 0;
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (mesh.triangles(f, k) == v) {
+        const Eigen::Vector3d e1 = point(mesh, mesh.triangles(f, (k + 1) % 3)) - point(mesh, v);
+        const Eigen::Vector3d e2 = point(mesh, mesh.triangles(f, (k + 2) % 3)) - point(mesh, v);
+        sum += std::atan2(e1.cross(e2).norm(), e1.dot(e2));
+      }
+  return 2 * M_PI - sum;
+}
+
+TEST(GrowDisks, PiecesAreDisksWithinTheBudgetThatPartitionTheFacesAndKeepPolygonsWhole) {
+  // A torus of quads cannot be one disk; its curvature, a quarter turn in all at the budget
+  // below, makes many.
+  TriMesh quads = torus(1, 0.4, 24, 12);
+  quads.polygon_ids.resize(quads.num_faces());
+  for (int f = 0; f < quads.num_faces(); ++f) quads.polygon_ids[f] = f / 2;  // add_quad's two triangles
+  const Topology t = build_topology(quads);
+  std::vector<int> all(quads.num_faces());
+  std::iota(all.begin(), all.end(), 0);
+  DiskGrowthOptions options;
+  options.max_curvature = 0.5;
+  const std::vector<std::vector<int>> pieces = grow_disks(quads, t, all, options);
+  ASSERT_GT(pieces.size(), 4u);
+  std::vector<int> piece_of(quads.num_faces(), -1);
+  for (size_t p = 0; p < pieces.size(); ++p) {
+    ASSERT_FALSE(pieces[p].empty());
+    for (int f : pieces[p]) {
+      ASSERT_EQ(piece_of[f], -1) << "face " << f << " in two pieces";
+      piece_of[f] = static_cast<int>(p);
+    }
+    const TriMesh piece = submesh(quads, pieces[p]);
+    const Topology pt = build_topology(piece);
+    EXPECT_EQ(mesh_boundary_loops(pt).size(), 1u) << "piece " << p;
+    EXPECT_EQ(euler_characteristic(pt), 1) << "piece " << p;
+  }
+  for (int f = 0; f < quads.num_faces(); ++f) {
+    ASSERT_GE(piece_of[f], 0) << "face " << f << " in no piece";
+    EXPECT_EQ(piece_of[f], piece_of[f ^ 1]) << "quad " << f / 2 << " split between pieces";
+  }
+  // The inside vertices of each piece (all their faces in it) hold at most the budget.
+  std::vector<int> star(quads.num_vertices(), 0);
+  for (int f = 0; f < quads.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) ++star[quads.triangles(f, k)];
+  for (const auto& piece : pieces) {
+    std::vector<int> in_piece(quads.num_vertices(), 0);
+    for (int f : piece)
+      for (int k = 0; k < 3; ++k) ++in_piece[quads.triangles(f, k)];
+    double curvature = 0;
+    for (int v = 0; v < quads.num_vertices(); ++v)
+      if (in_piece[v] == star[v]) curvature += std::abs(angle_deficit(quads, v));
+    EXPECT_LE(curvature, options.max_curvature + 1e-12);
+  }
+}
+
+TEST(GrowDisks, ADevelopableTubeIsOnePiece) {
+  // An open cylinder has no curvature: one piece, rolled open along a line of edges, holds all
+  // of it but the faces that would close it (a disk cannot wrap all the way round).
+  const TriMesh tube = open_cylinder(10, 24);
+  const Topology t = build_topology(tube);
+  std::vector<int> all(tube.num_faces());
+  std::iota(all.begin(), all.end(), 0);
+  const std::vector<std::vector<int>> pieces = grow_disks(tube, t, all);
+  ASSERT_GE(pieces.size(), 1u);
+  EXPECT_GT(pieces.front().size(), static_cast<size_t>(tube.num_faces() * 9 / 10));
+}
+
+TEST(GrowDisks, AStripWithoutInsideVerticesUnfoldsIsometrically) {
+  // A strip of 40 quads folded in 3D like a paper fan (developable, every vertex on its
+  // boundary) lies flat exactly; a disk with a vertex inside is not unfolded.
+  TriMesh strip;
+  const int n = 40;
+  strip.positions.resize(2 * (n + 1), 3);
+  for (int i = 0; i <= n; ++i) {
+    const double x = i * 0.1, y = (i % 2) * 0.07;
+    strip.positions.row(2 * i) << x, y, 0;
+    strip.positions.row(2 * i + 1) << x, y, 0.5;
+  }
+  strip.triangles.resize(2 * n, 3);
+  for (int i = 0; i < n; ++i) {
+    strip.triangles.row(2 * i) << 2 * i, 2 * i + 2, 2 * i + 3;
+    strip.triangles.row(2 * i + 1) << 2 * i, 2 * i + 3, 2 * i + 1;
+  }
+  const Topology t = build_topology(strip);
+  const std::optional<UVs> uv = unfold_tree_disk(strip, t);
+  ASSERT_TRUE(uv.has_value());
+  const std::vector<int> loop = mesh_boundary_loops(t).front();
+  EXPECT_TRUE(check_injective(strip.triangles, *uv, loop).injective());
+  const DistortionReport d = measure_distortion(strip, *uv, false);
+  EXPECT_NEAR(d.l2_normalized, 1.0, 1e-9);
+  EXPECT_NEAR(d.linf_normalized, 1.0, 1e-9);
+  EXPECT_NEAR(d.area_uv, d.area_3d, 1e-9 * d.area_3d);  // at scale, not only up to it
+
+  const TriMesh fan = disk(1, 8);  // its centre is inside
+  EXPECT_FALSE(unfold_tree_disk(fan, build_topology(fan)).has_value());
+}
+
+}  // namespace
+}  // namespace paragraph::param::detail
