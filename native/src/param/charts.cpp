@@ -680,6 +680,21 @@ Chart disk_chart(const Segmentation& seg, const Topology& topology, const Chart&
   return chart;
 }
 
+// The disks grow_disks makes of `faces` (a chart's, or a primitive's) as charts of the
+// primitive `of` names, on both cores; empty unless there are two or more and every one maps
+// injectively.
+std::vector<Chart> grown_disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
+                                     const std::vector<int>& faces, const ChartOptions& options) {
+  const std::vector<std::vector<int>> disks = grow_disks(seg.mesh, topology, faces);
+  if (disks.size() < 2) return {};
+  std::vector<std::string> errors;
+  std::vector<Chart> grown =
+      chart_all(disks.size(), [&](size_t i) { return disk_chart(seg, topology, of, disks[i], options); }, &errors);
+  const bool charted = std::all_of(errors.begin(), errors.end(), [](const std::string& e) { return e.empty(); }) &&
+                       std::all_of(grown.begin(), grown.end(), [](const Chart& g) { return g.injectivity.injective(); });
+  return charted ? grown : std::vector<Chart>{};
+}
+
 // The area-weighted root mean square of the charts' normalized L2 stretch, as the atlas
 // measures it over their union.
 double combined_l2(const std::vector<Chart>& charts) {
@@ -749,17 +764,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     // says which, and is added to the atlas's.
     auto grow_instead = [&](size_t index, std::ostringstream& note) {
       const Chart& c = atlas.charts[index];
-      const std::vector<std::vector<int>> disks = grow_disks(seg.mesh, topology, c.face_source);
-      std::vector<std::string> errors;
-      std::vector<Chart> grown;
-      if (disks.size() > 1)
-        grown = chart_all(disks.size(), [&](size_t i) { return disk_chart(seg, topology, c, disks[i], chart_options); },
-                          &errors);
-      const bool charted =
-          !grown.empty() && std::all_of(errors.begin(), errors.end(), [](const std::string& e) { return e.empty(); }) &&
-          std::all_of(grown.begin(), grown.end(), [](const Chart& g) { return g.injectivity.injective(); });
-      const double grown_l2 = charted ? combined_l2(grown) : std::numeric_limits<double>::infinity();
-      if (charted && (grown_l2 < c.distortion.l2_normalized || !c.injectivity.injective())) {
+      std::vector<Chart> grown = grown_disk_charts(seg, topology, c, c.face_source, chart_options);
+      const double grown_l2 = grown.empty() ? std::numeric_limits<double>::infinity() : combined_l2(grown);
+      if (!grown.empty() && (grown_l2 < c.distortion.l2_normalized || !c.injectivity.injective())) {
         note << "; grown into " << grown.size() << " disk charts of bounded curvature instead, normalized L2 stretch "
              << grown_l2;
         atlas.charts[index] = std::move(grown[0]);
