@@ -420,8 +420,10 @@ def unwrap(
             with stretch_threshold 0 it is 'primitives'.
         stretch_threshold: the normalized L2 stretch aimed at: cone and body charts above it
             are slit open (cones from their tip), charts still above it are split along an
-            iso-contour of f and re-parameterized (paper, Section 3.3), and charts='auto'
-            keeps components within it whole; 0 = none of these. Default
+            iso-contour of f and re-parameterized (paper, Section 3.3), or, where no contour
+            splits one to less stretch, replaced by disks of bounded curvature grown on it if
+            those stretch less, and charts='auto' keeps components within it whole; 0 = none
+            of these. Default
             DEFAULT_STRETCH_THRESHOLD (1.1) when relax is on, 0 with the fixed domains.
         margin: gap between packed charts and to the border, in [0, 0.25).
         coarse_chart_vertices: relaxed charts of at least this many vertices are mapped as a
