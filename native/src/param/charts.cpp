@@ -648,10 +648,6 @@ DistortionReport atlas_distortion(const TriMesh& mesh, const Atlas& atlas) {
   return total;
 }
 
-}  // namespace
-
-namespace {
-
 // One piece of grow_disks as a chart of the primitive `of` came from, mapped as a disk.
 Chart disk_chart(const Segmentation& seg, const Topology& topology, const Chart& of, const std::vector<int>& faces,
                  const ChartOptions& options) {
@@ -704,6 +700,14 @@ double combined_l2(const std::vector<Chart>& charts) {
     weighted += c.distortion.area_3d * c.distortion.l2_normalized * c.distortion.l2_normalized;
   }
   return area > 0 ? std::sqrt(weighted / area) : std::numeric_limits<double>::infinity();
+}
+
+// Whether charts (a split's pieces, or grown disks) at combined stretch l2 replace `chart`:
+// all injective, and below its stretch, or whatever their stretch if it is not injective.
+bool replaces(const std::vector<Chart>& charts, double l2, const Chart& chart) {
+  return !charts.empty() &&
+         std::all_of(charts.begin(), charts.end(), [](const Chart& c) { return c.injectivity.injective(); }) &&
+         (l2 < chart.distortion.l2_normalized || !chart.injectivity.injective());
 }
 
 }  // namespace
@@ -766,7 +770,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       const Chart& c = atlas.charts[index];
       std::vector<Chart> grown = grown_disk_charts(seg, topology, c, c.face_source, chart_options);
       const double grown_l2 = grown.empty() ? std::numeric_limits<double>::infinity() : combined_l2(grown);
-      if (!grown.empty() && (grown_l2 < c.distortion.l2_normalized || !c.injectivity.injective())) {
+      if (replaces(grown, grown_l2, c)) {
         note << "; grown into " << grown.size() << " disk charts of bounded curvature instead, normalized L2 stretch "
              << grown_l2;
         atlas.charts[index] = std::move(grown[0]);
@@ -849,9 +853,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       }
       const double pieces_l2 = combined_l2(fresh);
       std::ostringstream note;
-      // Injective pieces replace a chart that is not, whatever their stretch.
-      const bool lower = std::all_of(fresh.begin(), fresh.end(), [](const Chart& piece) { return piece.injectivity.injective(); }) &&
-                         (pieces_l2 < c.distortion.l2_normalized || !c.injectivity.injective());
+      const bool lower = replaces(fresh, pieces_l2, c);
       note << (lower ? "split primitive " : "a split of primitive ") << c.primitive << " (" << to_string(c.type)
            << ", normalized L2 stretch " << c.distortion.l2_normalized << " > " << options.stretch_threshold
            << ") along f = " << value << " into " << pieces.size() << " primitives";

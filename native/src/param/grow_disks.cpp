@@ -17,20 +17,28 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
   const Triangles& tris = mesh.triangles;
   std::vector<char> in_set(nf, 0);
   for (int f : faces) in_set[f] = 1;
-  // Per vertex over the whole mesh: its faces, whether it is on the mesh boundary, and its
-  // angle deficit. A vertex becomes a piece's inside vertex only once all its faces are in the
-  // piece, so faces outside `faces` keep it on every piece's boundary.
+  // Per vertex of `faces`, over its whole star in the mesh: its faces, whether it is on the mesh
+  // boundary, and its angle deficit. A vertex becomes a piece's inside vertex only once all its
+  // faces are in the piece, so faces outside `faces` keep it on every piece's boundary.
   std::vector<int> star_size(nv, 0);
   std::vector<char> on_boundary(nv, 0);
-  std::vector<double> deficit(nv, 2 * M_PI);
-  for (int f = 0; f < nf; ++f)
+  std::vector<double> deficit(nv, 0);
+  for (int f : faces)
     for (int k = 0; k < 3; ++k) {
       const int v = tris(f, k);
-      ++star_size[v];
-      const Eigen::Vector3d e1 = point(mesh, tris(f, (k + 1) % 3)) - point(mesh, v);
-      const Eigen::Vector3d e2 = point(mesh, tris(f, (k + 2) % 3)) - point(mesh, v);
-      deficit[v] -= std::atan2(e1.cross(e2).norm(), e1.dot(e2));
-      if (t.twin[3 * f + k] < 0) on_boundary[v] = on_boundary[tris(f, (k + 1) % 3)] = 1;
+      if (star_size[v] > 0) continue;
+      double angles = 0;
+      int last = -1;
+      for_each_outgoing(t, v, [&](int h) {
+        // h leaves v from its corner in face h / 3, towards the face's next corner.
+        const Eigen::Vector3d e1 = point(mesh, he_head(t, h)) - point(mesh, v);
+        const Eigen::Vector3d e2 = point(mesh, t.tail[he_prev(h)]) - point(mesh, v);
+        angles += std::atan2(e1.cross(e2).norm(), e1.dot(e2));
+        ++star_size[v];
+        last = h;
+      });
+      on_boundary[v] = he_rotate_cw(t, last) < 0;  // the walk ended at the boundary, not back at its start
+      deficit[v] = 2 * M_PI - angles;
     }
   // The faces of `faces` around each vertex, to wake the last face of a star when the rest of
   // it has joined a piece (it may share no edge with the face that joined last).
@@ -48,20 +56,20 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
     return ((point(mesh, tris(f, 0)) + point(mesh, tris(f, 1)) + point(mesh, tris(f, 2))) / 3.0).eval();
   };
 
-  // The triangles of each polygon among `faces`: a polygon joins a piece whole or not at all
-  // (a polygon split between charts would have two uvs at a corner of one face corner).
-  std::vector<int> polygon_start, polygon_faces;
-  std::vector<int> polygon_of(nf, -1);
+  // The triangles of each polygon among `faces`, group by group: a polygon joins a piece whole
+  // or not at all (split between charts, it would need two uvs at one of its corners).
+  std::vector<int> group_start, group_faces;
+  std::vector<int> group_of(nf, -1);
   {
     std::vector<std::pair<int, int>> by_polygon;  // (polygon, face)
     for (int f : faces) by_polygon.emplace_back(mesh.polygon_of(f), f);
     std::sort(by_polygon.begin(), by_polygon.end());
     for (size_t i = 0; i < by_polygon.size(); ++i) {
-      if (i == 0 || by_polygon[i].first != by_polygon[i - 1].first) polygon_start.push_back(static_cast<int>(i));
-      polygon_of[by_polygon[i].second] = static_cast<int>(polygon_start.size()) - 1;
-      polygon_faces.push_back(by_polygon[i].second);
+      if (i == 0 || by_polygon[i].first != by_polygon[i - 1].first) group_start.push_back(static_cast<int>(i));
+      group_of[by_polygon[i].second] = static_cast<int>(group_start.size()) - 1;
+      group_faces.push_back(by_polygon[i].second);
     }
-    polygon_start.push_back(static_cast<int>(by_polygon.size()));
+    group_start.push_back(static_cast<int>(by_polygon.size()));
   }
 
   std::vector<int> piece_of(nf, -1);
@@ -129,41 +137,35 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
       }
       return true;
     };
-    auto remove_last = [&](double curvature_before) {
-      const int f = piece.back();
-      piece.pop_back();
-      piece_of[f] = -1;
-      for (int c = 0; c < 3; ++c) --count[tris(f, c)];
-      curvature = curvature_before;
-    };
     // f's polygon, f first and then each triangle next to one already in; all or none.
     auto try_add_polygon = [&](int f) {
-      const int q = polygon_of[f];
+      const int q = group_of[f];
       const size_t before = piece.size();
       const double curvature_before = curvature;
-      if (!try_add(f)) return false;
-      int left = polygon_start[q + 1] - polygon_start[q] - 1;
-      for (bool progress = true; left > 0 && progress;) {
+      bool refused = !try_add(f);
+      for (bool progress = true; !refused && progress;) {
         progress = false;
-        for (int i = polygon_start[q]; i < polygon_start[q + 1]; ++i) {
-          const int g = polygon_faces[i];
+        for (int i = group_start[q]; i < group_start[q + 1] && !refused; ++i) {
+          const int g = group_faces[i];
           if (piece_of[g] >= 0) continue;
           bool next_to = false;
           for (int c = 0; c < 3; ++c) {
             const int o = t.twin[3 * g + c];
-            next_to |= o >= 0 && piece_of[he_face(o)] == p && polygon_of[he_face(o)] == q;
+            next_to |= o >= 0 && piece_of[he_face(o)] == p && group_of[he_face(o)] == q;
           }
           if (!next_to) continue;
-          if (!try_add(g)) {
-            while (piece.size() > before) remove_last(curvature_before);
-            return false;
-          }
-          --left;
-          progress = true;
+          refused = !try_add(g);
+          progress = !refused;
         }
       }
-      if (left > 0) {
-        while (piece.size() > before) remove_last(curvature_before);
+      const size_t added = piece.size() - before;
+      if (refused || added != static_cast<size_t>(group_start[q + 1] - group_start[q])) {
+        for (size_t i = before; i < piece.size(); ++i) {
+          piece_of[piece[i]] = -1;
+          for (int c = 0; c < 3; ++c) --count[tris(piece[i], c)];
+        }
+        piece.resize(before);
+        curvature = curvature_before;
         return false;
       }
       for (size_t i = before; i < piece.size(); ++i) {
