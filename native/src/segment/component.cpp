@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <functional>
+#include <optional>
 #include <queue>
 #include <sstream>
 #include <unordered_map>
 #include <unordered_set>
+#include <utility>
 
 namespace paragraph::segment_detail {
 namespace {
@@ -14,6 +16,59 @@ using reeb::LoopTrace;
 using reeb::Partition;
 using reeb::RegionKind;
 using reeb::RegionTrace;
+
+void sort_unique(std::vector<int>& v) {
+  std::sort(v.begin(), v.end());
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+}
+
+// A set of faces or vertices emptied in constant time, for checks repeated per candidate cycle:
+// hash sets made afresh for each of the tens of thousands a wireframe's handles go through took
+// most of its segmentation.
+class MarkSet {
+ public:
+  explicit MarkSet(int size) : mark_(static_cast<size_t>(size), 0) {}
+  void clear() {
+    if (++current_ == 0) {  // wrapped: old marks could read as current
+      std::fill(mark_.begin(), mark_.end(), 0u);
+      current_ = 1;
+    }
+  }
+  bool insert(int i) {
+    if (mark_[i] == current_) return false;
+    mark_[i] = current_;
+    return true;
+  }
+  bool contains(int i) const { return mark_[i] == current_; }
+
+ private:
+  std::vector<unsigned> mark_;
+  unsigned current_ = 1;
+};
+
+// The faces of every polygon, so that a strip's polygons are read without a pass over its region.
+// Polygons are numbered 0.. here whatever ids the caller gave them (any ints).
+struct PolygonFaces {
+  std::vector<int> polygon;      // face -> its polygon's number
+  std::vector<int> first, faces;  // polygon p's faces: faces[first[p] .. first[p + 1])
+};
+
+PolygonFaces polygon_faces(const std::vector<int>& polygon_of_face) {
+  PolygonFaces index;
+  if (polygon_of_face.empty()) return index;
+  std::vector<int> ids = polygon_of_face;
+  sort_unique(ids);
+  index.polygon.reserve(polygon_of_face.size());
+  for (int id : polygon_of_face)
+    index.polygon.push_back(static_cast<int>(std::lower_bound(ids.begin(), ids.end(), id) - ids.begin()));
+  index.first.assign(ids.size() + 1, 0);
+  for (int p : index.polygon) ++index.first[p + 1];
+  for (size_t p = 0; p < ids.size(); ++p) index.first[p + 1] += index.first[p];
+  index.faces.resize(polygon_of_face.size());
+  std::vector<int> next(index.first.begin(), index.first.end() - 1);
+  for (int f = 0; f < static_cast<int>(index.polygon.size()); ++f) index.faces[next[index.polygon[f]]++] = f;
+  return index;
+}
 
 int contour_loop_count(const RegionTrace& region) {
   int n = 0;
@@ -66,6 +121,25 @@ std::vector<Fan> pinched_fans(const Topology& t, const Partition& part, int r) {
   return fans;
 }
 
+// Per-vertex and per-half-edge scratch for handle_cycle, made once per component: a wireframe's
+// region is searched hundreds of times, once for each of its handles.
+struct CycleScratch {
+  explicit CycleScratch(const Topology& t)
+      : hops(t.num_vertices), parent_he(t.num_vertices), depth(t.num_vertices), cost(t.num_vertices),
+        cap_of(3 * t.num_faces), reached(t.num_vertices), done(t.num_vertices), has_hops(t.num_vertices),
+        boundary(3 * t.num_faces), tree_edge(3 * t.num_faces), dual_edge(3 * t.num_faces), dual_seen(t.num_faces),
+        strip_boundary(t.num_vertices), strip_checked(t.num_vertices), in_strip(t.num_faces),
+        strip_reached(t.num_faces) {}
+  std::vector<int> hops, parent_he, depth;
+  std::vector<long long> cost;
+  std::vector<int> cap_of;  // boundary half-edge -> loop index, where `boundary` holds it
+  std::vector<int> reached_vertices;
+  MarkSet reached, done, has_hops, boundary, tree_edge, dual_edge, dual_seen;  // dual_seen: faces
+  // For the caller's test of a cycle's strip: the region's boundary vertices, the strip's
+  // vertices checked so far, its faces, and the rest of the region reached from outside it.
+  MarkSet strip_boundary, strip_checked, in_strip, strip_reached;
+};
+
 // A non-separating cycle of the region, as an ordered vertex cycle, empty if none: tree-cotree
 // with every boundary loop capped by a virtual face. The primal tree is a shortest-path tree
 // in which edges touching the region's boundary are expensive, so the cycle keeps off the
@@ -74,30 +148,31 @@ std::vector<Fan> pinched_fans(const Topology& t, const Partition& part, int r) {
 // its polygon into the dual tree, so no diagonal is left to close the cycle. The strip beside
 // such a cycle is whole polygons, which the region's polygons must stay.
 std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, int attempt,
-                              const std::vector<int>& polygon_of_face,
+                              const std::vector<int>& polygon_of_face, CycleScratch& s,
                               const std::function<bool(const std::vector<int>&)>& clear) {
   auto diagonal = [&](int h) {
     return !polygon_of_face.empty() && t.twin[h] >= 0 &&
            polygon_of_face[he_face(h)] == polygon_of_face[he_face(t.twin[h])];
   };
   const RegionTrace& region = part.regions[r];
-  std::unordered_map<int, int> cap_of;  // boundary half-edge -> loop index
-  std::unordered_set<int> boundary_vertex;
+  s.boundary.clear();
+  std::vector<int> boundary_vertex;
+  s.has_hops.clear();
   for (int li = 0; li < static_cast<int>(region.loops.size()); ++li)
     for (int h : region.loops[li].halfedges) {
-      cap_of[h] = li;
-      boundary_vertex.insert(t.tail[h]);
+      s.boundary.insert(h);
+      s.cap_of[h] = li;
+      if (s.has_hops.insert(t.tail[h])) boundary_vertex.push_back(t.tail[h]);
     }
   auto in_region = [&](int f) { return part.region_of_face[f] == r; };
   auto edge_in_region = [&](int h) {
     return in_region(he_face(h)) || (t.twin[h] >= 0 && in_region(he_face(t.twin[h])));
   };
   // Hops from the region's boundary, so that the cycle and the strip beside it stay clear of it.
-  std::unordered_map<int, int> hops;
   {
     std::queue<int> q;
     for (int v : boundary_vertex) {
-      hops[v] = 0;
+      s.hops[v] = 0;
       q.push(v);
     }
     while (!q.empty()) {
@@ -107,8 +182,8 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
       const int start = h;
       do {
         const int v = he_head(t, h);
-        if (edge_in_region(h) && !hops.count(v)) {
-          hops[v] = hops[u] + 1;
+        if (edge_in_region(h) && s.has_hops.insert(v)) {
+          s.hops[v] = s.hops[u] + 1;
           q.push(v);
         }
         h = he_rotate_cw(t, h);
@@ -116,8 +191,7 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
     }
   }
   auto closeness = [&](int v) {
-    auto it = hops.find(v);
-    const int d = it == hops.end() ? 1000 : it->second;
+    const int d = s.has_hops.contains(v) ? s.hops[v] : 1000;
     return d >= 3 ? 0 : 3 - d;
   };
   // The tree grows from the vertex farthest from the boundary (the first such), so that its
@@ -126,52 +200,64 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
   for (int f : region.faces)
     for (int c = 0; c < 3; ++c) {
       const int v = t.tail[3 * f + c];
-      const auto it = hops.find(v);
-      if (it != hops.end() && it->second > root_hops) {
+      if (s.has_hops.contains(v) && s.hops[v] > root_hops) {
         root = v;
-        root_hops = it->second;
+        root_hops = s.hops[v];
       }
     }
-  std::unordered_map<int, int> parent_he, depth;
-  std::unordered_map<int, long long> cost;
+  // cost, parent_he and depth hold for the vertices in `reached`.
+  s.reached.clear();
+  s.done.clear();
+  s.reached_vertices.clear();
   using Item = std::pair<long long, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
-  cost[root] = 0;
-  parent_he[root] = -1;
-  depth[root] = 0;
+  s.reached.insert(root);
+  s.reached_vertices.push_back(root);
+  s.cost[root] = 0;
+  s.parent_he[root] = -1;
+  s.depth[root] = 0;
   heap.push({0, root});
-  std::unordered_set<int> done;
   while (!heap.empty()) {
     const auto [c_u, u] = heap.top();
     heap.pop();
-    if (done.count(u)) continue;
-    done.insert(u);
+    if (!s.done.insert(u)) continue;
     int h = t.vertex_halfedge[u];
     const int start = h;
     do {
       if (edge_in_region(h)) {
         const int v = he_head(t, h);
         const long long w = 1 + 1000LL * (closeness(u) + closeness(v)) + 1000000LL * diagonal(h);
-        auto it = cost.find(v);
-        if (!done.count(v) && (it == cost.end() || c_u + w < it->second)) {
-          cost[v] = c_u + w;
-          parent_he[v] = h;
-          depth[v] = depth[u] + 1;
+        if (!s.done.contains(v) && (!s.reached.contains(v) || c_u + w < s.cost[v])) {
+          if (s.reached.insert(v)) s.reached_vertices.push_back(v);
+          s.cost[v] = c_u + w;
+          s.parent_he[v] = h;
+          s.depth[v] = s.depth[u] + 1;
           heap.push({c_u + w, v});
         }
       }
       h = he_rotate_cw(t, h);
     } while (h >= 0 && h != start);
   }
-  std::unordered_set<int> tree_edge;
-  for (const auto& [v, h] : parent_he)
-    if (h >= 0) {
-      tree_edge.insert(h);
-      if (t.twin[h] >= 0) tree_edge.insert(t.twin[h]);
+  s.tree_edge.clear();
+  for (int v : s.reached_vertices)
+    if (const int h = s.parent_he[v]; h >= 0) {
+      s.tree_edge.insert(h);
+      if (t.twin[h] >= 0) s.tree_edge.insert(t.twin[h]);
     }
   // Dual tree over faces and caps, across edges not in the primal tree.
   const int cap_base = t.num_faces;
-  std::unordered_set<int> dual_seen, dual_edge;
+  s.dual_seen.clear();
+  s.dual_edge.clear();
+  std::vector<char> cap_seen(region.loops.size(), 0);
+  auto seen = [&](int node) {  // marks node seen; false if it was already
+    if (node < cap_base) return !s.dual_seen.insert(node);
+    return static_cast<bool>(std::exchange(cap_seen[node - cap_base], 1));
+  };
+  auto was_seen = [&](int node) { return node < cap_base ? s.dual_seen.contains(node) : cap_seen[node - cap_base] != 0; };
+  auto add_dual_edge = [&](int h) {
+    s.dual_edge.insert(h);
+    if (t.twin[h] >= 0) s.dual_edge.insert(t.twin[h]);
+  };
   std::queue<int> dq;
   // A node reached brings along, before the search goes on, the rest of its polygon and the cap
   // of every loop it lies on, and a cap every face along its loop not reached yet. So the loops'
@@ -180,11 +266,10 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
   // genus-1 region of a polygonal double torus with 3 holes had both of its generators there).
   auto reach = [&](int first) {
     std::vector<int> stack{first};
-    dual_seen.insert(first);
+    seen(first);
     auto take = [&](int h, int other) {
-      if (tree_edge.count(h) || !dual_seen.insert(other).second) return;
-      dual_edge.insert(h);
-      if (t.twin[h] >= 0) dual_edge.insert(t.twin[h]);
+      if (s.tree_edge.contains(h) || seen(other)) return;
+      add_dual_edge(h);
       stack.push_back(other);
     };
     while (!stack.empty()) {
@@ -197,7 +282,7 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
       }
       for (int c = 0; c < 3; ++c) {
         const int h = 3 * node + c;
-        if (const auto cap = cap_of.find(h); cap != cap_of.end()) take(h, cap_base + cap->second);
+        if (s.boundary.contains(h)) take(h, cap_base + s.cap_of[h]);
         else if (diagonal(h) && in_region(he_face(t.twin[h]))) take(h, he_face(t.twin[h]));
       }
     }
@@ -210,14 +295,13 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
     if (node < cap_base) hs = {3 * node, 3 * node + 1, 3 * node + 2};
     else hs = region.loops[node - cap_base].halfedges;
     for (int h : hs) {
-      if (tree_edge.count(h)) continue;
+      if (s.tree_edge.contains(h)) continue;
       int other;
       if (node >= cap_base) other = he_face(h);
-      else if (cap_of.count(h)) other = cap_base + cap_of[h];
+      else if (s.boundary.contains(h)) other = cap_base + s.cap_of[h];
       else other = he_face(t.twin[h]);
-      if (dual_seen.count(other)) continue;
-      dual_edge.insert(h);
-      if (t.twin[h] >= 0) dual_edge.insert(t.twin[h]);
+      if (was_seen(other)) continue;
+      add_dual_edge(h);
       reach(other);
     }
   }
@@ -228,10 +312,10 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
   for (int f : region.faces)
     for (int c = 0; c < 3; ++c) {
       const int h = 3 * f + c;
-      if (tree_edge.count(h) || dual_edge.count(h) || cap_of.count(h)) continue;
+      if (s.tree_edge.contains(h) || s.dual_edge.contains(h) || s.boundary.contains(h)) continue;
       if (t.twin[h] >= 0 && t.twin[h] < h) continue;  // each edge once
-      if (!parent_he.count(t.tail[h]) || !parent_he.count(he_head(t, h))) continue;
-      ranked.push_back({cost[t.tail[h]] + cost[he_head(t, h)], h});
+      if (!s.reached.contains(t.tail[h]) || !s.reached.contains(he_head(t, h))) continue;
+      ranked.push_back({s.cost[t.tail[h]] + s.cost[he_head(t, h)], h});
     }
   if (ranked.empty()) return {};
   std::sort(ranked.begin(), ranked.end());
@@ -239,12 +323,12 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
     int u = t.tail[h], v = he_head(t, h);
     std::vector<int> up, vp;
     while (u != v) {
-      if (depth[u] >= depth[v]) {
+      if (s.depth[u] >= s.depth[v]) {
         up.push_back(u);
-        u = t.tail[parent_he[u]];
+        u = t.tail[s.parent_he[u]];
       } else {
         vp.push_back(v);
-        v = t.tail[parent_he[v]];
+        v = t.tail[s.parent_he[v]];
       }
     }
     // tail(h) -> ... -> lca -> ... -> head(h); the edge back to tail(h) closes it.
@@ -261,21 +345,27 @@ std::vector<int> handle_cycle(const Topology& t, const Partition& part, int r, i
   return cycle_of(ranked[static_cast<size_t>(attempt) % ranked.size()].second);
 }
 
-// The strip's faces, and with polygons (polygon_of_face not empty) every face of region_faces in
-// a polygon the strip touches: a strip is whole polygons, as the region's polygons must stay.
-std::vector<int> whole_polygons(const std::vector<int>& strip, const std::vector<int>& region_faces,
-                                const std::vector<int>& polygon_of_face) {
-  if (polygon_of_face.empty() || strip.empty()) return strip;
-  std::unordered_set<int> polygons;
-  for (int f : strip) polygons.insert(polygon_of_face[f]);
-  std::unordered_set<int> faces(strip.begin(), strip.end());
-  for (int f : region_faces)
-    if (polygons.count(polygon_of_face[f])) faces.insert(f);
-  return std::vector<int>(faces.begin(), faces.end());
+// The strip's faces, and with polygons (an index of them not empty) every face of region r in a
+// polygon the strip touches: a strip is whole polygons, as the region's polygons must stay.
+// Sorted, each face once.
+std::vector<int> whole_polygons(const std::vector<int>& strip, const Partition& part, int r,
+                                const PolygonFaces& polygons) {
+  std::vector<int> faces = strip;
+  if (!polygons.polygon.empty() && !strip.empty()) {
+    std::vector<int> touched;
+    for (int f : strip) touched.push_back(polygons.polygon[f]);
+    sort_unique(touched);
+    for (int p : touched)
+      for (int i = polygons.first[p]; i < polygons.first[p + 1]; ++i)
+        if (part.region_of_face[polygons.faces[i]] == r) faces.push_back(polygons.faces[i]);
+  }
+  sort_unique(faces);
+  return faces;
 }
 
 // Faces on the left of a closed vertex path: at each vertex, the fan between the outgoing and
-// the incoming path edge on the left side. Together a strip one face wide along the cycle.
+// the incoming path edge on the left side. Together a strip one face wide along the cycle;
+// sorted, each face once.
 std::vector<int> left_strip(const Topology& t, const std::vector<int>& cycle) {
   auto find_halfedge = [&](int u, int v) {
     int h = t.vertex_halfedge[u];
@@ -286,7 +376,7 @@ std::vector<int> left_strip(const Topology& t, const std::vector<int>& cycle) {
     } while (h >= 0 && h != start);
     return -1;
   };
-  std::unordered_set<int> faces;
+  std::vector<int> faces;
   const size_t n = cycle.size();
   for (size_t i = 0; i < n; ++i) {
     const int a = cycle[(i + n - 1) % n], b = cycle[i], c = cycle[(i + 1) % n];
@@ -294,12 +384,13 @@ std::vector<int> left_strip(const Topology& t, const std::vector<int>& cycle) {
     if (out < 0 || back < 0) return {};
     int h = out;
     for (int guard = 0; h >= 0 && h != back && guard < 1000; ++guard) {
-      faces.insert(he_face(h));
+      faces.push_back(he_face(h));
       h = he_rotate_ccw(t, h);
     }
     if (h != back) return {};
   }
-  return std::vector<int>(faces.begin(), faces.end());
+  sort_unique(faces);
+  return faces;
 }
 
 }  // namespace
@@ -378,6 +469,9 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
   // cuts as the component has handles, plus some for cycles that are not clear. (A fixed budget
   // of 26 left 35 of the 133 handles of CGAL's cheese in one primitive.)
   const int max_cuts = 2 * (max_depth + 8) + std::max(genus, 0);
+  const PolygonFaces polygons = polygon_faces(polygon_of_face);
+  // Scratch for judging a handle's candidate cycles (one region at a time).
+  std::optional<CycleScratch> scratch;  // made at the first handle cut (tens of MB on a large mesh)
   std::vector<char> moved(label.size(), 0);  // faces moved across a pinch vertex
   // What a partition leaves the primitives short of being spheres with holes: handles, closed
   // regions, vertices where loops touch. A cut that is not clear is merged back, and a region
@@ -423,7 +517,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
           const int target = part.region_of_face[candidate.across];
           if (touched[target]) continue;
           // Whole polygons only, as for a handle's strip.
-          const std::vector<int> fan = whole_polygons(candidate.faces, region.faces, polygon_of_face);
+          const std::vector<int> fan = whole_polygons(candidate.faces, part, r, polygons);
           if (std::any_of(fan.begin(), fan.end(), [&](int f) { return moved[f] != 0; })) continue;
           for (int f : fan) {
             label[f] = label[candidate.across];
@@ -470,7 +564,10 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
         // the strip of an earlier cut (whose loops this cut redraws), that cut unravels too, in
         // cascade (CGAL's helmet went genus 3 -> 2 -> 1 and back to 3 again and again, and
         // kept two handles in a primitive).
-        std::unordered_set<int> boundary_vertices;
+        if (!scratch) scratch.emplace(t);
+        MarkSet &boundary_vertices = scratch->strip_boundary, &checked = scratch->strip_checked,
+                &in_strip = scratch->in_strip, &reached = scratch->strip_reached;
+        boundary_vertices.clear();
         for (const auto& loop : region.loops)
           for (int h : loop.halfedges) boundary_vertices.insert(t.tail[h]);
         // Nor may it pinch: around each of its vertices its faces must be one fan (or all of
@@ -478,15 +575,19 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
         // takes for a dirty loop as well (a strip whose far side touches itself at a vertex,
         // on CGAL's turbine).
         auto clear = [&](const std::vector<int>& cycle) {
-          const std::vector<int> faces = whole_polygons(left_strip(t, cycle), region.faces, polygon_of_face);
+          // Every vertex of the cycle is a corner of its strip: a cycle through the boundary is
+          // refused before its strip is made (most candidates on a wireframe's thin struts).
+          if (std::any_of(cycle.begin(), cycle.end(), [&](int v) { return boundary_vertices.contains(v); })) return false;
+          const std::vector<int> faces = whole_polygons(left_strip(t, cycle), part, r, polygons);
           if (faces.empty()) return false;
-          const std::unordered_set<int> in_strip(faces.begin(), faces.end());
-          std::unordered_set<int> checked;
+          in_strip.clear();
+          for (int f : faces) in_strip.insert(f);
+          checked.clear();
           for (int f : faces)
             for (int c = 0; c < 3; ++c) {
               const int v = t.tail[3 * f + c];
-              if (boundary_vertices.count(v)) return false;
-              if (!checked.insert(v).second) continue;
+              if (boundary_vertices.contains(v)) return false;
+              if (!checked.insert(v)) continue;
               // An interior vertex (off the region's boundary): its star is one closed fan.
               int changes = 0;
               const int start = t.vertex_halfedge[v];
@@ -494,7 +595,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
               do {
                 const int next = he_rotate_cw(t, h);
                 if (next < 0) return false;
-                changes += in_strip.count(he_face(h)) != in_strip.count(he_face(next));
+                changes += in_strip.contains(he_face(h)) != in_strip.contains(he_face(next));
                 h = next;
               } while (h != start);
               if (changes > 2) return false;
@@ -502,15 +603,19 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
           // Nor may it cut the rest of the region apart (a strip whose far side comes back near
           // itself can enclose a few faces: an island merge_corners would merge, on OpenSCAD's
           // tardis).
-          const auto seed = std::find_if(region.faces.begin(), region.faces.end(), [&](int f) { return !in_strip.count(f); });
+          const auto seed = std::find_if(region.faces.begin(), region.faces.end(), [&](int f) { return !in_strip.contains(f); });
           if (seed == region.faces.end()) return false;
-          std::unordered_set<int> reached{*seed};
+          reached.clear();
+          reached.insert(*seed);
+          size_t reached_count = 1;
           flood_faces(t, *seed, [&](int g) {
-            return part.region_of_face[g] == r && !in_strip.count(g) && reached.insert(g).second;
+            const bool enter = part.region_of_face[g] == r && !in_strip.contains(g) && reached.insert(g);
+            reached_count += enter;
+            return enter;
           });
-          return reached.size() + in_strip.size() == region.faces.size();
+          return reached_count + faces.size() == region.faces.size();
         };
-        const std::vector<int> cycle = closed && region.genus == 0 ? std::vector<int>{} : handle_cycle(t, part, r, d - max_depth, polygon_of_face, clear);
+        const std::vector<int> cycle = closed && region.genus == 0 ? std::vector<int>{} : handle_cycle(t, part, r, d - max_depth, polygon_of_face, *scratch, clear);
         std::vector<int> strip = cycle.empty() ? std::vector<int>{} : left_strip(t, cycle);
         if (strip.empty()) {
           // No handle cycle (a closed sphere too small to refine): split off one face's star.
@@ -520,7 +625,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
         const int rest_label = next_label++, strip_label = next_label++;
         for (int f : region.faces) label[f] = rest_label;
         // Whole polygons only: the rest of a polygon the strip touches joins the strip.
-        for (int f : whole_polygons(strip, region.faces, polygon_of_face))
+        for (int f : whole_polygons(strip, part, r, polygons))
           if (part.region_of_face[f] == r) label[f] = strip_label;
         note << "cut a handle thinner than a band (region of " << region.faces.size()
              << " faces, genus " << region.genus << ") along a cycle of " << cycle.size() << " vertices";
