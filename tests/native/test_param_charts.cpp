@@ -1104,6 +1104,47 @@ TEST(Charts, ChartsNoContourSplitsAreGrownAsDisks) {
   }
 }
 
+// A wireframe's struts leave 52 handles in one primitive: it is charted as grown disks at once,
+// not cut open along them first, and its component is not tried as one chart. Without a stretch
+// threshold (no charts of last resort) the primitive is cut open as before.
+TEST(Charts, PrimitivesWithManyHandlesGoStraightToGrownDisks) {
+  Segmentation seg = segment_mesh(load("ico_wireframe.off"), SegmentOptions{});
+  const auto most_handles = std::max_element(seg.primitives.begin(), seg.primitives.end(),
+                                             [](const Primitive& a, const Primitive& b) { return a.genus < b.genus; });
+  ASSERT_GT(most_handles->genus, 16);
+  const int handle_primitive = most_handles->id;
+  AtlasOptions o = relaxed_with_splits();
+  o.layout = ChartLayout::Auto;
+  Segmentation auto_seg = seg;
+  const Atlas atlas = build_atlas(auto_seg, o);
+  expect_atlas_valid(auto_seg, atlas, "ico_wireframe");
+  auto atlas_note = [&](const std::string& fragment) {
+    return std::any_of(atlas.notes.begin(), atlas.notes.end(),
+                       [&](const std::string& n) { return n.find(fragment) != std::string::npos; });
+  };
+  EXPECT_TRUE(atlas_note("too many for one chart cut open along them"));
+  EXPECT_TRUE(atlas_note("primitive " + std::to_string(handle_primitive) + " kept " +
+                         std::to_string(most_handles->genus) + " handles (more than 16): grown into"));
+  int from_handles = 0;
+  for (const Chart& c : atlas.charts) {
+    EXPECT_FALSE(has_note(c, "had genus")) << "a chart was cut open along handle cycles";
+    if (c.primitive == handle_primitive) {
+      ++from_handles;
+      EXPECT_TRUE(has_note(c, "a disk grown from primitive"));
+    }
+  }
+  EXPECT_GT(from_handles, 16);
+  size_t covered = 0;
+  for (const Chart& c : atlas.charts) covered += c.face_source.size();
+  EXPECT_EQ(covered, static_cast<size_t>(seg.mesh.num_faces()));
+  EXPECT_LT(atlas.total.l2_normalized, 1.2);
+
+  ChartOptions plain;
+  plain.relax = true;
+  const Chart cut_open = parameterize_primitive(seg, build_topology(seg.mesh), handle_primitive, plain);
+  EXPECT_TRUE(has_note(cut_open, "primitive had genus " + std::to_string(most_handles->genus) + ": cut open along"));
+}
+
 // On a quad mesh a handle's cycle runs along the quads' edges: one along a diagonal would give
 // the quad's two triangles different uvs at its corners, which neither the OBJ export nor a
 // Blender face corner can hold (CGAL's double-torus-3-holes.off failed so). The torus of quads

@@ -725,12 +725,25 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   const bool try_whole = options.layout == ChartLayout::Components ||
                          (options.layout == ChartLayout::Auto && options.stretch_threshold > 0);
   std::vector<char> whole(components, 0);  // components mapped as one chart
+  // Where the segmentation left many handles in a primitive (a wireframe's struts, a few faces
+  // around each), a chart cut open along all of them stretches far above any threshold, and
+  // mapping it, and the component's one chart, took nearly all of the unwrap (a 3,840-face
+  // wireframe: 25 s, its primitive of genus 241 mapped three times at 33-37): with a stretch
+  // threshold, such a primitive goes straight to the charts of last resort, grown disks (below),
+  // and its component is not tried as one chart. No mesh of tests/data but the wireframes
+  // keeps more than 3 handles in a primitive.
+  constexpr int kManyHandles = 16;
+  const bool grow_many_handles = options.stretch_threshold > 0 && options.layout != ChartLayout::Components;
+  std::vector<int> handles_left(components, 0);
+  for (const auto& p : seg.primitives) handles_left[p.component] += std::max(p.genus, 0);
+  auto too_many_handles = [&](int handles) { return grow_many_handles && handles > kManyHandles; };
   if (try_whole) {
     std::vector<std::string> errors;
     const bool strict = options.layout == ChartLayout::Components;
     // Auto may stop where a component's coarse chart is already above the threshold.
     const auto estimated = std::make_unique<bool[]>(static_cast<size_t>(components));
     std::vector<Chart> charts = chart_all(components, [&](size_t c) {
+      if (too_many_handles(handles_left[c])) return Chart();
       return chart_of_component(seg, topology, static_cast<int>(c), chart_options, strict ? nullptr : &estimated[c]);
     }, strict ? nullptr : &errors);
     for (int c = 0; c < components; ++c) {
@@ -738,6 +751,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       std::ostringstream note;
       if (strict) {
         whole[c] = 1;
+      } else if (too_many_handles(handles_left[c])) {
+        note << "component " << c << " charted per primitive: its primitives kept " << handles_left[c]
+             << " handles, too many for one chart cut open along them (more than " << kManyHandles << ")";
       } else if (!errors[c].empty()) {
         note << "component " << c << " charted per primitive: no single chart (" << errors[c] << ")";
       } else if (!chart.injectivity.injective() || chart.distortion.l2_normalized > options.stretch_threshold) {
@@ -755,8 +771,28 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     }
   }
   std::vector<int> prims;
-  for (const auto& p : seg.primitives)
-    if (!whole[p.component]) prims.push_back(p.id);
+  std::unordered_set<int> refused;  // primitives the splits below leave alone
+  for (const auto& p : seg.primitives) {
+    if (whole[p.component]) continue;
+    if (too_many_handles(p.genus)) {
+      Chart of;
+      of.primitive = p.id;
+      of.component = p.component;
+      of.type = p.type;
+      std::vector<Chart> grown = grown_disk_charts(seg, topology, of, p.faces, chart_options);
+      if (!grown.empty()) {
+        std::ostringstream note;
+        note << "primitive " << p.id << " kept " << p.genus << " handles (more than " << kManyHandles
+             << "): grown into " << grown.size() << " disk charts of bounded curvature, normalized L2 stretch "
+             << combined_l2(grown);
+        atlas.notes.push_back(note.str());
+        for (Chart& c : grown) atlas.charts.push_back(std::move(c));
+        refused.insert(p.id);
+        continue;
+      }
+    }
+    prims.push_back(p.id);
+  }
   for (Chart& c : chart_primitives(seg, prims, chart_options, atlas.notes)) atlas.charts.push_back(std::move(c));
 
   if (options.stretch_threshold > 0 && options.layout != ChartLayout::Components) {
@@ -780,7 +816,6 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       }
       atlas.notes.push_back(note.str());
     };
-    std::unordered_set<int> refused;
     for (int splits = 0; splits < options.max_splits;) {
       int worst = -1;
       for (size_t i = 0; i < atlas.charts.size(); ++i) {
