@@ -1100,7 +1100,7 @@ TEST(Charts, ChartsNoContourSplitsAreGrownAsDisks) {
     int grown_charts = 0;
     for (const Chart& c : atlas.charts) grown_charts += has_note(c, "a disk grown from primitive");
     EXPECT_GT(grown_charts, 1);
-    EXPECT_LT(atlas.total.l2_normalized, std::string(name) == "b9_cylinder.off" ? 1.1 : 1.2);
+    EXPECT_LT(atlas.total.l2_normalized, 1.1);
   }
 }
 
@@ -1137,7 +1137,7 @@ TEST(Charts, PrimitivesWithManyHandlesGoStraightToGrownDisks) {
   size_t covered = 0;
   for (const Chart& c : atlas.charts) covered += c.face_source.size();
   EXPECT_EQ(covered, static_cast<size_t>(seg.mesh.num_faces()));
-  EXPECT_LT(atlas.total.l2_normalized, 1.2);
+  EXPECT_LT(atlas.total.l2_normalized, 1.1);
 
   ChartOptions plain;
   plain.relax = true;

@@ -134,5 +134,37 @@ TEST(GrowDisks, AStripWithoutInsideVerticesUnfoldsIsometrically) {
   EXPECT_FALSE(unfold_tree_disk(fan, build_topology(fan)).has_value());
 }
 
+TEST(GrowDisks, NoPieceWindsMoreThanATurnRoundABoundaryVertex) {
+  // A saddle: 12 triangles round a centre whose rim goes up and down three times, so they hold
+  // nearly two turns of angle there. The centre is too curved to go inside, and a piece that
+  // wound round it on its boundary would have no flat map keeping its angles (one of four
+  // thin triangles of a wireframe's joint, at 1.25 turns, stretched 1.31 once relaxed): the
+  // fan falls into pieces of less than a turn each, and each lays flat exactly.
+  const int n = 12;
+  TriMesh saddle;
+  saddle.positions.resize(n + 1, 3);
+  saddle.positions.row(0) << 0, 0, 0;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * i / n;
+    saddle.positions.row(i + 1) << std::cos(a), std::sin(a), std::cos(3 * a);
+  }
+  saddle.triangles.resize(n, 3);
+  for (int i = 0; i < n; ++i) saddle.triangles.row(i) << 0, i + 1, (i + 1) % n + 1;
+  ASSERT_LT(angle_deficit(saddle, 0), -2.0);
+  const Topology t = build_topology(saddle);
+  std::vector<int> all(n);
+  std::iota(all.begin(), all.end(), 0);
+  const std::vector<std::vector<int>> pieces = grow_disks(saddle, t, all);
+  ASSERT_GE(pieces.size(), 2u);
+  for (const auto& faces : pieces) {
+    const TriMesh piece = submesh(saddle, faces);
+    for (int v = 0; v < piece.num_vertices(); ++v) EXPECT_LT(2 * M_PI - angle_deficit(piece, v), 2 * M_PI);
+    const Topology pt = build_topology(piece);
+    const std::optional<UVs> uv = unfold_tree_disk(piece, pt);
+    ASSERT_TRUE(uv.has_value());
+    EXPECT_TRUE(check_injective(piece.triangles, *uv, mesh_boundary_loops(pt).front()).injective());
+  }
+}
+
 }  // namespace
 }  // namespace paragraph::param::detail

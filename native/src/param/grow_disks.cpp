@@ -72,8 +72,14 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
     group_start.push_back(static_cast<int>(by_polygon.size()));
   }
 
+  auto corner_angle = [&](int f, int k) {
+    const Eigen::Vector3d o = point(mesh, tris(f, k));
+    const Eigen::Vector3d e1 = point(mesh, tris(f, (k + 1) % 3)) - o, e2 = point(mesh, tris(f, (k + 2) % 3)) - o;
+    return std::atan2(e1.cross(e2).norm(), e1.dot(e2));
+  };
   std::vector<int> piece_of(nf, -1);
   std::vector<int> count(nv, 0), count_piece(nv, -1);  // a vertex's faces in piece count_piece
+  std::vector<double> angle(nv, 0);                     // ... and the sum of their angles there
   std::vector<std::vector<int>> pieces;
   std::vector<int> seeds = faces;
   std::sort(seeds.begin(), seeds.end());
@@ -89,6 +95,7 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
       if (in_set[f] && piece_of[f] < 0) frontier.emplace((centroid(f) - origin).squaredNorm(), f);
     };
     auto count_of = [&](int v) { return count_piece[v] == p ? count[v] : 0; };
+    auto angle_of = [&](int v) { return count_piece[v] == p ? angle[v] : 0.0; };
     double curvature = 0;
     bool full = false;
     // Adds f if the piece stays a disk within its budget. Joined along one edge, f brings a
@@ -124,6 +131,14 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
           }
         }
       }
+      // Nor may a vertex left on the piece's boundary gather more than a full turn of angle:
+      // no flat map keeps such a fan's angles, and one that squeezes them stretches its thin
+      // triangles (a strip of four of a wireframe's, wound 1.25 turns round a joint's vertex,
+      // came out at 1.31).
+      for (int c = 0; c < 3; ++c) {
+        const int v = tris(f, c);
+        if (v != inside && angle_of(v) + corner_angle(f, c) >= 2 * M_PI) return false;
+      }
       piece_of[f] = p;
       piece.push_back(f);
       if (inside >= 0) curvature += std::abs(deficit[inside]);
@@ -132,8 +147,10 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
         if (count_piece[v] != p) {
           count_piece[v] = p;
           count[v] = 0;
+          angle[v] = 0;
         }
         ++count[v];
+        angle[v] += corner_angle(f, c);
       }
       return true;
     };
@@ -162,7 +179,10 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
       if (refused || added != static_cast<size_t>(group_start[q + 1] - group_start[q])) {
         for (size_t i = before; i < piece.size(); ++i) {
           piece_of[piece[i]] = -1;
-          for (int c = 0; c < 3; ++c) --count[tris(piece[i], c)];
+          for (int c = 0; c < 3; ++c) {
+            --count[tris(piece[i], c)];
+            angle[tris(piece[i], c)] -= corner_angle(piece[i], c);
+          }
         }
         piece.resize(before);
         curvature = curvature_before;

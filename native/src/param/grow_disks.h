@@ -23,7 +23,8 @@ struct DiskGrowthOptions {
 // A partition of `faces` (faces of mesh, whose topology is t) into pieces, each a topological
 // disk: one boundary loop and no handle, as a set of faces glued along their shared edges.
 // Each piece grows from the lowest-numbered face not yet taken, nearest faces first, by
-// faces that keep it a disk and within the curvature budget. Deterministic.
+// faces that keep it a disk and within the curvature budget, and that leave no vertex on its
+// boundary with a full turn of angle or more in the piece. Deterministic.
 std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t, const std::vector<int>& faces,
                                          const DiskGrowthOptions& options = {});
 
