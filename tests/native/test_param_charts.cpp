@@ -145,6 +145,33 @@ TEST(Charts, FlatDiskIsNearlyIsometric) {
   EXPECT_GE(chart.distortion.l2_normalized, 1.0 - 1e-9);
 }
 
+// A flat strip of triangles whose largest angles are near 180 degrees has every vertex on its
+// boundary: relaxed, it lies flat exactly (a map from the circle crushed them to 2.0 before);
+// the paper's fixed circle is kept without the relaxation.
+TEST(Charts, AFlatStripOfObtuseTrianglesLiesFlatExactly) {
+  const int n = 10;
+  TriMesh strip;
+  strip.positions.resize(2 * n + 1, 3);
+  for (int i = 0; i <= n; ++i) strip.positions.row(i) << i, 0, 0;
+  for (int i = 0; i < n; ++i) strip.positions.row(n + 1 + i) << i + 0.5, 0.01, 0;
+  strip.triangles.resize(2 * n - 1, 3);
+  for (int i = 0; i < n; ++i) {
+    strip.triangles.row(2 * i) << i, i + 1, n + 1 + i;
+    if (i + 1 < n) strip.triangles.row(2 * i + 1) << i + 1, n + 2 + i, n + 1 + i;
+  }
+  Segmentation seg = segment_mesh(strip, SegmentOptions{});
+  Atlas atlas = one_relaxed_chart(seg, "obtuse strip");
+  EXPECT_EQ(atlas.charts[0].domain, "unfolded");
+  EXPECT_NEAR(atlas.total.l2_normalized, 1.0, 1e-9);
+  EXPECT_NEAR(atlas.total.linf_normalized, 1.0, 1e-9);
+
+  AtlasOptions fixed;
+  fixed.layout = ChartLayout::Components;
+  const Atlas paper = build_atlas(seg, fixed);
+  ASSERT_EQ(paper.charts.size(), 1u);
+  EXPECT_EQ(paper.charts[0].domain, "circle");
+}
+
 TEST(Charts, TorusChartsAndSeamlessCylinderCuts) {
   Segmentation seg = segment_mesh(torus(1.0, 0.4, 48, 24), height_z(16));
   const Topology topology = build_topology(seg.mesh);

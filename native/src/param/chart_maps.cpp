@@ -12,6 +12,7 @@
 #include "chart_detail.h"
 #include "coarsen.h"
 #include "flatten.h"
+#include "grow_disks.h"
 #include "paragraph/errors.h"
 #include "paragraph/parallel.h"
 #include "paragraph/param/barycentric.h"
@@ -718,9 +719,18 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
 
 // Disk chart: relaxed on the circle, from a conformal start where there is one (through a coarse
 // chart if large), else map_disk_on_domain. center: a chart vertex to move to the disk's centre,
-// or -1.
+// or -1. With the relaxation on, a disk whose vertices are all on its boundary is first laid
+// flat triangle by triangle, isometric, and kept so if that does not overlap: a map from a
+// domain crushes thin triangles that the relaxation then cannot bring back (a flat strip of
+// 177-degree triangles came out at 2.0, two-triangle pieces of a wireframe cube at 1.37).
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
              const ChartOptions& options, int center, bool trial, std::optional<DeferredDisk>* deferred) {
+  if (options.relax)
+    if (std::optional<UVs> flat = unfold_tree_disk(chart.mesh, t);
+        flat && check_injective(chart.mesh.triangles, *flat, loop).injective()) {
+      chart.domain = "unfolded";
+      return *flat;
+    }
   if (options.relax && domain == DiskDomain::Circle) {
     // A conformal start (flatten.h) leaves the relaxation a fraction of the steps the circle
     // does, so it takes the default circle's place (a square asked for is kept). Should it be

@@ -662,16 +662,6 @@ Chart disk_chart(const Segmentation& seg, const Topology& topology, const Chart&
     throw TopologyError("a grown piece of " + std::to_string(faces.size()) + " faces is not a disk");
   chart.notes.push_back("a disk grown from primitive " + std::to_string(of.primitive) + " (" +
                         std::to_string(faces.size()) + " faces)");
-  // Laid flat exactly where it can be: a map from the circle crushes thin triangles that the
-  // relaxation then cannot bring back (two-triangle pieces of a wireframe cube came out at 1.37).
-  if (std::optional<UVs> unfolded = unfold_tree_disk(chart.mesh, t)) {
-    chart.uv = std::move(*unfolded);
-    measure(chart, loops.front());
-    if (chart.injectivity.injective()) {
-      chart.domain = "unfolded";
-      return chart;
-    }
-  }
   map_disk_or_defer(chart, std::move(t), loops.front(), options, -1, false, false);
   return chart;
 }
