@@ -355,6 +355,7 @@ TEST(ReadMesh, OffCommentsColorsAndKeywordVariants) {
       {"OFF\n4 4 0\n0 0 0\n1 0 x\n0 1 0\n0 0 1\n" + faces, "OFF line 4: expected a number for vertex 1, got 'x'"},
       {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n4 0 1 3\n", "OFF line 8: face 1 lists 3 of its 4 corners"},
       {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n", "OFF line 7: the file ends at face 1 of 4"},
+      {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n2 0 1\n", "OFF line 8: face 1 has 2 corners (at least 3 expected)"},
       {"# only a comment\nOFF\n", "OFF line 2: missing the vertex and face counts"},
       {"XOFF\n4 4 0\n", "OFF line 1: unknown OFF keyword 'XOFF'"},
       {"OFF\n-4 4 0\n", "OFF line 2: expected a non-negative integer for the vertex count, got '-4'"},

@@ -376,6 +376,12 @@ def test_bad_options(kwargs, name):
         paragraph.segment(pos, tris, **kwargs)
 
 
+def test_non_finite_custom_field_is_invalid_input():
+    pos, tris = _tetra()
+    with pytest.raises(paragraph.InvalidInputError, match="custom_field has 1 non-finite values, first at vertex 2"):
+        paragraph.segment(pos, tris, field="custom", custom_field=[0.0, 1.0, np.nan, 2.0])
+
+
 def test_out_of_range_source():
     pos, tris = _tetra()
     with pytest.raises(paragraph.InvalidInputError):

@@ -485,8 +485,10 @@ def test_packed_charts_from_unwrap_are_checked_for_overlap():
     ({"cylinder": "disk"}, "cylinder"),
     ({"reduce_stretch": "yes"}, "reduce_stretch"),
     ({"stretch_threshold": -1.0}, "stretch_threshold"),
+    ({"stretch_threshold": 0.5}, "stretch_threshold"),
     ({"charts": "islands"}, "charts"),
     ({"margin": 0.3}, "margin"),
+    ({"margin": 0.21}, "margin"),
     ({"margin": "wide"}, "margin"),
     ({"levels": 0}, "levels"),
     ({"coarse_chart_vertices": -1}, "coarse_chart_vertices"),
@@ -495,6 +497,12 @@ def test_bad_options(kwargs, name):
     pos, tris = uv_sphere(rings=4, segments=8)
     with pytest.raises(ValueError, match=name):
         paragraph.unwrap(pos, tris, **kwargs)
+
+
+def test_margin_and_threshold_take_the_cli_s_ranges():
+    pos, tris = uv_sphere(rings=4, segments=8)
+    paragraph.unwrap(pos, tris, margin=0.2)  # the CLI's and the add-on's largest
+    paragraph.unwrap(pos, tris, stretch_threshold=1.0)
 
 
 def test_invalid_mesh_raises():

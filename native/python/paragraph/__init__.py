@@ -259,8 +259,8 @@ def segment(
             raise ValueError(f"custom_field must have shape (n,), got {values.shape}")
         if not np.all(np.isfinite(values)):
             bad = np.flatnonzero(~np.isfinite(values))
-            raise ValueError(f"custom_field has {bad.size} non-finite values, first at vertex "
-                             f"{int(bad[0])}")
+            raise InvalidInputError(f"custom_field has {bad.size} non-finite values, first at vertex "
+                                    f"{int(bad[0])}")
         try:
             n = len(positions)
         except TypeError:
@@ -285,12 +285,14 @@ def _choice(name: str, value, choices: Sequence[str]) -> str:
     return value
 
 
-def _float_option(name: str, value, minimum: float, maximum: float = float("inf")) -> float:
+def _float_option(name: str, value, minimum: float, maximum: float = float("inf"),
+                  closed: bool = False) -> float:
+    expected = f"a number in [{minimum}, {maximum}{']' if closed else ')'}"
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise _option_error(name, value, f"a number in [{minimum}, {maximum})")
+        raise _option_error(name, value, expected)
     value = float(value)
-    if not (minimum <= value < maximum):
-        raise _option_error(name, value, f"a number in [{minimum}, {maximum})")
+    if not (minimum <= value and (value <= maximum if closed else value < maximum)):
+        raise _option_error(name, value, expected)
     return value
 
 
@@ -423,9 +425,10 @@ def unwrap(
             iso-contour of f and re-parameterized (paper, Section 3.3), or, where no contour
             splits one to less stretch, replaced by disks of bounded curvature grown on it if
             those stretch less, and charts='auto' keeps components within it whole; 0 = none
-            of these. Default
+            of these, else at least 1. Default
             DEFAULT_STRETCH_THRESHOLD (1.1) when relax is on, 0 with the fixed domains.
-        margin: gap between packed charts and to the border, in [0, 0.25).
+        margin: gap between packed charts and to the border, in [0, 0.2] (as the CLI's and the
+            add-on's).
         coarse_chart_vertices: relaxed charts of at least this many vertices are mapped as a
             coarse chart of a third as many, at most this many, first (interior vertices
             collapsed), then the collapsed vertices are put back and relaxed locally: far
@@ -449,7 +452,10 @@ def unwrap(
     if stretch_threshold is None:
         stretch_threshold = DEFAULT_STRETCH_THRESHOLD if relax else 0.0
     stretch_threshold = _float_option("stretch_threshold", stretch_threshold, 0.0)
-    margin = _float_option("margin", margin, 0.0, 0.25)
+    if 0 < stretch_threshold < 1:
+        raise ValueError(f"stretch_threshold: normalized stretch is at least 1, so {stretch_threshold} "
+                         "would split every chart; use 0 (off) or a value >= 1")
+    margin = _float_option("margin", margin, 0.0, 0.2, closed=True)
     coarse_chart_vertices = _int_option("coarse_chart_vertices", coarse_chart_vertices, 0)
     seg = segment(positions, triangles, polygon_ids, field=field, axis=axis, center=center,
                   sources=sources, base_points=base_points, custom_field=custom_field,

@@ -315,6 +315,7 @@ bool read_off_text(const std::string& path, SoupImporter& soup) {
   for (int f = 0; f < nf; ++f) {
     if (!next_record(tokens)) throw fail("the file ends at face " + std::to_string(f) + " of " + std::to_string(nf));
     const int n = count(tokens[0], "the corner count", f);
+    if (n < 3) throw fail("face " + std::to_string(f) + " has " + std::to_string(n) + " corners (at least 3 expected)");
     if (tokens.size() < static_cast<size_t>(n) + 1)
       throw fail("face " + std::to_string(f) + " lists " + std::to_string(tokens.size() - 1) + " of its " +
                  std::to_string(n) + " corners");
