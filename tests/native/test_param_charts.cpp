@@ -172,6 +172,40 @@ TEST(Charts, AFlatStripOfObtuseTrianglesLiesFlatExactly) {
   EXPECT_EQ(paper.charts[0].domain, "circle");
 }
 
+// A closed needle: one ring of 32 triangles 10 long and 0.03 wide round a tube, and flat fan
+// caps. Each cone (a cap and the needles at its rim) is developable, its cap's centre flat: it
+// lies flat exactly (2.4 and 3.3 relaxed from the circle before).
+TEST(Charts, DevelopableConesWithAFlatInsideVertexLieFlatExactly) {
+  const int n = 32;
+  const double radius = 0.005, length = 10;
+  TriMesh needle;
+  needle.positions.resize(2 * n + 2, 3);
+  for (int k = 0; k < 2; ++k)
+    for (int j = 0; j < n; ++j) {
+      const double a = 2 * M_PI * j / n;
+      needle.positions.row(k * n + j) << radius * std::cos(a), radius * std::sin(a), k * length;
+    }
+  needle.positions.row(2 * n) << 0, 0, 0;
+  needle.positions.row(2 * n + 1) << 0, 0, length;
+  std::vector<Eigen::Vector3i> tris;
+  for (int j = 0; j < n; ++j) {
+    const int a = j, b = (j + 1) % n, c = b + n, d = a + n;
+    tris.emplace_back(a, b, c);
+    tris.emplace_back(a, c, d);
+    tris.emplace_back(2 * n, b, a);          // bottom cap, facing -z
+    tris.emplace_back(2 * n + 1, d, c);      // top cap, facing +z
+  }
+  needle.triangles.resize(static_cast<Eigen::Index>(tris.size()), 3);
+  for (size_t i = 0; i < tris.size(); ++i) needle.triangles.row(static_cast<Eigen::Index>(i)) = tris[i].transpose();
+  Segmentation seg = segment_mesh(needle, SegmentOptions{});
+  AtlasOptions o = relaxed_with_splits();
+  o.layout = ChartLayout::Auto;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "needle");
+  EXPECT_LT(atlas.total.l2_normalized, 1.001);
+  for (const Chart& c : atlas.charts) EXPECT_EQ(c.domain, "unfolded");
+}
+
 TEST(Charts, TorusChartsAndSeamlessCylinderCuts) {
   Segmentation seg = segment_mesh(torus(1.0, 0.4, 48, 24), height_z(16));
   const Topology topology = build_topology(seg.mesh);
@@ -1114,7 +1148,7 @@ TEST(Charts, AdaptiveSplitsThatRaiseTheStretchAreTakenBack) {
 // whole polygons and all, and every other chart no contour splits gets the same chance (a
 // tube of long thin triangles, b9_cylinder, 1.50 -> 1.01).
 TEST(Charts, ChartsNoContourSplitsAreGrownAsDisks) {
-  for (const char* name : {"ico_wireframe.off", "b9_cylinder.off"}) {
+  for (const char* name : {"ico_wireframe.off", "b9_cylinder.off", "cylinder_wireframe.off"}) {
     SCOPED_TRACE(name);
     Segmentation seg = segment_mesh(load(name), SegmentOptions{});
     AtlasOptions o = relaxed_with_splits();

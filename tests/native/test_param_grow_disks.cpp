@@ -3,6 +3,7 @@
 // inside vertices unfolds isometrically.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numeric>
 #include <vector>
@@ -104,7 +105,7 @@ TEST(GrowDisks, ADevelopableTubeIsOnePiece) {
   EXPECT_GT(pieces.front().size(), static_cast<size_t>(tube.num_faces() * 9 / 10));
 }
 
-TEST(GrowDisks, AStripWithoutInsideVerticesUnfoldsIsometrically) {
+TEST(GrowDisks, ADevelopableDiskUnfoldsIsometrically) {
   // A strip of 40 quads folded in 3D like a paper fan (developable, every vertex on its
   // boundary) lies flat exactly; a disk with a vertex inside is not unfolded.
   TriMesh strip;
@@ -121,7 +122,7 @@ TEST(GrowDisks, AStripWithoutInsideVerticesUnfoldsIsometrically) {
     strip.triangles.row(2 * i + 1) << 2 * i, 2 * i + 3, 2 * i + 1;
   }
   const Topology t = build_topology(strip);
-  const std::optional<UVs> uv = unfold_tree_disk(strip, t);
+  const std::optional<UVs> uv = unfold_developable_disk(strip, t);
   ASSERT_TRUE(uv.has_value());
   const std::vector<int> loop = mesh_boundary_loops(t).front();
   EXPECT_TRUE(check_injective(strip.triangles, *uv, loop).injective());
@@ -130,8 +131,18 @@ TEST(GrowDisks, AStripWithoutInsideVerticesUnfoldsIsometrically) {
   EXPECT_NEAR(d.linf_normalized, 1.0, 1e-9);
   EXPECT_NEAR(d.area_uv, d.area_3d, 1e-9 * d.area_3d);  // at scale, not only up to it
 
-  const TriMesh fan = disk(1, 8);  // its centre is inside
-  EXPECT_FALSE(unfold_tree_disk(fan, build_topology(fan)).has_value());
+  // A flat disk's inside vertex is flat: it unfolds as well; lifted into a cone, it does not.
+  TriMesh fan = disk(1, 8);
+  const Topology ft = build_topology(fan);
+  const std::vector<int> rim = mesh_boundary_loops(ft).front();
+  ASSERT_LT(rim.size(), static_cast<size_t>(fan.num_vertices()));
+  const std::optional<UVs> flat = unfold_developable_disk(fan, ft);
+  ASSERT_TRUE(flat.has_value());
+  EXPECT_TRUE(check_injective(fan.triangles, *flat, rim).injective());
+  EXPECT_NEAR(measure_distortion(fan, *flat, false).linf_normalized, 1.0, 1e-9);
+  for (int v = 0; v < fan.num_vertices(); ++v)
+    if (std::find(rim.begin(), rim.end(), v) == rim.end()) fan.positions(v, 2) = 0.3;
+  EXPECT_FALSE(unfold_developable_disk(fan, ft).has_value());
 }
 
 TEST(GrowDisks, NoPieceWindsMoreThanATurnRoundABoundaryVertex) {
@@ -160,7 +171,7 @@ TEST(GrowDisks, NoPieceWindsMoreThanATurnRoundABoundaryVertex) {
     const TriMesh piece = submesh(saddle, faces);
     for (int v = 0; v < piece.num_vertices(); ++v) EXPECT_LT(2 * M_PI - angle_deficit(piece, v), 2 * M_PI);
     const Topology pt = build_topology(piece);
-    const std::optional<UVs> uv = unfold_tree_disk(piece, pt);
+    const std::optional<UVs> uv = unfold_developable_disk(piece, pt);
     ASSERT_TRUE(uv.has_value());
     EXPECT_TRUE(check_injective(piece.triangles, *uv, mesh_boundary_loops(pt).front()).injective());
   }

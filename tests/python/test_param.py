@@ -191,8 +191,8 @@ def test_flat_disk_is_nearly_isometric():
     assert result.total["l2_normalized"] < 1.1
     assert result.seam_edges.shape == (0, 2)  # one chart, no cut: nothing to mark
     boundary = result.charts[0]
-    assert boundary["domain"] in ("conformal", "conformal+relaxed") and boundary["cuts"] == []
-    # A planar chart flattens onto itself: the conformal start is already isometric.
+    assert boundary["domain"] == "unfolded" and boundary["cuts"] == []
+    # A planar chart is developable: laid out triangle by triangle, it lies flat exactly.
     assert result.total["l2_normalized"] < 1 + 1e-9 and result.total["linf_normalized"] < 1 + 1e-9
 
 

@@ -726,7 +726,7 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
              const ChartOptions& options, int center, bool trial, std::optional<DeferredDisk>* deferred) {
   if (options.relax)
-    if (std::optional<UVs> flat = unfold_tree_disk(chart.mesh, t);
+    if (std::optional<UVs> flat = unfold_developable_disk(chart.mesh, t);
         flat && check_injective(chart.mesh.triangles, *flat, loop).injective()) {
       chart.domain = "unfolded";
       return *flat;

@@ -666,20 +666,6 @@ Chart disk_chart(const Segmentation& seg, const Topology& topology, const Chart&
   return chart;
 }
 
-// The disks grow_disks makes of `faces` (a chart's, or a primitive's) as charts of the
-// primitive `of` names, on both cores; empty unless there are two or more and every one maps
-// injectively.
-std::vector<Chart> grown_disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
-                                     const std::vector<int>& faces, const ChartOptions& options) {
-  const std::vector<std::vector<int>> disks = grow_disks(seg.mesh, topology, faces);
-  if (disks.size() < 2) return {};
-  std::vector<std::string> errors;
-  std::vector<Chart> grown =
-      chart_all(disks.size(), [&](size_t i) { return disk_chart(seg, topology, of, disks[i], options); }, &errors);
-  const bool charted = std::all_of(errors.begin(), errors.end(), [](const std::string& e) { return e.empty(); }) &&
-                       std::all_of(grown.begin(), grown.end(), [](const Chart& g) { return g.injectivity.injective(); });
-  return charted ? grown : std::vector<Chart>{};
-}
 
 // The area-weighted root mean square of the charts' normalized L2 stretch, as the atlas
 // measures it over their union.
@@ -698,6 +684,37 @@ bool replaces(const std::vector<Chart>& charts, double l2, const Chart& chart) {
   return !charts.empty() &&
          std::all_of(charts.begin(), charts.end(), [](const Chart& c) { return c.injectivity.injective(); }) &&
          (l2 < chart.distortion.l2_normalized || !chart.injectivity.injective());
+}
+
+// The disks grow_disks makes of `faces` (a chart's, or a primitive's) as charts of the
+// primitive `of` names, on both cores; empty unless there are two or more and every one maps
+// injectively. A disk that still stretches above ChartOptions::slit_above is grown again with
+// half the curvature budget (three times at most), and replaced if its pieces stretch less.
+std::vector<Chart> grown_disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
+                                     const std::vector<int>& faces, const ChartOptions& options,
+                                     double max_curvature = DiskGrowthOptions{}.max_curvature, int regrowths = 3) {
+  const std::vector<std::vector<int>> disks = grow_disks(seg.mesh, topology, faces, DiskGrowthOptions{max_curvature});
+  if (disks.size() < 2) return {};
+  std::vector<std::string> errors;
+  std::vector<Chart> grown =
+      chart_all(disks.size(), [&](size_t i) { return disk_chart(seg, topology, of, disks[i], options); }, &errors);
+  const bool charted = std::all_of(errors.begin(), errors.end(), [](const std::string& e) { return e.empty(); }) &&
+                       std::all_of(grown.begin(), grown.end(), [](const Chart& g) { return g.injectivity.injective(); });
+  if (!charted) return {};
+  if (options.slit_above <= 0 || regrowths == 0) return grown;
+  std::vector<Chart> out;
+  for (Chart& c : grown) {
+    if (c.distortion.l2_normalized > options.slit_above) {
+      std::vector<Chart> finer =
+          grown_disk_charts(seg, topology, of, c.face_source, options, max_curvature / 2, regrowths - 1);
+      if (replaces(finer, combined_l2(finer), c)) {
+        for (Chart& f : finer) out.push_back(std::move(f));
+        continue;
+      }
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
 }
 
 }  // namespace

@@ -217,13 +217,25 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
   return pieces;
 }
 
-std::optional<UVs> unfold_tree_disk(const TriMesh& chart, const Topology& t) {
+std::optional<UVs> unfold_developable_disk(const TriMesh& chart, const Topology& t) {
   const int nv = chart.num_vertices(), nf = chart.num_faces();
   if (nf == 0) return std::nullopt;
   std::vector<char> on_loop(nv, 0);
   for (int h = 0; h < 3 * nf; ++h)
     if (t.twin[h] < 0) on_loop[t.tail[h]] = 1;
-  if (std::find(on_loop.begin(), on_loop.end(), 0) != on_loop.end()) return std::nullopt;
+  // Inside vertices must be flat, up to rounding; the first that is not ends the search (on a
+  // curved chart, at once).
+  constexpr double kFlat = 1e-8;  // radians
+  for (int v = 0; v < nv; ++v) {
+    if (on_loop[v] || t.vertex_halfedge[v] < 0) continue;
+    double angles = 0;
+    for_each_outgoing(t, v, [&](int h) {
+      const Eigen::Vector3d e1 = point(chart, he_head(t, h)) - point(chart, v);
+      const Eigen::Vector3d e2 = point(chart, t.tail[he_prev(h)]) - point(chart, v);
+      angles += std::atan2(e1.cross(e2).norm(), e1.dot(e2));
+    });
+    if (std::abs(2 * M_PI - angles) > kFlat) return std::nullopt;
+  }
   UVs uv = UVs::Zero(nv, 2);
   std::vector<char> placed(nv, 0), visited(nf, 0);
   // Corner k of face f placed from the other two, on the side that keeps the face

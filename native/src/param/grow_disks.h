@@ -28,10 +28,11 @@ struct DiskGrowthOptions {
 std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t, const std::vector<int>& faces,
                                          const DiskGrowthOptions& options = {});
 
-// The isometric unfolding of a disk without inside vertices (every vertex on its boundary, as
-// grown pieces of thin walls and struts often are): its triangles, laid out one after the
-// other across their shared edges, since they form a tree. Empty if the chart has an inside
-// vertex. The unfolding may overlap itself: the caller checks.
-std::optional<UVs> unfold_tree_disk(const TriMesh& chart, const Topology& t);
+// The isometric unfolding of a developable disk: one whose inside vertices, if any, are flat
+// (their angles add up to a full turn, up to rounding), as strips, grown pieces of thin walls
+// and struts, and flat caps are. Its triangles are laid out one after the other across their
+// shared edges, each vertex where the first of its triangles puts it. Empty if an inside
+// vertex is not flat. The unfolding may overlap itself: the caller checks.
+std::optional<UVs> unfold_developable_disk(const TriMesh& chart, const Topology& t);
 
 }  // namespace paragraph::param::detail
