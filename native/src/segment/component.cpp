@@ -487,7 +487,13 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
   bool at_best = true;  // the current partition is the best seen; best_label is saved from it
   std::vector<int> best_label, best_group;
   size_t best_notes = 0;  // the notes up to it (later ones describe work a restore undoes)
-  for (int round = 0; round < 4 * (max_depth + max_cuts); ++round) {
+  // Rounds that left no fewer defects than the best seen, in a row. Past kPatience of them the
+  // search stops: on every mesh of tests/data and CGAL's the longest such run before a gain was
+  // 23 rounds (the cheese), 84-92 on wireframes; a wireframe of 15,360 faces went on for 658
+  // rounds after its last gain (4 s of its segmentation's 8.7) until its budget ran out.
+  constexpr int kPatience = 128;
+  int idle_rounds = 0;
+  for (int round = 0; round < 4 * (max_depth + max_cuts) && idle_rounds < kPatience; ++round) {
     if (at_best) {
       best_label = label;
       best_group = group;
@@ -649,6 +655,7 @@ ComponentResult segment_component(const TriMesh& mesh, const Topology& t,
     part = reeb::merge_corners(t, label, group, value, next_label);
     const long long now = defects(part);
     at_best = now <= best_defects;
+    idle_rounds = now < best_defects ? 0 : idle_rounds + 1;
     best_defects = std::min(best_defects, now);
   }
   if (const long long last = defects(part); last > best_defects) {
