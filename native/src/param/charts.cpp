@@ -666,7 +666,6 @@ Chart disk_chart(const Segmentation& seg, const Topology& topology, const Chart&
   return chart;
 }
 
-
 // The area-weighted root mean square of the charts' normalized L2 stretch, as the atlas
 // measures it over their union.
 double combined_l2(const std::vector<Chart>& charts) {
