@@ -719,10 +719,11 @@ std::optional<UVs> map_disk_through_coarse_chart(Chart& chart, const Topology& t
 
 // Disk chart: relaxed on the circle, from a conformal start where there is one (through a coarse
 // chart if large), else map_disk_on_domain. center: a chart vertex to move to the disk's centre,
-// or -1. With the relaxation on, a disk whose vertices are all on its boundary is first laid
-// flat triangle by triangle, isometric, and kept so if that does not overlap: a map from a
-// domain crushes thin triangles that the relaxation then cannot bring back (a flat strip of
-// 177-degree triangles came out at 2.0, two-triangle pieces of a wireframe cube at 1.37).
+// or -1. With the relaxation on, a developable disk (its inside vertices flat, if it has any) is
+// first laid flat triangle by triangle, isometric, and kept so if that does not overlap: a map
+// from a domain crushes thin triangles that the relaxation then cannot bring back (a flat strip
+// of 177-degree triangles came out at 2.0, a needle's cone at 3.3, two-triangle pieces of a
+// wireframe cube at 1.37).
 UVs map_disk(Chart& chart, const Topology& t, const std::vector<int>& loop, DiskDomain domain,
              const ChartOptions& options, int center, bool trial, std::optional<DeferredDisk>* deferred) {
   if (options.relax)
