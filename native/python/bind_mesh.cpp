@@ -16,6 +16,7 @@ namespace paragraph::python {
 namespace {
 
 py::array as_numpy(py::handle obj, const char* name) {
+  if (obj.is_none()) throw InvalidInputError(std::string(name) + " is None, expected an array");
   try {
     return py::module_::import("numpy").attr("asarray")(obj);
   } catch (py::error_already_set& e) {

@@ -376,6 +376,14 @@ def test_bad_options(kwargs, name):
         paragraph.segment(pos, tris, **kwargs)
 
 
+@pytest.mark.parametrize("which", ["positions", "triangles"])
+def test_none_for_an_array_is_named(which):
+    pos, tris = _tetra()
+    args = {"positions": pos, "triangles": tris, which: None}
+    with pytest.raises(paragraph.InvalidInputError, match=f"{which} is None, expected an array"):
+        paragraph.segment(args["positions"], args["triangles"])
+
+
 def test_non_finite_custom_field_is_invalid_input():
     pos, tris = _tetra()
     with pytest.raises(paragraph.InvalidInputError, match="custom_field has 1 non-finite values, first at vertex 2"):
