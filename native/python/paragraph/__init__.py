@@ -13,7 +13,8 @@ Extended Reeb graph, whose critical areas and arcs give genus-0 primitives with 
     >>> atlas.corner_uv.shape, len(atlas.charts), atlas.total["l2_normalized"]
 
 Arrays: positions float64 (n, 3), triangles int32 (m, 3), polygon_ids int32 (m,). Any
-array-like is accepted and converted; a wrong shape raises InvalidInputError naming it.
+array-like is accepted and converted (index arrays must hold integers: floats are refused,
+not rounded); a wrong shape or kind raises InvalidInputError naming it.
 
 Errors: every error is a ParagraphError. InvalidInputError (also a ValueError) for a mesh the
 algorithms cannot accept, TopologyError and SolverError (RuntimeError) for internal failures,
