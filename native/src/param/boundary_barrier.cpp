@@ -60,7 +60,12 @@ double BoundaryBarrier::energy(const UVs& uv, UVs* gradient) const {
     if (i == j || (j + 1) % n == i) return;
     const double r = reach_[j];
     const int pv = loop_[i], av = loop_[j], bv = loop_[(j + 1) % n];
-    const V2 p = row(uv, pv), a = row(uv, av), b = row(uv, bv);
+    const V2 p = row(uv, pv);
+    // Outside edge j's box, grown by its reach, the vertex is farther than that from the edge:
+    // most pairs of overlapping boxes end here, before the projection.
+    const Box& box = boxes[j];
+    if (p.x() < box.x0 || p.x() > box.x1 || p.y() < box.y0 || p.y() > box.y1) return;
+    const V2 a = row(uv, av), b = row(uv, bv);
     const V2 ab = b - a;
     const double len2 = ab.squaredNorm();
     const double s = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
@@ -112,8 +117,16 @@ double BoundaryBarrier::first_contact(const UVs& uv, const UVs& du, double limit
   auto pair = [&](int i, int j) {
     if (i == j || (j + 1) % n == i) return;
     const int pv = loop_[i], av = loop_[j], bv = loop_[(j + 1) % n];
-    const V2 p = row(uv, pv), a = row(uv, av), b = row(uv, bv);
-    const V2 dp = row(du, pv), da = row(du, av), db = row(du, bv);
+    const V2 p = row(uv, pv), dp = row(du, pv);
+    // A contact puts the vertex on edge j, inside the edge's swept box: a vertex whose path
+    // misses that box has none.
+    const V2 q = p + limit * dp;
+    const Box& box = boxes[j];
+    if (std::max(p.x(), q.x()) < box.x0 || std::min(p.x(), q.x()) > box.x1 || std::max(p.y(), q.y()) < box.y0 ||
+        std::min(p.y(), q.y()) > box.y1)
+      return;
+    const V2 a = row(uv, av), b = row(uv, bv);
+    const V2 da = row(du, av), db = row(du, bv);
     const V2 e0 = b - a, e1 = db - da, f0 = p - a, f1 = dp - da;
     const double c0 = cross(e0, f0), c1 = cross(e0, f1) + cross(e1, f0), c2 = cross(e1, f1);
     // The vertex may cross the edge's line outside the segment first and then inside it (a
