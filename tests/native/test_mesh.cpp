@@ -359,6 +359,7 @@ TEST(ReadMesh, OffCommentsColorsAndKeywordVariants) {
       {"# only a comment\nOFF\n", "OFF line 2: missing the vertex and face counts"},
       {"XOFF\n4 4 0\n", "OFF line 1: unknown OFF keyword 'XOFF'"},
       {"OFF\n-4 4 0\n", "OFF line 2: expected a non-negative integer for the vertex count, got '-4'"},
+      {"OFF\n99999999999 4 0\n", "OFF line 2: a number too large (above 2147483647) for the vertex count, got '99999999999'"},
       {"OFF\n4 4 0\n0 0 1e400\n", "OFF line 3: a number out of range for vertex 0: '1e400'"},
       {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 x\n", "OFF line 7: expected a non-negative integer for a corner of face 0, got 'x'"},
   };

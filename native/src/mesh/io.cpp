@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cctype>
 #include <charconv>
+#include <climits>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -257,9 +258,14 @@ bool read_off_text(const std::string& path, SoupImporter& soup) {
   // what, and the face it belongs to if face >= 0, name the number in the error.
   auto count = [&](std::string_view token, const char* what, int face = -1) {
     int v = 0;
-    if (!parse_integer(token, v) || v < 0)
-      throw fail("expected a non-negative integer for " + std::string(what) +
-                 (face >= 0 ? " of face " + std::to_string(face) : std::string()) + ", got '" + std::string(token) + "'");
+    if (!parse_integer(token, v) || v < 0) {
+      // A string of digits that does not fit is too large, not malformed.
+      const bool digits = !token.empty() && token.find_first_not_of("0123456789") == std::string_view::npos;
+      throw fail((digits ? "a number too large (above " + std::to_string(INT_MAX) + ") for "
+                         : "expected a non-negative integer for ") +
+                 std::string(what) + (face >= 0 ? " of face " + std::to_string(face) : std::string()) + ", got '" +
+                 std::string(token) + "'");
+    }
     return v;
   };
 
