@@ -1,6 +1,8 @@
 // Barycentric (Tutte / Floater) maps: weights, the sparse solve, and stretch reduction.
 #include "paragraph/param/barycentric.h"
 
+#include "chart_detail.h"
+
 #include <Eigen/Geometry>
 #include <Eigen/SparseCore>
 #include <Eigen/SparseLU>
@@ -97,11 +99,6 @@ Row least_squares_row(const std::vector<Eigen::Vector3d>& d, const std::vector<i
   return row;
 }
 
-// Angle between two non-zero vectors, in [0, pi], robust near 0 and pi.
-double angle_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::atan2(a.cross(b).norm(), a.dot(b));
-}
-
 // Floater 2003: w_j = (tan(a_{j-1}/2) + tan(a_j/2)) / |x_j - x_i|, a_j the angle at x_i between
 // neighbours j and j+1. Positive for any 3D star with non-degenerate triangles.
 Row mean_value_row(const std::vector<Eigen::Vector3d>& d, const std::vector<int>& nb) {
@@ -134,7 +131,7 @@ bool shape_preserving_row(const std::vector<Eigen::Vector3d>& d, const std::vect
   std::vector<double> theta(n);
   double total = 0;
   for (int k = 0; k < n; ++k) {
-    theta[k] = angle_between(d[k], d[(k + 1) % n]);
+    theta[k] = detail::angle_between(d[k], d[(k + 1) % n]);
     total += theta[k];
   }
   if (!(total > 0) || !std::isfinite(total)) return false;

@@ -26,6 +26,17 @@ inline long long edge_key(int u, int v) {
 
 inline Eigen::Vector3d point(const TriMesh& m, int v) { return m.positions.row(v).transpose(); }
 
+// Angle between two non-zero vectors, in [0, pi], robust near 0 and pi.
+inline double angle_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+// The angle of face f of m at its corner k.
+inline double corner_angle(const TriMesh& m, int f, int k) {
+  const Eigen::Vector3d o = point(m, m.triangles(f, k));
+  return angle_between(point(m, m.triangles(f, (k + 1) % 3)) - o, point(m, m.triangles(f, (k + 2) % 3)) - o);
+}
+
 // Membership in a set of edges (edge_key) of vertices [0, num_vertices). With `filter`, an
 // edge is hashed only when both its ends are on some edge of the set: most of the millions of
 // half-edges a large chart asks about then cost no hash (the filter costs num_vertices bytes,

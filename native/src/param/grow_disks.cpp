@@ -30,10 +30,7 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
       double angles = 0;
       int last = -1;
       for_each_outgoing(t, v, [&](int h) {
-        // h leaves v from its corner in face h / 3, towards the face's next corner.
-        const Eigen::Vector3d e1 = point(mesh, he_head(t, h)) - point(mesh, v);
-        const Eigen::Vector3d e2 = point(mesh, t.tail[he_prev(h)]) - point(mesh, v);
-        angles += std::atan2(e1.cross(e2).norm(), e1.dot(e2));
+        angles += corner_angle(mesh, he_face(h), h % 3);  // h leaves v from its corner in its face
         ++star_size[v];
         last = h;
       });
@@ -72,11 +69,6 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
     group_start.push_back(static_cast<int>(by_polygon.size()));
   }
 
-  auto corner_angle = [&](int f, int k) {
-    const Eigen::Vector3d o = point(mesh, tris(f, k));
-    const Eigen::Vector3d e1 = point(mesh, tris(f, (k + 1) % 3)) - o, e2 = point(mesh, tris(f, (k + 2) % 3)) - o;
-    return std::atan2(e1.cross(e2).norm(), e1.dot(e2));
-  };
   std::vector<int> piece_of(nf, -1);
   std::vector<int> count(nv, 0), count_piece(nv, -1);  // a vertex's faces in piece count_piece
   std::vector<double> angle(nv, 0);                     // ... and the sum of their angles there
@@ -137,7 +129,7 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
       // came out at 1.31).
       for (int c = 0; c < 3; ++c) {
         const int v = tris(f, c);
-        if (v != inside && angle_of(v) + corner_angle(f, c) >= 2 * M_PI) return false;
+        if (v != inside && angle_of(v) + corner_angle(mesh, f, c) >= 2 * M_PI) return false;
       }
       piece_of[f] = p;
       piece.push_back(f);
@@ -150,7 +142,7 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
           angle[v] = 0;
         }
         ++count[v];
-        angle[v] += corner_angle(f, c);
+        angle[v] += corner_angle(mesh, f, c);
       }
       return true;
     };
@@ -181,7 +173,7 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
           piece_of[piece[i]] = -1;
           for (int c = 0; c < 3; ++c) {
             --count[tris(piece[i], c)];
-            angle[tris(piece[i], c)] -= corner_angle(piece[i], c);
+            angle[tris(piece[i], c)] -= corner_angle(mesh, piece[i], c);
           }
         }
         piece.resize(before);
@@ -229,11 +221,7 @@ std::optional<UVs> unfold_developable_disk(const TriMesh& chart, const Topology&
   for (int v = 0; v < nv; ++v) {
     if (on_loop[v] || t.vertex_halfedge[v] < 0) continue;
     double angles = 0;
-    for_each_outgoing(t, v, [&](int h) {
-      const Eigen::Vector3d e1 = point(chart, he_head(t, h)) - point(chart, v);
-      const Eigen::Vector3d e2 = point(chart, t.tail[he_prev(h)]) - point(chart, v);
-      angles += std::atan2(e1.cross(e2).norm(), e1.dot(e2));
-    });
+    for_each_outgoing(t, v, [&](int h) { angles += corner_angle(chart, he_face(h), h % 3); });
     if (std::abs(2 * M_PI - angles) > kFlat) return std::nullopt;
   }
   UVs uv = UVs::Zero(nv, 2);
