@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <numeric>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -685,14 +686,32 @@ bool replaces(const std::vector<Chart>& charts, double l2, const Chart& chart) {
          (l2 < chart.distortion.l2_normalized || !chart.injectivity.injective());
 }
 
-// The disks grow_disks makes of `faces` (a chart's, or a primitive's) as charts of the
-// primitive `of` names, on both cores; empty unless there are two or more and every one maps
-// injectively. A disk that still stretches above ChartOptions::slit_above is grown again with
-// half the curvature budget (three times at most), and replaced if its pieces stretch less.
-std::vector<Chart> grown_disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
-                                     const std::vector<int>& faces, const ChartOptions& options,
-                                     double max_curvature = DiskGrowthOptions{}.max_curvature, int regrowths = 3) {
-  const std::vector<std::vector<int>> disks = grow_disks(seg.mesh, topology, faces, DiskGrowthOptions{max_curvature});
+// The disks grow_disks makes of `faces`, a grown disk's, with the curvature budget
+// max_curvature: grown on a mesh of those faces alone, so that grow_disks's per-vertex and
+// per-face arrays are the disk's size, not the whole mesh's, however many disks are grown
+// again. In the order of their ids, and without a vertex where the faces pinch (they are a
+// disk), they grow into the same pieces as in the whole mesh.
+std::vector<std::vector<int>> disks_of_disk(const Segmentation& seg, const Topology& topology,
+                                            const std::vector<int>& faces, double max_curvature) {
+  std::vector<int> sorted = faces;
+  std::sort(sorted.begin(), sorted.end());
+  Chart part;
+  const Topology part_topology = extract_faces(seg, topology, sorted, {}, part);
+  std::vector<int> local(sorted.size());
+  std::iota(local.begin(), local.end(), 0);
+  std::vector<std::vector<int>> disks = grow_disks(part.mesh, part_topology, local, DiskGrowthOptions{max_curvature});
+  for (auto& disk : disks)
+    for (int& f : disk) f = sorted[f];
+  return disks;
+}
+
+// `disks` (grown with the budget max_curvature) as charts of the primitive `of` names, on both
+// cores; empty unless there are two or more and every one maps injectively. A disk that still
+// stretches above ChartOptions::slit_above is grown again with half the budget (regrowths more
+// times at most), and replaced if its pieces stretch less.
+std::vector<Chart> disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
+                               const std::vector<std::vector<int>>& disks, const ChartOptions& options,
+                               double max_curvature, int regrowths) {
   if (disks.size() < 2) return {};
   std::vector<std::string> errors;
   std::vector<Chart> grown =
@@ -704,8 +723,9 @@ std::vector<Chart> grown_disk_charts(const Segmentation& seg, const Topology& to
   std::vector<Chart> out;
   for (Chart& c : grown) {
     if (c.distortion.l2_normalized > options.slit_above) {
-      std::vector<Chart> finer =
-          grown_disk_charts(seg, topology, of, c.face_source, options, max_curvature / 2, regrowths - 1);
+      const double half = max_curvature / 2;
+      std::vector<Chart> finer = disk_charts(seg, topology, of, disks_of_disk(seg, topology, c.face_source, half),
+                                             options, half, regrowths - 1);
       if (replaces(finer, combined_l2(finer), c)) {
         for (Chart& f : finer) out.push_back(std::move(f));
         continue;
@@ -714,6 +734,15 @@ std::vector<Chart> grown_disk_charts(const Segmentation& seg, const Topology& to
     out.push_back(std::move(c));
   }
   return out;
+}
+
+// The disks grow_disks makes of `faces` (a chart's, or a primitive's) as charts, as disk_charts
+// makes them (grown again three times at most).
+std::vector<Chart> grown_disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
+                                     const std::vector<int>& faces, const ChartOptions& options) {
+  const double budget = DiskGrowthOptions{}.max_curvature;
+  return disk_charts(seg, topology, of, grow_disks(seg.mesh, topology, faces, DiskGrowthOptions{budget}), options,
+                     budget, 3);
 }
 
 }  // namespace
