@@ -1146,9 +1146,12 @@ TEST(Charts, AdaptiveSplitsThatRaiseTheStretchAreTakenBack) {
 // A chart that no contour of f splits, a primitive that kept 52 handles of a wireframe's
 // struts: disks grown on it replace it (its chart cut open along the handles stretched 2.30),
 // whole polygons and all, and every other chart no contour splits gets the same chance (a
-// tube of long thin triangles, b9_cylinder, 1.50 -> 1.01).
+// tube of long thin triangles, b9_cylinder, 1.50 -> 1.01). Triangulated, a wireframe's struts
+// make developable disks that wind round them and overlap flat: they are grown again in
+// halves of their area (cylinder_wireframe_tri, 1.13 -> 1.00).
 TEST(Charts, ChartsNoContourSplitsAreGrownAsDisks) {
-  for (const char* name : {"ico_wireframe.off", "b9_cylinder.off", "cylinder_wireframe.off"}) {
+  for (const char* name :
+       {"ico_wireframe.off", "b9_cylinder.off", "cylinder_wireframe.off", "cylinder_wireframe_tri.off"}) {
     SCOPED_TRACE(name);
     Segmentation seg = segment_mesh(load(name), SegmentOptions{});
     AtlasOptions o = relaxed_with_splits();

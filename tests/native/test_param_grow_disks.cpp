@@ -1,6 +1,6 @@
 // Disks grown face by face (param/grow_disks.h): the pieces partition the faces, each is a
-// topological disk within its curvature budget, a polygon stays in one piece; a piece without
-// inside vertices unfolds isometrically.
+// topological disk within its curvature budget and area cap, a polygon stays in one piece; a
+// piece without inside vertices unfolds isometrically.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -103,6 +103,46 @@ TEST(GrowDisks, ADevelopableTubeIsOnePiece) {
   const std::vector<std::vector<int>> pieces = grow_disks(tube, t, all);
   ASSERT_GE(pieces.size(), 1u);
   EXPECT_GT(pieces.front().size(), static_cast<size_t>(tube.num_faces() * 9 / 10));
+}
+
+TEST(GrowDisks, AnAreaCapCutsADevelopableTubeIntoPiecesThatKeepQuadsWhole) {
+  // The tube above, as quads: with a tenth of its area as the cap it falls into ten pieces or
+  // more (the curvature budget alone cannot split it), each a disk, none above the cap, no
+  // quad split between two.
+  TriMesh tube = open_cylinder(10, 24);
+  tube.polygon_ids.resize(tube.num_faces());
+  for (int f = 0; f < tube.num_faces(); ++f) tube.polygon_ids[f] = f / 2;
+  const Topology t = build_topology(tube);
+  std::vector<int> all(tube.num_faces());
+  std::iota(all.begin(), all.end(), 0);
+  double area = 0;
+  for (int f : all) area += triangle_area(tube, f);
+  DiskGrowthOptions options;
+  options.max_area = area / 10;
+  const std::vector<std::vector<int>> pieces = grow_disks(tube, t, all, options);
+  ASSERT_GE(pieces.size(), 10u);
+  std::vector<int> piece_of(tube.num_faces(), -1);
+  for (size_t p = 0; p < pieces.size(); ++p) {
+    double piece_area = 0;
+    for (int f : pieces[p]) {
+      ASSERT_EQ(piece_of[f], -1) << "face " << f << " in two pieces";
+      piece_of[f] = static_cast<int>(p);
+      piece_area += triangle_area(tube, f);
+    }
+    EXPECT_LE(piece_area, options.max_area * (1 + 1e-12)) << "piece " << p;
+    const Topology pt = build_topology(submesh(tube, pieces[p]));
+    EXPECT_EQ(mesh_boundary_loops(pt).size(), 1u) << "piece " << p;
+    EXPECT_EQ(euler_characteristic(pt), 1) << "piece " << p;
+  }
+  for (int f = 0; f < tube.num_faces(); ++f) {
+    ASSERT_GE(piece_of[f], 0) << "face " << f << " in no piece";
+    EXPECT_EQ(piece_of[f], piece_of[f ^ 1]) << "quad " << f / 2 << " split between pieces";
+  }
+  // A cap below one quad's area still takes every quad whole, one per piece.
+  options.max_area = triangle_area(tube, 0) / 2;
+  const std::vector<std::vector<int>> quads = grow_disks(tube, t, all, options);
+  EXPECT_EQ(quads.size(), static_cast<size_t>(tube.num_faces() / 2));
+  for (const auto& piece : quads) EXPECT_EQ(piece.size(), 2u);
 }
 
 TEST(GrowDisks, ADevelopableDiskUnfoldsIsometrically) {

@@ -37,6 +37,11 @@ inline double corner_angle(const TriMesh& m, int f, int k) {
   return angle_between(point(m, m.triangles(f, (k + 1) % 3)) - o, point(m, m.triangles(f, (k + 2) % 3)) - o);
 }
 
+inline double triangle_area(const TriMesh& m, int f) {
+  const Eigen::Vector3d a = point(m, m.triangles(f, 0));
+  return 0.5 * (point(m, m.triangles(f, 1)) - a).cross(point(m, m.triangles(f, 2)) - a).norm();
+}
+
 // Membership in a set of edges (edge_key) of vertices [0, num_vertices). With `filter`, an
 // edge is hashed only when both its ends are on some edge of the set: most of the millions of
 // half-edges a large chart asks about then cost no hash (the filter costs num_vertices bytes,

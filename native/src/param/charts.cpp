@@ -600,7 +600,7 @@ std::vector<double> split_values(const Segmentation& seg, const Chart& chart, do
     const TriangleStretch st = triangle_stretch(point(chart.mesh, a), point(chart.mesh, b), point(chart.mesh, c),
                                                 chart.uv.row(a).transpose(), chart.uv.row(b).transpose(),
                                                 chart.uv.row(c).transpose());
-    const double area = 0.5 * (point(chart.mesh, b) - point(chart.mesh, a)).cross(point(chart.mesh, c) - point(chart.mesh, a)).norm();
+    const double area = triangle_area(chart.mesh, f);
     const double fv = (seg.field[chart.vertex_source[a]] + seg.field[chart.vertex_source[b]] + seg.field[chart.vertex_source[c]]) / 3;
     all_sum += area * fv;
     all_weight += area;
@@ -686,20 +686,20 @@ bool replaces(const std::vector<Chart>& charts, double l2, const Chart& chart) {
          (l2 < chart.distortion.l2_normalized || !chart.injectivity.injective());
 }
 
-// The disks grow_disks makes of `faces`, a grown disk's, with the curvature budget
-// max_curvature: grown on a mesh of those faces alone, so that grow_disks's per-vertex and
-// per-face arrays are the disk's size, not the whole mesh's, however many disks are grown
-// again. In the order of their ids, and without a vertex where the faces pinch (they are a
-// disk), they grow into the same pieces as in the whole mesh.
+// The disks grow_disks makes of `faces`, a grown disk's, with `growth`: grown on a mesh of
+// those faces alone, so that grow_disks's per-vertex and per-face arrays are the disk's size,
+// not the whole mesh's, however many disks are grown again. In the order of their ids, and
+// without a vertex where the faces pinch (they are a disk), they grow into the same pieces as
+// in the whole mesh.
 std::vector<std::vector<int>> disks_of_disk(const Segmentation& seg, const Topology& topology,
-                                            const std::vector<int>& faces, double max_curvature) {
+                                            const std::vector<int>& faces, const DiskGrowthOptions& growth) {
   std::vector<int> sorted = faces;
   std::sort(sorted.begin(), sorted.end());
   Chart part;
   const Topology part_topology = extract_faces(seg, topology, sorted, {}, part);
   std::vector<int> local(sorted.size());
   std::iota(local.begin(), local.end(), 0);
-  std::vector<std::vector<int>> disks = grow_disks(part.mesh, part_topology, local, DiskGrowthOptions{max_curvature});
+  std::vector<std::vector<int>> disks = grow_disks(part.mesh, part_topology, local, growth);
   for (auto& disk : disks)
     for (int& f : disk) f = sorted[f];
   return disks;
@@ -707,8 +707,11 @@ std::vector<std::vector<int>> disks_of_disk(const Segmentation& seg, const Topol
 
 // `disks` (grown with the budget max_curvature) as charts of the primitive `of` names, on both
 // cores; empty unless there are two or more and every one maps injectively. A disk that still
-// stretches above ChartOptions::slit_above is grown again with half the budget (regrowths more
-// times at most), and replaced if its pieces stretch less.
+// stretches above ChartOptions::slit_above is grown again with half the budget, or failing
+// that into pieces of half its area (regrowths more times at most), and replaced by the first
+// whose pieces stretch less. Halving the budget cannot split a developable strip that winds
+// round a strut and overlaps itself flat: it has no curvature inside to count (a capped
+// cylinder's wireframe, triangulated: three such disks at 1.27-1.37 kept the atlas at 1.13).
 std::vector<Chart> disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
                                const std::vector<std::vector<int>>& disks, const ChartOptions& options,
                                double max_curvature, int regrowths) {
@@ -724,8 +727,13 @@ std::vector<Chart> disk_charts(const Segmentation& seg, const Topology& topology
   for (Chart& c : grown) {
     if (c.distortion.l2_normalized > options.slit_above) {
       const double half = max_curvature / 2;
-      std::vector<Chart> finer = disk_charts(seg, topology, of, disks_of_disk(seg, topology, c.face_source, half),
+      std::vector<Chart> finer = disk_charts(seg, topology, of, disks_of_disk(seg, topology, c.face_source, {half, 0}),
                                              options, half, regrowths - 1);
+      if (!replaces(finer, combined_l2(finer), c)) {
+        const DiskGrowthOptions halves{max_curvature, c.distortion.area_3d / 2};
+        finer = disk_charts(seg, topology, of, disks_of_disk(seg, topology, c.face_source, halves), options,
+                            max_curvature, regrowths - 1);
+      }
       if (replaces(finer, combined_l2(finer), c)) {
         for (Chart& f : finer) out.push_back(std::move(f));
         continue;

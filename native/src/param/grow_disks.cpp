@@ -88,7 +88,7 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
     };
     auto count_of = [&](int v) { return count_piece[v] == p ? count[v] : 0; };
     auto angle_of = [&](int v) { return count_piece[v] == p ? angle[v] : 0.0; };
-    double curvature = 0;
+    double curvature = 0, area = 0;
     bool full = false;
     // Adds f if the piece stays a disk within its budget. Joined along one edge, f brings a
     // vertex the piece must not have yet; along two, it closes the star of the vertex between
@@ -149,6 +149,13 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
     // f's polygon, f first and then each triangle next to one already in; all or none.
     auto try_add_polygon = [&](int f) {
       const int q = group_of[f];
+      double polygon_area = 0;
+      if (options.max_area > 0)
+        for (int i = group_start[q]; i < group_start[q + 1]; ++i) polygon_area += triangle_area(mesh, group_faces[i]);
+      if (options.max_area > 0 && !piece.empty() && area + polygon_area > options.max_area) {
+        full = true;  // the piece's seed polygon joins whatever its area
+        return false;
+      }
       const size_t before = piece.size();
       const double curvature_before = curvature;
       bool refused = !try_add(f);
@@ -180,6 +187,7 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
         curvature = curvature_before;
         return false;
       }
+      area += polygon_area;
       for (size_t i = before; i < piece.size(); ++i) {
         const int g = piece[i];
         for (int c = 0; c < 3; ++c) {

@@ -18,13 +18,17 @@ struct DiskGrowthOptions {
   // A piece takes a vertex inside only while the absolute angle deficits of its inside
   // vertices add up to at most this (radians).
   double max_curvature = 1.0;
+  // ... and stops once it holds this much 3D area (if > 0): a developable strip wound round a
+  // strut (a wireframe's, triangulated) takes nothing inside against the budget, yet its flat
+  // map overlaps itself unless it is shorter.
+  double max_area = 0;
 };
 
 // A partition of `faces` (faces of mesh, whose topology is t) into pieces, each a topological
 // disk: one boundary loop and no handle, as a set of faces glued along their shared edges.
 // Each piece grows from the lowest-numbered face not yet taken, nearest faces first, by
-// faces that keep it a disk and within the curvature budget, and that leave no vertex on its
-// boundary with a full turn of angle or more in the piece. Deterministic.
+// faces that keep it a disk and within the curvature budget and area, and that leave no vertex
+// on its boundary with a full turn of angle or more in the piece. Deterministic.
 std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t, const std::vector<int>& faces,
                                          const DiskGrowthOptions& options = {});
 
