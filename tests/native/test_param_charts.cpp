@@ -1143,6 +1143,63 @@ TEST(Charts, AdaptiveSplitsThatRaiseTheStretchAreTakenBack) {
   EXPECT_LT(atlas.total.l2_normalized, 2.5);
 }
 
+// The mesh with each vertex where separate fans of faces meet split into one per fan (the
+// repair MeshLab makes: pymeshlab's sample cow is tests/data/cow.obj so mended).
+TriMesh split_pinched_vertices(TriMesh mesh) {
+  std::vector<std::vector<int>> faces_of(mesh.num_vertices());
+  for (int f = 0; f < mesh.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) faces_of[mesh.triangles(f, k)].push_back(f);
+  std::vector<Eigen::RowVector3d> added;
+  for (int v = 0; v < static_cast<int>(faces_of.size()); ++v) {
+    const std::vector<int>& star = faces_of[v];
+    UnionFind fans(static_cast<int>(star.size()));
+    for (size_t i = 0; i < star.size(); ++i)
+      for (size_t j = i + 1; j < star.size(); ++j) {
+        int shared = 0;  // vertices of the two faces besides v in common: an edge out of v
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b)
+            shared += mesh.triangles(star[i], a) != v && mesh.triangles(star[i], a) == mesh.triangles(star[j], b);
+        if (shared > 0) fans.unite(static_cast<int>(i), static_cast<int>(j));
+      }
+    std::map<int, int> vertex_of_fan;
+    for (size_t i = 0; i < star.size(); ++i) {
+      const int fan = fans.find(static_cast<int>(i));
+      if (vertex_of_fan.empty()) vertex_of_fan[fan] = v;
+      if (!vertex_of_fan.count(fan)) {
+        vertex_of_fan[fan] = mesh.num_vertices() + static_cast<int>(added.size());
+        added.push_back(mesh.positions.row(v));
+      }
+      for (int k = 0; k < 3; ++k)
+        if (mesh.triangles(star[i], k) == v) mesh.triangles(star[i], k) = vertex_of_fan[fan];
+    }
+  }
+  const Eigen::Index n = mesh.positions.rows();
+  mesh.positions.conservativeResize(n + static_cast<Eigen::Index>(added.size()), 3);
+  for (size_t i = 0; i < added.size(); ++i) mesh.positions.row(n + static_cast<Eigen::Index>(i)) = added[i];
+  return mesh;
+}
+
+// A cone holds the protrusions that f has no extremum on: the cow's legs and head, under height
+// along its length, are all in its largest cone, each slit open from its most stretched vertex.
+// When a cone had four slits in all (its tip's and three) that chart stayed at 1.110 and was
+// grown into 141 disks instead; now a fifth takes it to 1.030: one chart, and five in the atlas.
+TEST(Charts, AConeIsSlitOpenOnceForEachProtrusion) {
+  Segmentation seg = segment_mesh(split_pinched_vertices(load("cow.obj")), SegmentOptions{});
+  ASSERT_TRUE(check_segmentation(seg).empty());
+  AtlasOptions o = relaxed_with_splits();
+  o.layout = ChartLayout::Auto;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "cow");
+  EXPECT_LE(atlas.charts.size(), seg.primitives.size());
+  const auto largest = std::max_element(atlas.charts.begin(), atlas.charts.end(), [](const Chart& a, const Chart& b) {
+    return a.mesh.num_faces() < b.mesh.num_faces();
+  });
+  EXPECT_EQ(largest->type, PrimitiveType::Cone);
+  EXPECT_GE(largest->cuts.size(), 5u);
+  EXPECT_GT(largest->mesh.num_faces(), seg.mesh.num_faces() * 3 / 4);
+  EXPECT_LE(atlas.total.l2_normalized, 1.1);
+}
+
 // A chart that no contour of f splits, a primitive that kept 52 handles of a wireframe's
 // struts: disks grown on it replace it (its chart cut open along the handles stretched 2.30),
 // whole polygons and all, and every other chart no contour splits gets the same chance (a

@@ -342,8 +342,17 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
   }
   if (slits && (deferred || chart.distortion.l2_normalized > options.slit_above)) {
     const Primitive& p = seg.primitives[prim];
-    if (cone) slit_open(seg, topology, p.faces, {}, cone_tip(seg, p), 4, options, chart, std::move(deferred), map_notes);
-    else slit_open(seg, topology, p.faces, path_edges(chart.cuts), -1, 4, options, chart, std::move(deferred), map_notes);
+    // A cone holds the protrusions f has no extremum on (a cow's legs and head under height
+    // along its length: pymeshlab's sample cow, 5,804 faces), each needing a slit of its own:
+    // with four slits in all (its tip's and three) it stayed at 1.110 and was grown into 141
+    // disks; a fifth took it to 1.030. A body's slits stop at four: on CGAL's cheese eight gave
+    // 1,012 charts instead of 867, its bodies slit further and still grown into disks.
+    constexpr int kConeSlits = 8, kBodySlits = 4;
+    if (cone)
+      slit_open(seg, topology, p.faces, {}, cone_tip(seg, p), kConeSlits, options, chart, std::move(deferred), map_notes);
+    else
+      slit_open(seg, topology, p.faces, path_edges(chart.cuts), -1, kBodySlits, options, chart, std::move(deferred),
+                map_notes);
   }
   return chart;
 }
