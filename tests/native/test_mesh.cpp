@@ -552,6 +552,13 @@ TEST(ReadMesh, PlyAsciiAndBinaryOfBothByteOrdersWithPropertiesToReadPast) {
   EXPECT_EQ(crs.positions(0, 0), 10);
   EXPECT_EQ(crs.positions(2, 1), 1);
   EXPECT_EQ(crs.num_faces(), 1);
+  // The magic word in capitals and CRLF lines, as COMPAS writes them.
+  const TriMesh capitals = read_mesh(temp_file(
+      "capitals.ply", "PLY\r\nformat ascii 1.0\r\nelement vertex 3\r\nproperty float x\r\nproperty float y\r\n"
+                      "property float z\r\nelement face 1\r\nproperty list uchar int vertex_indices\r\nend_header\r\n"
+                      "0 0 0\r\n1 0 0\r\n0 1 0\r\n3 0 1 2\r\n"));
+  EXPECT_EQ(capitals.num_vertices(), 3);
+  EXPECT_EQ(capitals.num_faces(), 1);
 }
 
 TEST(ReadMesh, MalformedPlyFilesSayWhatAndWhere) {

@@ -401,7 +401,8 @@ void read_ply(const std::string& path, SoupImporter& soup) {
   TextRecords file(path, "PLY", false);
   std::vector<std::string_view> tokens;
   if (!file.next(tokens)) throw IOError("cannot read mesh '" + path + "': the PLY file is empty");
-  if (tokens[0] != "ply") throw file.fail("not a PLY file (it does not start with 'ply')");
+  // COMPAS writes the magic word in capitals, with CRLF lines (its samples' tubemesh.ply).
+  if (tokens[0] != "ply" && tokens[0] != "PLY") throw file.fail("not a PLY file (it does not start with 'ply')");
   enum class Type { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
   auto type_of = [&](std::string_view name) {
     static const std::pair<const char*, Type> names[] = {
