@@ -72,6 +72,24 @@ def summary(seg):
             f"{c['cylinder']} cylinders, {c['body']} bodies), {seg.cycles} Reeb cycles")
 
 
+# Where Blender shows or mends what the native checks refuse, keyed by the start of their message.
+BLENDER_HINTS = (
+    (("non-manifold vertex", "non-manifold edge"),
+     "in Edit Mode, Select > Select All by Trait > Non Manifold selects them"),
+    (("degenerate face",), "Mesh > Clean Up > Degenerate Dissolve removes them"),
+)
+
+
+def error_report(error):
+    """The operator's report of a failure: the message, and for a mesh defect the Blender
+    command that shows or mends it."""
+    message = str(error)
+    for starts, hint in BLENDER_HINTS:
+        if message.startswith(starts):
+            return f"Para-Graph: {message} ({hint})"
+    return f"Para-Graph: {message}"
+
+
 def poll_active_mesh(context):
     obj = context.active_object
     return obj is not None and obj.type == "MESH"
@@ -124,7 +142,7 @@ class MESH_OT_paragraph_segment(bpy.types.Operator):
                     groups = plan_groups(seg, on_input=True)
                     labels = plan_face_labels(seg, arrays.polygon_ids, arrays.num_polygons)
             except (paragraph.ParagraphError, ValueError) as error:
-                self.report({"ERROR"}, f"Para-Graph: {error}")
+                self.report({"ERROR"}, error_report(error))
                 return {"CANCELLED"}
             target = obj
             if self.boundary == "EXACT":

@@ -126,7 +126,7 @@ class UV_OT_paragraph_unwrap(bpy.types.Operator):
                     labels = operators.plan_face_labels(seg, arrays.polygon_ids,
                                                         arrays.num_polygons)
             except (paragraph.ParagraphError, ValueError) as error:
-                self.report({"ERROR"}, f"Para-Graph: {error}")
+                self.report({"ERROR"}, operators.error_report(error))
                 return {"CANCELLED"}
             blender_io.write_uvs_and_seams(obj, self.uv_name, loop_uv, seams, self.clear_seams)
             if self.write_groups:

@@ -270,7 +270,22 @@ def test_failure_returns_cancelled(scene, addon):
     result = addon.operators.MESH_OT_paragraph_segment.execute(op, bpy.context)
     assert result == {"CANCELLED"}
     assert reports and reports[0][0] == {"ERROR"} and "manifold" in reports[0][1]
+    assert "Select All by Trait > Non Manifold" in reports[0][1]
     assert snapshot(obj) == before
+
+
+def test_a_degenerate_polygon_is_named_with_the_command_that_removes_it(scene, addon):
+    # A 2x2 grid and, beside it, a triangle of three collinear corners (polygon 4, triangle 8).
+    verts = [(x, y, 0) for y in range(3) for x in range(3)] + [(5, 0, 0), (6, 0, 0), (7, 0, 0)]
+    quads = [(0, 1, 4, 3), (1, 2, 5, 4), (3, 4, 7, 6), (4, 5, 8, 7), (9, 10, 11)]
+    obj = object_from_data("flat", verts, quads)
+    before = snapshot(obj)
+    with pytest.raises(RuntimeError, match=r"degenerate face: 1 face \(first: 8 \(polygon 4\)\).*"
+                                           r"Mesh > Clean Up > Degenerate Dissolve"):
+        bpy.ops.mesh.paragraph_segment()
+    assert snapshot(obj) == before
+    # A failure without a Blender command is reported as it is.
+    assert addon.operators.error_report(ValueError("no attribute 'x'")) == "Para-Graph: no attribute 'x'"
 
 
 def test_missing_custom_source_is_an_error(scene):

@@ -281,6 +281,8 @@ def test_failure_leaves_mesh_untouched(scene, addon):
     status, reports = execute_unwrap(addon, clear_seams=True, write_groups=True)
     assert status == {"CANCELLED"}
     assert reports and reports[0][0] == {"ERROR"} and "manifold" in reports[0][1]
+    # ... and says where Blender shows the defect.
+    assert "Select All by Trait > Non Manifold" in reports[0][1]
     assert mesh_state(obj) == before
 
 
