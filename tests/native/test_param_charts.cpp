@@ -1200,6 +1200,25 @@ TEST(Charts, AConeIsSlitOpenOnceForEachProtrusion) {
   EXPECT_LE(atlas.total.l2_normalized, 1.1);
 }
 
+// A sphere under radial noise of three tenths of its radius (tests/data/noisy_sphere.off, 5,120
+// faces): the 16 splits are spent with the atlas still above the threshold (1.123 in 216
+// charts before), and its charts above it are grown into disks, worst first, until the atlas
+// is within it.
+TEST(Charts, ChartsAboveTheThresholdAreGrownAsDisksOnceTheSplitsAreSpent) {
+  const TriMesh noisy = load("noisy_sphere.off");
+  Segmentation seg = segment_mesh(noisy, SegmentOptions{});
+  AtlasOptions o = relaxed_with_splits();
+  o.layout = ChartLayout::Auto;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "noisy sphere");
+  int spent = 0;
+  for (const std::string& note : atlas.notes) spent += note.find("splits spent and the atlas above") != std::string::npos;
+  EXPECT_GE(spent, 1);
+  EXPECT_LE(atlas.total.l2_normalized, 1.1);
+  // Only as many as that takes: every chart above the threshold grown gave 590 charts.
+  EXPECT_LT(atlas.charts.size(), 400u);
+}
+
 // A chart that no contour of f splits, a primitive that kept 52 handles of a wireframe's
 // struts: disks grown on it replace it (its chart cut open along the handles stretched 2.30),
 // whole polygons and all, and every other chart no contour splits gets the same chance (a

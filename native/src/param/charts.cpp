@@ -961,6 +961,28 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       for (auto& chart : atlas.charts)
         if (chart.primitive >= 0) chart.type = seg.primitives[chart.primitive].type;
     }
+    // With the splits spent and the atlas still above the threshold, its charts above it get
+    // the charts of last resort as well, worst first, until the atlas is within it (a sphere
+    // under radial noise of a tenth of its radius, 20,480 faces: its 16 splits left the atlas
+    // at 1.135). An atlas within it keeps its few charts above it.
+    std::unordered_set<int> grown_after;
+    while (combined_l2(atlas.charts) > options.stretch_threshold) {
+      int worst = -1;
+      for (size_t i = 0; i < atlas.charts.size(); ++i) {
+        const Chart& c = atlas.charts[i];
+        if (c.primitive >= 0 && c.distortion.l2_normalized > options.stretch_threshold && !refused.count(c.primitive) &&
+            !grown_after.count(static_cast<int>(i)) &&
+            (worst < 0 || c.distortion.l2_normalized > atlas.charts[worst].distortion.l2_normalized))
+          worst = static_cast<int>(i);
+      }
+      if (worst < 0) break;
+      grown_after.insert(worst);  // grown or not, its index stays that chart's or its first piece's
+      std::ostringstream note;
+      note << "chart of primitive " << atlas.charts[worst].primitive << " has normalized L2 stretch "
+           << atlas.charts[worst].distortion.l2_normalized << " with the " << options.max_splits
+           << " splits spent and the atlas above the threshold";
+      grow_instead(worst, note);
+    }
   }
   atlas.param_ms = ms_since(t0);
 
