@@ -1217,14 +1217,33 @@ TEST(Charts, ChartsAboveTheThresholdAreGrownAsDisksOnceTheSplitsAreSpent) {
   EXPECT_LE(atlas.total.l2_normalized, 1.1);
   // Only as many as that takes: every chart above the threshold grown gave 590 charts.
   EXPECT_LT(atlas.charts.size(), 400u);
+  // On the fixed circle the atlas stays far above the threshold: each chart is tried once, not
+  // the pieces grown from it again (they come back whole), nor after max_splits 0.
+  AtlasOptions fixed = relaxed_with_splits();
+  fixed.chart.relax = false;
+  fixed.max_splits = 1;
+  Segmentation fixed_seg = segment_mesh(noisy, SegmentOptions{});
+  const Atlas circles = build_atlas(fixed_seg, fixed);
+  expect_atlas_valid(fixed_seg, circles, "noisy sphere, fixed circles");
+  EXPECT_GT(circles.total.l2_normalized, 1.1);
+  int tried = 0;
+  for (const std::string& note : circles.notes) tried += note.find("splits spent") != std::string::npos;
+  EXPECT_GE(tried, 1);
+  EXPECT_LT(tried, 50);
+  // Nor are grown circles grown again in pieces of half their area, which only multiplies them.
+  EXPECT_LT(circles.charts.size(), 800u);
+  fixed.max_splits = 0;
+  Segmentation unsplit_seg = segment_mesh(noisy, SegmentOptions{});
+  const Atlas unsplit = build_atlas(unsplit_seg, fixed);
+  EXPECT_EQ(unsplit.charts.size(), unsplit_seg.primitives.size());
 }
 
 // A chart that no contour of f splits, a primitive that kept 52 handles of a wireframe's
 // struts: disks grown on it replace it (its chart cut open along the handles stretched 2.30),
 // whole polygons and all, and every other chart no contour splits gets the same chance (a
 // tube of long thin triangles, b9_cylinder, 1.50 -> 1.01). Triangulated, a wireframe's struts
-// make developable disks that wind round them and overlap flat: they are grown again in
-// halves of their area (cylinder_wireframe_tri, 1.13 -> 1.00).
+// make developable disks that wind round them and overlap flat: they are grown again into
+// pieces of at most half their area (cylinder_wireframe_tri, 1.13 -> 1.00).
 TEST(Charts, ChartsNoContourSplitsAreGrownAsDisks) {
   for (const char* name :
        {"ico_wireframe.off", "b9_cylinder.off", "cylinder_wireframe.off", "cylinder_wireframe_tri.off"}) {

@@ -717,10 +717,12 @@ std::vector<std::vector<int>> disks_of_disk(const Segmentation& seg, const Topol
 // `disks` (grown with the budget max_curvature) as charts of the primitive `of` names, on both
 // cores; empty unless there are two or more and every one maps injectively. A disk that still
 // stretches above ChartOptions::slit_above is grown again with half the budget, or failing
-// that into pieces of half its area (regrowths more times at most), and replaced by the first
-// whose pieces stretch less. Halving the budget cannot split a developable strip that winds
-// round a strut and overlaps itself flat: it has no curvature inside to count (a capped
-// cylinder's wireframe, triangulated: three such disks at 1.27-1.37 kept the atlas at 1.13).
+// that (relaxed charts) into pieces of at most half its area (regrowths more times at most),
+// and replaced by the first whose pieces stretch less. Halving the budget cannot split a
+// developable strip that winds round a strut and overlaps itself flat: it has no curvature
+// inside to count (a capped cylinder's wireframe, triangulated: three such disks at 1.27-1.37
+// kept the atlas at 1.13). On the fixed circle every smaller disk stretches less, so the
+// pieces would only multiply (the cheese's charts 1,863 -> 6,236 with --fixed-boundary).
 std::vector<Chart> disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
                                const std::vector<std::vector<int>>& disks, const ChartOptions& options,
                                double max_curvature, int regrowths) {
@@ -738,7 +740,7 @@ std::vector<Chart> disk_charts(const Segmentation& seg, const Topology& topology
       const double half = max_curvature / 2;
       std::vector<Chart> finer = disk_charts(seg, topology, of, disks_of_disk(seg, topology, c.face_source, {half, 0}),
                                              options, half, regrowths - 1);
-      if (!replaces(finer, combined_l2(finer), c)) {
+      if (!replaces(finer, combined_l2(finer), c) && options.relax) {
         const DiskGrowthOptions halves{max_curvature, c.distortion.area_3d / 2};
         finer = disk_charts(seg, topology, of, disks_of_disk(seg, topology, c.face_source, halves), options,
                             max_curvature, regrowths - 1);
@@ -933,9 +935,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
         std::ostringstream note;
         note << "a split of primitive " << c.primitive << " along f = " << value << " into " << pieces.size()
              << " primitives could not be charted (" << e.what() << "): taken back";
-        atlas.notes.push_back(note.str());
         refused.insert(c.primitive);
         seg = std::move(before);
+        grow_instead(worst, note);
         continue;
       }
       const double pieces_l2 = combined_l2(fresh);
@@ -964,9 +966,10 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     // With the splits spent and the atlas still above the threshold, its charts above it get
     // the charts of last resort as well, worst first, until the atlas is within it (a sphere
     // under radial noise of a tenth of its radius, 20,480 faces: its 16 splits left the atlas
-    // at 1.135). An atlas within it keeps its few charts above it.
+    // at 1.135). An atlas within it keeps its few charts above it, and max_splits 0 turns
+    // this off with the splits.
     std::unordered_set<int> grown_after;
-    while (combined_l2(atlas.charts) > options.stretch_threshold) {
+    while (options.max_splits > 0 && combined_l2(atlas.charts) > options.stretch_threshold) {
       int worst = -1;
       for (size_t i = 0; i < atlas.charts.size(); ++i) {
         const Chart& c = atlas.charts[i];
@@ -976,12 +979,16 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
           worst = static_cast<int>(i);
       }
       if (worst < 0) break;
-      grown_after.insert(worst);  // grown or not, its index stays that chart's or its first piece's
       std::ostringstream note;
       note << "chart of primitive " << atlas.charts[worst].primitive << " has normalized L2 stretch "
            << atlas.charts[worst].distortion.l2_normalized << " with the " << options.max_splits
            << " splits spent and the atlas above the threshold";
+      const size_t before = atlas.charts.size();
       grow_instead(worst, note);
+      // Grown or not, the chart at `worst` and the pieces appended after it were grown with the
+      // same budget: growing them again would give back one piece each.
+      grown_after.insert(worst);
+      for (size_t i = before; i < atlas.charts.size(); ++i) grown_after.insert(static_cast<int>(i));
     }
   }
   atlas.param_ms = ms_since(t0);
