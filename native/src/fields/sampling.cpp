@@ -10,17 +10,11 @@
 
 #include "paragraph/errors.h"
 #include "paragraph/fields/fields.h"
+#include "paragraph/mesh/geometry.h"
 
 namespace paragraph::fields {
 
 namespace {
-
-double face_area(const TriMesh& mesh, int f) {
-  const Eigen::Vector3d a = mesh.positions.row(mesh.triangles(f, 0)).transpose();
-  const Eigen::Vector3d b = mesh.positions.row(mesh.triangles(f, 1)).transpose();
-  const Eigen::Vector3d c = mesh.positions.row(mesh.triangles(f, 2)).transpose();
-  return 0.5 * (b - a).cross(c - a).norm();
-}
 
 // Vertex farthest (Euclidean) from the area-weighted barycenter of the faces with mask[f] set;
 // ties go to the lowest index. -1 if no face is selected.
@@ -30,7 +24,7 @@ int farthest_from_barycenter(const TriMesh& mesh, const std::vector<char>& face_
   std::vector<char> used(mesh.num_vertices(), 0);
   for (int f = 0; f < mesh.num_faces(); ++f) {
     if (!face_mask[f]) continue;
-    const double w = face_area(mesh, f);
+    const double w = triangle_area(mesh, f);
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     for (int c = 0; c < 3; ++c) {
       used[mesh.triangles(f, c)] = 1;
@@ -119,7 +113,7 @@ Eigen::VectorXd integral_geodesic_field(const TriMesh& mesh, const Topology& top
   std::vector<double> star_area(nv, 0.0);  // area of the 1-star of each vertex
   std::vector<double> component_area(fc.count, 0.0);
   for (int f = 0; f < nf; ++f) {
-    const double a = face_area(mesh, f);
+    const double a = triangle_area(mesh, f);
     component_area[fc.component_of_face[f]] += a;
     for (int c = 0; c < 3; ++c) {
       vertex_component[mesh.triangles(f, c)] = fc.component_of_face[f];

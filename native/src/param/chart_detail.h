@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "paragraph/mesh/geometry.h"
 #include "paragraph/mesh/mesh.h"
 #include "paragraph/mesh/topology.h"
 #include "paragraph/param/charts.h"
@@ -35,11 +36,6 @@ inline double angle_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) 
 inline double corner_angle(const TriMesh& m, int f, int k) {
   const Eigen::Vector3d o = point(m, m.triangles(f, k));
   return angle_between(point(m, m.triangles(f, (k + 1) % 3)) - o, point(m, m.triangles(f, (k + 2) % 3)) - o);
-}
-
-inline double triangle_area(const TriMesh& m, int f) {
-  const Eigen::Vector3d a = point(m, m.triangles(f, 0));
-  return 0.5 * (point(m, m.triangles(f, 1)) - a).cross(point(m, m.triangles(f, 2)) - a).norm();
 }
 
 // Membership in a set of edges (edge_key) of vertices [0, num_vertices). With `filter`, an

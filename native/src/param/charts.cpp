@@ -737,15 +737,15 @@ std::vector<Chart> disk_charts(const Segmentation& seg, const Topology& topology
   std::vector<Chart> out;
   for (Chart& c : grown) {
     if (c.distortion.l2_normalized > options.slit_above) {
-      const double half = max_curvature / 2;
-      std::vector<Chart> finer = disk_charts(seg, topology, of, disks_of_disk(seg, topology, c.face_source, {half, 0}),
-                                             options, half, regrowths - 1);
-      if (!replaces(finer, combined_l2(finer), c) && options.relax) {
-        const DiskGrowthOptions halves{max_curvature, c.distortion.area_3d / 2};
-        finer = disk_charts(seg, topology, of, disks_of_disk(seg, topology, c.face_source, halves), options,
-                            max_curvature, regrowths - 1);
-      }
-      if (replaces(finer, combined_l2(finer), c)) {
+      auto regrown = [&](const DiskGrowthOptions& growth) {
+        std::vector<Chart> finer = disk_charts(seg, topology, of, disks_of_disk(seg, topology, c.face_source, growth),
+                                               options, growth.max_curvature, regrowths - 1);
+        if (!replaces(finer, combined_l2(finer), c)) finer.clear();
+        return finer;
+      };
+      std::vector<Chart> finer = regrown({max_curvature / 2, 0});
+      if (finer.empty() && options.relax) finer = regrown({max_curvature, c.distortion.area_3d / 2});
+      if (!finer.empty()) {
         for (Chart& f : finer) out.push_back(std::move(f));
         continue;
       }
@@ -870,14 +870,22 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       }
       atlas.notes.push_back(note.str());
     };
-    for (int splits = 0; splits < options.max_splits;) {
+    // Charts (by index) that the pass after the splits grew, or tried to.
+    std::unordered_set<int> grown_after;
+    // The most stretched chart above the threshold that is still to be split or grown, or -1.
+    auto worst_above_threshold = [&]() {
       int worst = -1;
       for (size_t i = 0; i < atlas.charts.size(); ++i) {
         const Chart& c = atlas.charts[i];
         if (c.primitive >= 0 && c.distortion.l2_normalized > options.stretch_threshold && !refused.count(c.primitive) &&
+            !grown_after.count(static_cast<int>(i)) &&
             (worst < 0 || c.distortion.l2_normalized > atlas.charts[worst].distortion.l2_normalized))
           worst = static_cast<int>(i);
       }
+      return worst;
+    };
+    for (int splits = 0; splits < options.max_splits;) {
+      const int worst = worst_above_threshold();
       if (worst < 0) break;
       const Chart& c = atlas.charts[worst];
       const std::vector<double> values = split_values(seg, c, options.stretch_threshold);
@@ -968,16 +976,8 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     // under radial noise of a tenth of its radius, 20,480 faces: its 16 splits left the atlas
     // at 1.135). An atlas within it keeps its few charts above it, and max_splits 0 turns
     // this off with the splits.
-    std::unordered_set<int> grown_after;
     while (options.max_splits > 0 && combined_l2(atlas.charts) > options.stretch_threshold) {
-      int worst = -1;
-      for (size_t i = 0; i < atlas.charts.size(); ++i) {
-        const Chart& c = atlas.charts[i];
-        if (c.primitive >= 0 && c.distortion.l2_normalized > options.stretch_threshold && !refused.count(c.primitive) &&
-            !grown_after.count(static_cast<int>(i)) &&
-            (worst < 0 || c.distortion.l2_normalized > atlas.charts[worst].distortion.l2_normalized))
-          worst = static_cast<int>(i);
-      }
+      const int worst = worst_above_threshold();
       if (worst < 0) break;
       std::ostringstream note;
       note << "chart of primitive " << atlas.charts[worst].primitive << " has normalized L2 stretch "

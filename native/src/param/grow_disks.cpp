@@ -150,11 +150,12 @@ std::vector<std::vector<int>> grow_disks(const TriMesh& mesh, const Topology& t,
     auto try_add_polygon = [&](int f) {
       const int q = group_of[f];
       double polygon_area = 0;
-      if (options.max_area > 0)
+      if (options.max_area > 0) {
         for (int i = group_start[q]; i < group_start[q + 1]; ++i) polygon_area += triangle_area(mesh, group_faces[i]);
-      if (options.max_area > 0 && !piece.empty() && area + polygon_area > options.max_area) {
-        full = true;  // the piece's seed polygon joins whatever its area
-        return false;
+        if (!piece.empty() && area + polygon_area > options.max_area) {
+          full = true;  // the piece's seed polygon joins whatever its area
+          return false;
+        }
       }
       const size_t before = piece.size();
       const double curvature_before = curvature;

@@ -10,6 +10,8 @@
 
 #include <Eigen/Geometry>
 
+#include "paragraph/mesh/geometry.h"
+
 namespace paragraph::report {
 
 // --- JSON writer -----------------------------------------------------------------------------
@@ -186,13 +188,6 @@ int polygon_count(const TriMesh& mesh) {
   std::vector<int> ids(mesh.polygon_ids.data(), mesh.polygon_ids.data() + mesh.polygon_ids.size());
   std::sort(ids.begin(), ids.end());
   return static_cast<int>(std::unique(ids.begin(), ids.end()) - ids.begin());
-}
-
-static double triangle_area(const TriMesh& mesh, int f) {
-  const Eigen::Vector3d a = mesh.positions.row(mesh.triangles(f, 0)).transpose();
-  const Eigen::Vector3d b = mesh.positions.row(mesh.triangles(f, 1)).transpose();
-  const Eigen::Vector3d c = mesh.positions.row(mesh.triangles(f, 2)).transpose();
-  return 0.5 * (b - a).cross(c - a).norm();
 }
 
 std::vector<int> polygon_labels(const Segmentation& seg, const TriMesh& input, int* split_polygons) {
