@@ -551,9 +551,10 @@ TEST(Charts, ExactModeInsertsTheCutsIntoTheMesh) {
   }
 }
 
-TEST(Charts, TrianglesLostToPackingAreReported) {
-  // A thin tube under the paper's annulus (inner loop free) collapses below double precision
-  // once packed (docs: known limits); the chart says so, and so does the atlas.
+TEST(Charts, ChartsThatCollapseOncePackedAreGrownIntoDisks) {
+  // A thin tube under the paper's annulus (inner loop free): the inner loop's triangles are
+  // injective in the chart's own domain but round to zero area once the chart is scaled into
+  // the atlas. Such a chart is grown into disks and the atlas packed again.
   TriMesh tube = open_cylinder(200, 16);
   tube.positions.col(0) *= 0.02;
   tube.positions.col(1) *= 0.02;
@@ -562,15 +563,51 @@ TEST(Charts, TrianglesLostToPackingAreReported) {
   AtlasOptions o;
   o.chart.cylinder = CylinderDomain::Annulus;
   const Atlas atlas = build_atlas(seg, o);
-  ASSERT_GT(atlas.total.degenerate + atlas.total.flipped, 0) << "the reproducer no longer collapses";
-  int reported = 0;
-  for (const Chart& c : atlas.charts)
-    for (const std::string& n : c.notes)
-      if (n.find("once packed") != std::string::npos) reported += std::stoi(n.substr(n.find(": ") + 2));
-  EXPECT_EQ(reported, atlas.total.degenerate + atlas.total.flipped);
-  bool in_atlas_notes = false;
-  for (const std::string& n : atlas.notes) in_atlas_notes |= n.find("once packed") != std::string::npos;
-  EXPECT_TRUE(in_atlas_notes);
+  expect_atlas_valid(seg, atlas, "tube");
+  int grown = 0, annuli = 0;
+  for (const std::string& n : atlas.notes)
+    grown += n.find("(annulus) lost") != std::string::npos && n.find("once packed: grown into") != std::string::npos;
+  for (const Chart& c : atlas.charts) annuli += c.domain.rfind("annulus", 0) == 0;
+  EXPECT_GT(grown, 0) << "the reproducer no longer collapses once packed";
+  for (const Chart& c : atlas.charts) EXPECT_TRUE(c.injectivity.injective());
+  for (const std::string& n : atlas.notes) EXPECT_EQ(n.find("of zero area once packed"), std::string::npos) << n;
+  EXPECT_LT(annuli, static_cast<int>(seg.primitives.size()));
+}
+
+TEST(Charts, ChartsThatAreNotInjectiveAreGrownIntoDisks) {
+  // A double cone of 2 x 250 slivers under --fixed-boundary: split across its rim into two
+  // cones whose rim vertices each join both apexes on the chart's boundary, so the fixed
+  // circle's barycentric map squeezes the middle of the rim together by a constant factor a
+  // vertex, below double precision (30 and 36 flipped triangles). Grown into disks, each maps
+  // injectively.
+  constexpr int n = 250;
+  TriMesh cone;
+  cone.positions.resize(n + 2, 3);
+  for (int i = 0; i < n; ++i)
+    cone.positions.row(i) << std::cos(2 * M_PI * i / n), std::sin(2 * M_PI * i / n), 0;
+  cone.positions.row(n) << 0, 0, 1;
+  cone.positions.row(n + 1) << 0, 0, -1;
+  cone.triangles.resize(2 * n, 3);
+  for (int i = 0; i < n; ++i) {
+    cone.triangles.row(2 * i) << i, (i + 1) % n, n;
+    cone.triangles.row(2 * i + 1) << (i + 1) % n, i, n + 1;
+  }
+  SegmentOptions so;
+  so.field.axis = Eigen::Vector3d(1, 0, 0);
+  Segmentation seg = segment_mesh(cone, so);
+  AtlasOptions o;
+  o.chart.relax = false;
+  o.stretch_threshold = 0;
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "double cone");
+  int grown = 0;
+  for (const std::string& n : atlas.notes) grown += n.find("is not injective") != std::string::npos && n.find("grown into") != std::string::npos;
+  EXPECT_GT(grown, 0) << "the reproducer no longer folds";
+  EXPECT_GT(atlas.charts.size(), seg.primitives.size());
+  for (const Chart& c : atlas.charts) {
+    EXPECT_TRUE(c.injectivity.injective());
+    EXPECT_EQ(c.domain, "circle");
+  }
 }
 
 TEST(Charts, ComponentChartsOpenTheirConesAtTheTips) {

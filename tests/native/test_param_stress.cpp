@@ -322,12 +322,17 @@ TEST(ParamStress, SuzanneComponentsInBothModes) {
 // Cases that broke the guarantees before the boundary barrier and the exact cuts: a square
 // cylinder one face tall (genus_surface(2, 24) under geodesic distance at 48 levels), exact
 // contours next to vertices on a thin torus, a three-sided tube. With relaxation (the default
-// of every front-end), per primitive and in auto layout, they are clean.
-TEST(ParamStress, FormerKnownLimitsAreCleanWhenRelaxed) {
+// of every front-end), per primitive and in auto layout, they are clean; so are they on the
+// fixed domains, the paper's annulus too, since charts that are not injective, or that lose
+// triangles once packed, are grown into disks (the annulus alone left 41-49 flipped).
+TEST(ParamStress, FormerKnownLimitsAreClean) {
   const std::vector<AtlasOptions> all = {
       options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, true),
       options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, true, false,
-              ChartLayout::Auto, 1.1)};
+              ChartLayout::Auto, 1.1),
+      options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Square, false),
+      options(WeightKind::Uniform, DiskDomain::Square, CylinderDomain::Annulus, false),
+      options(WeightKind::MeanValue, DiskDomain::Circle, CylinderDomain::Rectangle, false)};
   run(genus_surface(2, 24), field(FieldKind::Geodesic, 48), all, "genus_surface(2, 24) geodesic 48");
   run(torus(1, 0.1, 64, 3), field(FieldKind::Height, 16, BoundaryMode::Exact), all, "torus(1, 0.1, 64, 3) exact");
   run(open_cylinder(64, 3), SegmentOptions{}, all, "open_cylinder(64, 3)");

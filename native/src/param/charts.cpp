@@ -658,7 +658,12 @@ DistortionReport atlas_distortion(const TriMesh& mesh, const Atlas& atlas) {
   return total;
 }
 
-// One piece of grow_disks as a chart of the primitive `of` came from, mapped as a disk.
+// What a chart is, for notes: its primitive, or its component.
+std::string chart_name(const Chart& c) {
+  return c.primitive >= 0 ? "primitive " + std::to_string(c.primitive) : "component " + std::to_string(c.component);
+}
+
+// One piece of grow_disks as a chart of the primitive (or component) `of` came from, mapped as a disk.
 Chart disk_chart(const Segmentation& seg, const Topology& topology, const Chart& of, const std::vector<int>& faces,
                  const ChartOptions& options) {
   Chart chart;
@@ -670,7 +675,7 @@ Chart disk_chart(const Segmentation& seg, const Topology& topology, const Chart&
   const std::vector<std::vector<int>> loops = mesh_boundary_loops(t);
   if (loops.size() != 1 || genus_of(t, 1) != 0)
     throw TopologyError("a grown piece of " + std::to_string(faces.size()) + " faces is not a disk");
-  chart.notes.push_back("a disk grown from primitive " + std::to_string(of.primitive) + " (" +
+  chart.notes.push_back("a disk grown from " + chart_name(of) + " (" +
                         std::to_string(faces.size()) + " faces)");
   map_disk_or_defer(chart, std::move(t), loops.front(), options, -1, false, false);
   return chart;
@@ -762,6 +767,37 @@ std::vector<Chart> grown_disk_charts(const Segmentation& seg, const Topology& to
   const double budget = DiskGrowthOptions{}.max_curvature;
   return disk_charts(seg, topology, of, grow_disks(seg.mesh, topology, faces, DiskGrowthOptions{budget}), options,
                      budget, 3);
+}
+
+// The charts of last resort for injectivity: the faces of `of`, a chart that is not injective
+// (a fixed domain's barycentric map crowded below double precision: a cone whose rim vertices
+// each join the same two apexes on its boundary squeezes them together geometrically, 0.27 a
+// step under uniform weights), grown into disks of at most half its 3D area, each mapped as
+// any disk; a piece still not injective is grown again at half its own area, `depth` times at
+// most. Smaller pieces hold shorter chains, so their maps keep their triangles apart. Empty if
+// a piece cannot be charted, or stays not injective at the last depth.
+std::vector<Chart> injective_disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
+                                         const std::vector<std::vector<int>>& disks, const ChartOptions& options,
+                                         int depth) {
+  if (disks.size() < 2) return {};
+  std::vector<std::string> errors;
+  std::vector<Chart> grown =
+      chart_all(disks.size(), [&](size_t i) { return disk_chart(seg, topology, of, disks[i], options); }, &errors);
+  std::vector<Chart> out;
+  for (size_t i = 0; i < grown.size(); ++i) {
+    if (!errors[i].empty()) return {};
+    if (grown[i].injectivity.injective()) {
+      out.push_back(std::move(grown[i]));
+      continue;
+    }
+    if (depth == 0) return {};
+    const DiskGrowthOptions halved{DiskGrowthOptions{}.max_curvature, grown[i].distortion.area_3d / 2};
+    std::vector<Chart> finer = injective_disk_charts(
+        seg, topology, of, disks_of_disk(seg, topology, grown[i].face_source, halved), options, depth - 1);
+    if (finer.empty()) return {};
+    for (Chart& f : finer) out.push_back(std::move(f));
+  }
+  return out;
 }
 
 }  // namespace
@@ -991,27 +1027,87 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       for (size_t i = before; i < atlas.charts.size(); ++i) grown_after.insert(static_cast<int>(i));
     }
   }
+  // Injectivity before any layout or threshold: a chart that is not injective in its own domain
+  // is replaced by disks grown on it that are. The fixed domains come out so (a relaxed map
+  // that would not be injective falls back to one that is): on a double cone of 500 triangles
+  // with --fixed-boundary its two cones had 30 and 36 flipped triangles, the paper's annulus
+  // on thin tubes 41-49.
+  constexpr int kInjectiveDepth = 6;  // pieces down to 1/128 of the chart's area
+  for (size_t i = 0, charts = atlas.charts.size(); i < charts; ++i) {
+    const Chart& c = atlas.charts[i];
+    if (c.injectivity.injective()) continue;
+    const DiskGrowthOptions halved{DiskGrowthOptions{}.max_curvature, c.distortion.area_3d / 2};
+    std::vector<Chart> pieces = injective_disk_charts(
+        seg, topology, c, grow_disks(seg.mesh, topology, c.face_source, halved), chart_options, kInjectiveDepth);
+    std::ostringstream note;
+    note << "chart of " << chart_name(c) << " (" << c.domain << ") is not injective: " << c.injectivity.flipped
+         << " flipped and " << c.injectivity.degenerate << " degenerate triangles"
+         << (c.injectivity.boundary_simple ? "" : ", its boundary crossing itself");
+    if (pieces.empty()) {
+      note << "; no disks grown on it map injectively either";
+    } else {
+      note << "; grown into " << pieces.size() << " disk charts that are, normalized L2 stretch "
+           << combined_l2(pieces);
+      atlas.charts[i] = std::move(pieces[0]);
+      for (size_t k = 1; k < pieces.size(); ++k) atlas.charts.push_back(std::move(pieces[k]));
+    }
+    atlas.notes.push_back(note.str());
+  }
   atlas.param_ms = ms_since(t0);
 
   t0 = Clock::now();
-  std::vector<UVs> chart_uvs;
-  std::vector<double> areas, uv_areas;
-  for (const Chart& c : atlas.charts) {
-    chart_uvs.push_back(c.uv);
-    areas.push_back(c.distortion.area_3d);
-    uv_areas.push_back(c.distortion.area_uv);
-  }
-  atlas.placements = pack_charts(chart_uvs, areas, options.pack, uv_areas);
-  atlas.corner_uv = UVs::Zero(3 * seg.mesh.num_faces(), 2);
-  // Each chart's faces, and then the mesh's half-edges, in halves on both cores: every face's
-  // corners are written once, and the seams are sorted after.
-  for (size_t i = 0; i < atlas.charts.size(); ++i) {
-    const Chart& c = atlas.charts[i];
-    for_each_in_halves(0, c.mesh.num_faces(), [&](int lf, int) {
-      for (int k = 0; k < 3; ++k)
-        atlas.corner_uv.row(3 * c.face_source[lf] + k) =
-            atlas.placements[i].apply(c.uv.row(c.mesh.triangles(lf, k)).transpose()).transpose();
-    });
+  // Packing scales each chart by its 3D area: a chart injective in its own domain may still
+  // lose triangles to rounding once scaled and moved into the atlas (a domain far thinner than
+  // the atlas's resolution, such as the paper's annulus on a thin tube). Such a chart is grown
+  // into disks as above and the atlas packed again, twice at most; what still collapses is
+  // reported below.
+  constexpr int kRepacks = 2;
+  std::vector<int> collapsed;  // per chart, its triangles flipped or of zero area once packed
+  for (int repack = 0;; ++repack) {
+    std::vector<UVs> chart_uvs;
+    std::vector<double> areas, uv_areas;
+    for (const Chart& c : atlas.charts) {
+      chart_uvs.push_back(c.uv);
+      areas.push_back(c.distortion.area_3d);
+      uv_areas.push_back(c.distortion.area_uv);
+    }
+    atlas.placements = pack_charts(chart_uvs, areas, options.pack, uv_areas);
+    atlas.corner_uv = UVs::Zero(3 * seg.mesh.num_faces(), 2);
+    // Each chart's faces in halves on both cores: every face's corners are written once.
+    for (size_t i = 0; i < atlas.charts.size(); ++i) {
+      const Chart& c = atlas.charts[i];
+      for_each_in_halves(0, c.mesh.num_faces(), [&](int lf, int) {
+        for (int k = 0; k < 3; ++k)
+          atlas.corner_uv.row(3 * c.face_source[lf] + k) =
+              atlas.placements[i].apply(c.uv.row(c.mesh.triangles(lf, k)).transpose()).transpose();
+      });
+    }
+    atlas.total = atlas_distortion(seg.mesh, atlas);
+    collapsed.assign(atlas.charts.size(), 0);
+    if (atlas.total.flipped + atlas.total.degenerate == 0) break;
+    for (size_t i = 0; i < atlas.charts.size(); ++i)
+      for (int f : atlas.charts[i].face_source)
+        collapsed[i] += orient2d(atlas.corner_uv.row(3 * f).transpose(), atlas.corner_uv.row(3 * f + 1).transpose(),
+                                 atlas.corner_uv.row(3 * f + 2).transpose()) <= 0;
+    if (repack == kRepacks) break;
+    bool replaced = false;
+    for (size_t i = 0, charts = atlas.charts.size(); i < charts; ++i) {
+      if (collapsed[i] == 0 || !atlas.charts[i].injectivity.injective()) continue;
+      const Chart& c = atlas.charts[i];
+      const DiskGrowthOptions halved{DiskGrowthOptions{}.max_curvature, c.distortion.area_3d / 2};
+      std::vector<Chart> pieces = injective_disk_charts(
+          seg, topology, c, grow_disks(seg.mesh, topology, c.face_source, halved), chart_options, kInjectiveDepth);
+      if (pieces.empty()) continue;
+      std::ostringstream note;
+      note << "chart of " << chart_name(c) << " (" << c.domain << ") lost " << collapsed[i]
+           << " triangles to rounding once packed: grown into " << pieces.size()
+           << " disk charts, normalized L2 stretch " << combined_l2(pieces);
+      atlas.notes.push_back(note.str());
+      atlas.charts[i] = std::move(pieces[0]);
+      for (size_t k = 1; k < pieces.size(); ++k) atlas.charts.push_back(std::move(pieces[k]));
+      replaced = true;
+    }
+    if (!replaced) break;
   }
   // (seg.topology, hence `topology`, follows exact cuts that refined the mesh since the start.)
   std::vector<std::pair<int, int>> seams[2];
@@ -1027,21 +1123,12 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   });
   for (const auto& half : seams) atlas.seam_edges.insert(atlas.seam_edges.end(), half.begin(), half.end());
   std::sort(atlas.seam_edges.begin(), atlas.seam_edges.end());
-  atlas.total = atlas_distortion(seg.mesh, atlas);
-  // A chart injective in its own domain can still lose triangles to rounding once scaled and
-  // moved into the atlas (a domain far thinner than the atlas's resolution): say which.
-  const bool any_collapsed = atlas.total.flipped + atlas.total.degenerate > 0;
-  for (size_t i = 0; any_collapsed && i < atlas.charts.size(); ++i) {
+  // What still collapses once packed (its charts could not be grown into disks that do not).
+  for (size_t i = 0; i < atlas.charts.size(); ++i) {
+    if (collapsed[i] == 0) continue;
     Chart& c = atlas.charts[i];
-    int collapsed = 0;
-    for (int f : c.face_source) {
-      const Eigen::Vector2d a = atlas.corner_uv.row(3 * f).transpose(), b = atlas.corner_uv.row(3 * f + 1).transpose(),
-                            d = atlas.corner_uv.row(3 * f + 2).transpose();
-      collapsed += orient2d(a, b, d) <= 0;
-    }
-    if (collapsed == 0) continue;
     std::ostringstream note;
-    note << "chart " << i << ": " << collapsed << " of its triangles are flipped or of zero area once packed into the atlas"
+    note << "chart " << i << ": " << collapsed[i] << " of its triangles are flipped or of zero area once packed into the atlas"
          << (c.injectivity.injective() ? " (injective in its own domain, too thin for the atlas's precision)" : "");
     c.notes.push_back(note.str());
     atlas.notes.push_back(note.str());
