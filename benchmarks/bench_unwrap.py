@@ -34,6 +34,7 @@ DATA = ROOT / "tests" / "data"
 MESHES = ("torus.off", "eight.off", "fertility.off", "kitten.nf20k.off", "bob_tri.obj", "spot.obj")
 TORI = ((100, 50), (200, 100), (400, 200), (548, 274))  # 10k, 40k, 160k, ~300k faces
 BIG_TORUS = (768, 384)  # ~590k faces
+CARDS = 30_000  # separate quads, as foliage or particle cards: one chart each
 SUBDIVIDED_ONLY = ("horse_quad.obj",)  # cut into many primitives: mid-sized charts
 ABF_LIMIT = 150_000
 SUBDIVIDED_FACES = 140_000
@@ -54,6 +55,22 @@ def torus(nu, nv, major=1.0, minor=0.35):
     quads = np.stack([a, b, c, d], axis=-1).reshape(-1, 4)
     tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]).astype(np.int32)
     return pos, tris
+
+
+def cards(count, seed=1):
+    """count separate quads (two triangles each, one polygon id per quad), at random places and
+    turns in a 100-unit cube, as a mesh of foliage or particle cards."""
+    rng = np.random.default_rng(seed)
+    corners = np.array([[-0.5, 0, 0], [0.5, 0, 0], [0.5, 0, 1], [-0.5, 0, 1]])
+    turn = rng.uniform(0, 2 * np.pi, count)
+    rot = np.zeros((count, 3, 3))
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = (
+        np.cos(turn), -np.sin(turn), np.sin(turn), np.cos(turn), 1)
+    pos = (np.einsum("nij,kj->nki", rot, corners) + rng.uniform(0, 100, (count, 1, 3))).reshape(-1, 3)
+    base = 4 * np.arange(count)[:, None]
+    tris = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]]).astype(np.int32)
+    ids = np.concatenate([np.arange(count), np.arange(count)]).astype(np.int32)
+    return pos, tris, ids
 
 
 def subdivide(positions, triangles, order="children"):
@@ -311,6 +328,9 @@ def main():
         if 2 * nu * nv <= args.max_faces:
             positions, triangles = torus(nu, nv)
             bench(f"torus {nu}x{nv}", positions, triangles, None, args, rows)
+    if not args.subdivided and 2 * CARDS <= args.max_faces:
+        positions, triangles, ids = cards(CARDS)
+        bench(f"{CARDS} cards", positions, triangles, ids, args, rows, only_default=True)
     header = ("mesh", "faces", "method", "time ms", "L2 norm", "Linf norm", "flipped", "islands")
     width = max([18] + [len(r[0]) + 1 for r in rows])  # the mesh column
     print(f"{header[0]:<{width}}{header[1]:>8}  {header[2]:<19}{header[3]:>10}{header[4]:>9}"

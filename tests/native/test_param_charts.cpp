@@ -20,6 +20,7 @@
 #include "paragraph/mesh/shapes.h"
 #include "paragraph/mesh/topology.h"
 #include "paragraph/param/charts.h"
+#include "paragraph/param/pack.h"
 #include "paragraph/param/relax.h"
 #include "paragraph/report/obj.h"
 #include "paragraph/segment/segmentation.h"
@@ -572,6 +573,42 @@ TEST(Charts, ChartsThatCollapseOncePackedAreGrownIntoDisks) {
   for (const Chart& c : atlas.charts) EXPECT_TRUE(c.injectivity.injective());
   for (const std::string& n : atlas.notes) EXPECT_EQ(n.find("of zero area once packed"), std::string::npos) << n;
   EXPECT_LT(annuli, static_cast<int>(seg.primitives.size()));
+}
+
+TEST(Charts, AMarginWithoutRoomForTheChartsIsNarrowed) {
+  // 600 separate triangles, one chart each: a margin of 0.05 leaves no room for them (it must
+  // be at most 1 / (sqrt(600) + 1) = 0.039), which failed the unwrap; now the atlas is packed
+  // with a narrower margin, and a note says which.
+  constexpr int n = 600;
+  TriMesh soup;
+  soup.positions.resize(3 * n, 3);
+  soup.triangles.resize(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const double x = i % 25, y = i / 25;
+    soup.positions.row(3 * i) << x, y, 0;
+    soup.positions.row(3 * i + 1) << x + 0.5, y, 0;
+    soup.positions.row(3 * i + 2) << x, y + 0.5, 0.1;
+    soup.triangles.row(i) << 3 * i, 3 * i + 1, 3 * i + 2;
+  }
+  Segmentation seg = segment_mesh(soup, SegmentOptions{});
+  AtlasOptions o;
+  o.pack.margin = 0.05;
+  EXPECT_THROW(pack_charts(std::vector<UVs>(n, UVs::Identity(3, 2)), std::vector<double>(n, 1.0), o.pack),
+               InvalidInputError)
+      << "the margin has room for the charts: the case tests nothing";
+  const Atlas atlas = build_atlas(seg, o);
+  expect_atlas_valid(seg, atlas, "600 triangles");
+  EXPECT_EQ(atlas.charts.size(), static_cast<size_t>(n));
+  const auto note = std::find_if(atlas.notes.begin(), atlas.notes.end(), [](const std::string& s) {
+    return s.rfind("a margin of 0.05 leaves no room for 600 charts: packed with a margin of", 0) == 0;
+  });
+  ASSERT_NE(note, atlas.notes.end());
+  const double used = std::stod(note->substr(note->rfind(' ') + 1));
+  EXPECT_GT(used, 0.0);
+  EXPECT_LE(used, 1 / (std::sqrt(600.0) + 1));
+  // The narrower margin is kept to the atlas border.
+  EXPECT_GE(atlas.corner_uv.minCoeff(), used * (1 - 1e-5));  // the note gives 6 digits
+  EXPECT_LE(atlas.corner_uv.maxCoeff(), 1 - used * (1 - 1e-5));
 }
 
 TEST(Charts, ChartsThatAreNotInjectiveAreGrownIntoDisks) {

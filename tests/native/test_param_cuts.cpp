@@ -129,9 +129,11 @@ TEST(TipCuts, BothCoresGiveTheSequentialPaths) {
     options.levels = c.levels;
     const Segmentation seg = segment_mesh(read_mesh(std::string(PARAGRAPH_TEST_DATA) + "/" + c.file), options);
     for (int component = 0; component < static_cast<int>(seg.components.size()); ++component) {
-      std::vector<int> faces;
+      std::vector<int> faces, prims;
       for (int f = 0; f < seg.mesh.num_faces(); ++f)
         if (seg.primitives[seg.primitive_of_face[f]].component == component) faces.push_back(f);
+      for (const Primitive& p : seg.primitives)
+        if (p.component == component) prims.push_back(p.id);
       // With no cut yet, and with one contour of the component cut open (as a handle's is).
       std::vector<std::unordered_set<long long>> starts(1);
       for (const BoundaryLoop& loop : seg.loops)
@@ -145,7 +147,7 @@ TEST(TipCuts, BothCoresGiveTheSequentialPaths) {
       for (const auto& start : starts) {
         const Reference expected = sequential_tip_cuts(seg, faces, component, start);
         std::unordered_set<long long> cut = start;
-        const int joined = detail::add_tip_cuts(seg, seg.topology, faces, component, cut);
+        const int joined = detail::add_tip_cuts(seg, seg.topology, faces, prims, cut);
         const std::string what = c.file + " at " + std::to_string(c.levels) + " levels, component " +
                                  std::to_string(component) + (start.empty() ? "" : ", a contour cut");
         EXPECT_EQ(joined, expected.joined) << what;

@@ -1117,19 +1117,20 @@ void cut_tip_path(const std::vector<int>& path, std::vector<char>& reached, std:
 
 }  // namespace
 
-int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int component,
-                 std::unordered_set<long long>& cut_edges) {
-  std::vector<char> in_faces(seg.mesh.num_faces(), 0);
-  for (int f : faces) in_faces[f] = 1;
+int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
+                 const std::vector<int>& prims, std::unordered_set<long long>& cut_edges) {
   std::vector<int> tips;
-  for (const Primitive& prim : seg.primitives) {
-    if (prim.component != component || prim.type != PrimitiveType::Cone || prim.loops.empty()) continue;
+  for (int p : prims) {
+    const Primitive& prim = seg.primitives[p];
+    if (prim.type != PrimitiveType::Cone || prim.loops.empty()) continue;
     // A cone bounded by the mesh boundary is already open there (a flat disk needs no cut).
     if (seg.loops[prim.loops.front()].primitive_b < 0) continue;
     const int tip = cone_tip(seg, prim);
     if (tip >= 0) tips.push_back(tip);
   }
   if (tips.empty()) return 0;
+  std::vector<char> in_faces(seg.mesh.num_faces(), 0);
+  for (int f : faces) in_faces[f] = 1;
   std::vector<char> reached(seg.mesh.num_vertices(), 0);  // on a cut, the boundary or a tip path
   size_t first = 0;
   if (!mark_boundary(topology, faces, in_faces, cut_edges, reached)) reached[tips[first++]] = 1;  // closed genus-0: grow the tree from one tip

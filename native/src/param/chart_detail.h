@@ -133,9 +133,10 @@ std::vector<std::vector<int>> insert_exact_cuts(Segmentation& seg, int prim, con
 // The vertex of prim farthest in f from the mean of its first loop: a cone's tip (the
 // extremum of f); -1 if it has no loop or no vertex off it.
 int cone_tip(const Segmentation& seg, const Primitive& prim);
-// Adds the edges of paths from the tips of the component's cones to cut_edges; returns how many
-// tips were joined.
-int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces, int component,
+// Adds the edges of paths from the tips of the cones among `prims` (the primitives of the
+// component whose faces are `faces`) to cut_edges; returns how many tips were joined.
+int add_tip_cuts(const Segmentation& seg, const Topology& topology, const std::vector<int>& faces,
+                 const std::vector<int>& prims,
                  std::unordered_set<long long>& cut_edges);
 // The shortest edge path over `faces` from vertex target to their boundary or to a cut already
 // in cut_edges, added to them: the vertex path (seg.mesh vertices, target last), empty if target

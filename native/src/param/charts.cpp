@@ -47,12 +47,21 @@ InjectivityReport measured_injectivity(const Chart& chart, const std::vector<int
 Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topology, int prim,
                                  const ChartOptions& options, const std::vector<std::vector<int>>& exact_cuts);
 
+// Each component's faces, primitives and the contour loops its primitives share, in index
+// order, found in one pass over the mesh for all components (a pass per component was
+// quadratic: 30,000 separate cards took 8.8 s to chart).
+struct ComponentParts {
+  std::vector<std::vector<int>> faces, prims;
+  std::vector<std::vector<const BoundaryLoop*>> loops;
+};
+ComponentParts component_parts(const Segmentation& seg, int components);
+
 // parameterize_component, except that with `estimated` a chart that its coarse chart measures
 // above ChartOptions::slit_above, and that no slit follows, is left there (Auto charts such a
 // component per primitive): its uv has no rows, distortion.l2_normalized is the coarse chart's
 // and *estimated is set.
-Chart chart_of_component(const Segmentation& seg, const Topology& topology, int component, const ChartOptions& options,
-                         bool* estimated);
+Chart chart_of_component(const Segmentation& seg, const Topology& topology, int component, const ComponentParts& parts,
+                         const ChartOptions& options, bool* estimated);
 
 // Chart vertices that share a mesh vertex, each paired with the first of them: the cut copies
 // of a chart extracted with cut edges.
@@ -432,27 +441,40 @@ const char* chart_kind(const Chart& chart) { return chart.primitive < 0 ? "compo
 
 Chart parameterize_component(const Segmentation& seg, const Topology& topology, int component,
                              const ChartOptions& options) {
-  return chart_of_component(seg, topology, component, options, nullptr);
+  int components = component + 1;
+  for (const Primitive& p : seg.primitives) components = std::max(components, p.component + 1);
+  if (component < 0) throw InvalidInputError("parameterize_component: no component " + std::to_string(component));
+  return chart_of_component(seg, topology, component, component_parts(seg, components), options, nullptr);
 }
 
 namespace {
 
-Chart chart_of_component(const Segmentation& seg, const Topology& topology, int component, const ChartOptions& options,
-                         bool* estimated) {
+ComponentParts component_parts(const Segmentation& seg, int components) {
+  ComponentParts parts;
+  parts.faces.resize(components);
+  parts.prims.resize(components);
+  parts.loops.resize(components);
+  for (int f = 0; f < seg.mesh.num_faces(); ++f) parts.faces[seg.primitives[seg.primitive_of_face[f]].component].push_back(f);
+  for (const Primitive& p : seg.primitives) parts.prims[p.component].push_back(p.id);
+  for (const BoundaryLoop& loop : seg.loops) parts.loops[seg.primitives[loop.primitive_a].component].push_back(&loop);
+  return parts;
+}
+
+Chart chart_of_component(const Segmentation& seg, const Topology& topology, int component, const ComponentParts& parts,
+                         const ChartOptions& options, bool* estimated) {
   Chart chart;
   chart.component = component;
   chart.type = PrimitiveType::Body;
-  std::vector<int> faces;
-  for (int f = 0; f < seg.mesh.num_faces(); ++f)
-    if (seg.primitives[seg.primitive_of_face[f]].component == component) faces.push_back(f);
-  if (faces.empty()) throw InvalidInputError("parameterize_component: no component " + std::to_string(component));
+  if (component < 0 || component >= static_cast<int>(parts.faces.size()) || parts.faces[component].empty())
+    throw InvalidInputError("parameterize_component: no component " + std::to_string(component));
+  const std::vector<int>& faces = parts.faces[component];
   // A spanning tree of the component's shape graph keeps primitives glued; every shared loop
   // off the tree closes a cycle of the graph, a handle, and is cut open.
   UnionFind joined(static_cast<int>(seg.primitives.size()));  // primitives glued so far
   std::vector<const BoundaryLoop*> cut_loops, tree_loops;
   int mesh_loops = 0;
-  for (const BoundaryLoop& loop : seg.loops) {
-    if (seg.primitives[loop.primitive_a].component != component) continue;
+  for (const BoundaryLoop* loop_of : parts.loops[component]) {
+    const BoundaryLoop& loop = *loop_of;
     if (loop.primitive_b < 0) {
       ++mesh_loops;
       continue;
@@ -465,7 +487,7 @@ Chart chart_of_component(const Segmentation& seg, const Topology& topology, int 
     const auto& v = loop->vertices;
     for (size_t i = 0; i < v.size(); ++i) cut_edges.insert(edge_key(v[i], v[(i + 1) % v.size()]));
   }
-  const int tip_cuts = add_tip_cuts(seg, topology, faces, component, cut_edges);
+  const int tip_cuts = add_tip_cuts(seg, topology, faces, parts.prims[component], cut_edges);
   // A closed genus-0 component without tips to join needs a boundary: a slit along half of
   // its longest contour (a whole contour would cut it in two; a short one would map the sphere
   // through a pinhole).
@@ -832,9 +854,11 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     const bool strict = options.layout == ChartLayout::Components;
     // Auto may stop where a component's coarse chart is already above the threshold.
     const auto estimated = std::make_unique<bool[]>(static_cast<size_t>(components));
+    const ComponentParts parts = component_parts(seg, components);
     std::vector<Chart> charts = chart_all(components, [&](size_t c) {
       if (too_many_handles(handles_left[c])) return Chart();
-      return chart_of_component(seg, topology, static_cast<int>(c), chart_options, strict ? nullptr : &estimated[c]);
+      return chart_of_component(seg, topology, static_cast<int>(c), parts, chart_options,
+                                strict ? nullptr : &estimated[c]);
     }, strict ? nullptr : &errors);
     for (int c = 0; c < components; ++c) {
       Chart& chart = charts[c];
@@ -1063,6 +1087,25 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   // reported below.
   constexpr int kRepacks = 2;
   std::vector<int> collapsed;  // per chart, its triangles flipped or of zero area once packed
+  // A margin m leaves room for n charts only if n slots of at least m x m fit in the square
+  // with a margin round it: m <= 1 / (sqrt(n) + 1). Beyond that (45,000 separate triangles at
+  // the default 0.005) the atlas is packed with half that bound, halved again while the
+  // packing finds no room, and a note says so: an unwrap of that many charts should not end
+  // in an error about its margin.
+  PackOptions pack = options.pack;
+  auto pack_with_room = [&](const std::vector<UVs>& uvs, const std::vector<double>& areas,
+                            const std::vector<double>& uv_areas) {
+    const double room = 1 / (std::sqrt(static_cast<double>(uvs.size())) + 1);
+    if (pack.margin > room) pack.margin = room / 2;
+    for (;;) {
+      try {
+        return pack_charts(uvs, areas, pack, uv_areas);
+      } catch (const InvalidInputError&) {
+        if (pack.margin == 0) throw;  // not the margin's fault
+        pack.margin = pack.margin > 1e-9 ? pack.margin / 2 : 0;
+      }
+    }
+  };
   for (int repack = 0;; ++repack) {
     std::vector<UVs> chart_uvs;
     std::vector<double> areas, uv_areas;
@@ -1071,7 +1114,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       areas.push_back(c.distortion.area_3d);
       uv_areas.push_back(c.distortion.area_uv);
     }
-    atlas.placements = pack_charts(chart_uvs, areas, options.pack, uv_areas);
+    atlas.placements = pack_with_room(chart_uvs, areas, uv_areas);
     atlas.corner_uv = UVs::Zero(3 * seg.mesh.num_faces(), 2);
     // Each chart's faces in halves on both cores: every face's corners are written once.
     for (size_t i = 0; i < atlas.charts.size(); ++i) {
@@ -1123,6 +1166,12 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   });
   for (const auto& half : seams) atlas.seam_edges.insert(atlas.seam_edges.end(), half.begin(), half.end());
   std::sort(atlas.seam_edges.begin(), atlas.seam_edges.end());
+  if (pack.margin != options.pack.margin) {
+    std::ostringstream note;
+    note << "a margin of " << options.pack.margin << " leaves no room for " << atlas.charts.size()
+         << " charts: packed with a margin of " << pack.margin;
+    atlas.notes.push_back(note.str());
+  }
   // What still collapses once packed (its charts could not be grown into disks that do not).
   for (size_t i = 0; i < atlas.charts.size(); ++i) {
     if (collapsed[i] == 0) continue;

@@ -274,6 +274,14 @@ std::vector<ChartPlacement> pack_charts(const std::vector<UVs>& charts, const st
   if (!(largest > 0)) g = 1;
   double side = 0;
   bool feasible = false;
+  // The gap g must be at least needed(g), which grows with g (the layout's side does) but
+  // slower, unless there are too many charts for the margin. g = needed(g) a hair up reaches
+  // it in 2-4 tries on most atlases, but with thousands of small charts the gaps make most of
+  // the side and each try gains little (30,000 separate cards: 38 tries, each packing every
+  // chart 9 times): from the ninth try on, g steps to where the line through the last two
+  // tries says needed(g) = g, when that lies ahead.
+  constexpr int kPlainTries = 8;
+  double last_g = 0, last_excess = 0;
   for (int iter = 0; iter < 200 && !feasible; ++iter) {
     side = pack_best(rects, order, g);
     const double needed = me / (1 - me) * side;  // F g >= m with F = (1 - m) / side
@@ -281,7 +289,15 @@ std::vector<ChartPlacement> pack_charts(const std::vector<UVs>& charts, const st
       feasible = true;
     } else {
       if (iter > 0 && needed > 1e3 * g) break;  // the gaps alone outgrow the square
-      g = needed * 1.001;
+      const double excess = needed - g, next = needed * 1.001;
+      double ahead = next;
+      if (iter >= kPlainTries && excess < last_excess) {
+        const double root = g + excess * (g - last_g) / (last_excess - excess);
+        if (std::isfinite(root)) ahead = std::max(next, root * 1.001);
+      }
+      last_g = g;
+      last_excess = excess;
+      g = ahead;
     }
   }
   if (!feasible || !(side > 0 && std::isfinite(side)))

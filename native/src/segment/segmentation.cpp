@@ -79,22 +79,35 @@ std::vector<ComponentMesh> split_components(const TriMesh& mesh, const FaceCompo
   return out;
 }
 
+// Every face's and vertex's index within its own component (each belongs to one), for
+// component_topology: one pair of arrays for all components, not one per component (with tens
+// of thousands of components, as separate cards or parts, arrays the whole mesh's size per
+// component took most of the segmentation).
+struct LocalIndices {
+  std::vector<int> face, vertex;
+};
+LocalIndices local_indices(const Topology& whole, const std::vector<ComponentMesh>& parts) {
+  LocalIndices local{std::vector<int>(whole.num_faces, -1), std::vector<int>(whole.num_vertices, -1)};
+  for (const ComponentMesh& cm : parts) {
+    for (size_t f = 0; f < cm.face_to_input.size(); ++f) local.face[cm.face_to_input[f]] = static_cast<int>(f);
+    for (size_t v = 0; v < cm.vertex_to_input.size(); ++v) local.vertex[cm.vertex_to_input[v]] = static_cast<int>(v);
+  }
+  return local;
+}
+
 // The topology of a component from the whole mesh's: split_components keeps the faces in order
 // and their corners as they were, so only the indices are renumbered (no half-edges matched).
-Topology component_topology(const Topology& whole, const ComponentMesh& cm) {
+Topology component_topology(const Topology& whole, const ComponentMesh& cm, const LocalIndices& local) {
   Topology t;
   t.num_vertices = cm.mesh().num_vertices();
   t.num_faces = cm.mesh().num_faces();
-  std::vector<int> local_face(whole.num_faces, -1), local_vertex(whole.num_vertices, -1);
-  for (int f = 0; f < t.num_faces; ++f) local_face[cm.face_to_input[f]] = f;
-  for (int v = 0; v < t.num_vertices; ++v) local_vertex[cm.vertex_to_input[v]] = v;
-  auto local_halfedge = [&](int h) { return h < 0 ? -1 : 3 * local_face[he_face(h)] + h % 3; };
+  auto local_halfedge = [&](int h) { return h < 0 ? -1 : 3 * local.face[he_face(h)] + h % 3; };
   t.tail.resize(3 * static_cast<size_t>(t.num_faces));
   t.twin.resize(3 * static_cast<size_t>(t.num_faces));
   for (int f = 0; f < t.num_faces; ++f)
     for (int c = 0; c < 3; ++c) {
       const int h = 3 * cm.face_to_input[f] + c;
-      t.tail[3 * f + c] = local_vertex[whole.tail[h]];
+      t.tail[3 * f + c] = local.vertex[whole.tail[h]];
       t.twin[3 * f + c] = local_halfedge(whole.twin[h]);
     }
   t.vertex_halfedge.resize(t.num_vertices);
@@ -294,11 +307,12 @@ Segmentation segment_mesh(const TriMesh& input, const SegmentOptions& options) {
   std::vector<Topology> own_topologies(parts.size());
   std::vector<const Topology*> topologies(parts.size());
   std::vector<Eigen::VectorXd> part_fields;
+  const LocalIndices local = parts.size() == 1 && parts[0].in_place ? LocalIndices{} : local_indices(valid.topology, parts);
   for (size_t c = 0; c < parts.size(); ++c) {
     if (parts[c].in_place) {
       topologies[c] = &valid.topology;
     } else {
-      own_topologies[c] = component_topology(valid.topology, parts[c]);
+      own_topologies[c] = component_topology(valid.topology, parts[c], local);
       topologies[c] = &own_topologies[c];
     }
     part_fields.push_back(fields::break_ties(component_field(parts[c], *topologies[c], options.field, global_field)));
