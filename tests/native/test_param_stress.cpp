@@ -336,4 +336,9 @@ TEST(ParamStress, FormerKnownLimitsAreClean) {
   run(genus_surface(2, 24), field(FieldKind::Geodesic, 48), all, "genus_surface(2, 24) geodesic 48");
   run(torus(1, 0.1, 64, 3), field(FieldKind::Height, 16, BoundaryMode::Exact), all, "torus(1, 0.1, 64, 3) exact");
   run(open_cylinder(64, 3), SegmentOptions{}, all, "open_cylinder(64, 3)");
+  // Along edges, on the annulus: two of its charts lost triangles once packed, and the first
+  // repacking (only one of them grown into disks) made the other overlap itself.
+  run(torus(1, 0.1, 64, 3), field(FieldKind::Height, 16),
+      {options(WeightKind::ShapePreserving, DiskDomain::Circle, CylinderDomain::Annulus, false)},
+      "torus(1, 0.1, 64, 3) edges, annulus");
 }

@@ -291,6 +291,18 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     chart.uv = map_annulus(chart, t, loops, options);
     if (options.relax) chart.notes.push_back("not relaxed: the annulus is the paper's fixed domain, kept for comparison");
     measure(chart, boundary);
+    // Unflipped triangles inside a simple outer loop make a disk injective, not an annulus: its
+    // free inner loop, collapsing on a thin tube, can cross itself or lap over the ring round it.
+    if (chart.injectivity.injective()) {
+      UVs corner(3 * chart.mesh.num_faces(), 2);
+      std::vector<int> all(chart.mesh.num_faces());
+      for (int f = 0; f < chart.mesh.num_faces(); ++f) {
+        all[f] = f;
+        for (int k = 0; k < 3; ++k) corner.row(3 * f + k) = chart.uv.row(chart.mesh.triangles(f, k));
+      }
+      if (!check_injective(Triangles(0, 3), chart.uv, loops[1]).boundary_simple || atlas_overlaps(corner, {all}))
+        chart.injectivity.boundary_simple = false;
+    }
   } else if (k == 2 && !handles_cut) {
     t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
@@ -1051,8 +1063,9 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       for (size_t i = before; i < atlas.charts.size(); ++i) grown_after.insert(static_cast<int>(i));
     }
   }
-  // Injectivity before any layout or threshold: a chart that is not injective in its own domain
-  // is replaced by disks grown on it that are. The fixed domains come out so (a relaxed map
+  // Injectivity over any layout or threshold (their passes above replace charts by injective
+  // ones only): a chart that is not injective in its own domain is replaced by disks grown on
+  // it that are. The fixed domains come out so (a relaxed map
   // that would not be injective falls back to one that is): on a double cone of 500 triangles
   // with --fixed-boundary its two cones had 30 and 36 flipped triangles, the paper's annulus
   // on thin tubes 41-49.
@@ -1068,7 +1081,7 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
          << " flipped and " << c.injectivity.degenerate << " degenerate triangles"
          << (c.injectivity.boundary_simple ? "" : ", its boundary crossing itself");
     if (pieces.empty()) {
-      note << "; no disks grown on it map injectively either";
+      note << "; it could not be grown into disks that all map injectively";
     } else {
       note << "; grown into " << pieces.size() << " disk charts that are, normalized L2 stretch "
            << combined_l2(pieces);
@@ -1083,8 +1096,8 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   // Packing scales each chart by its 3D area: a chart injective in its own domain may still
   // lose triangles to rounding once scaled and moved into the atlas (a domain far thinner than
   // the atlas's resolution, such as the paper's annulus on a thin tube). Such a chart is grown
-  // into disks as above and the atlas packed again, twice at most; what still collapses is
-  // reported below.
+  // into disks as above and the atlas packed again, twice at most (the time counts as packing);
+  // what still collapses is reported below.
   constexpr int kRepacks = 2;
   std::vector<int> collapsed;  // per chart, its triangles flipped or of zero area once packed
   // A margin m leaves room for n charts only if n slots of at least m x m fit in the square
@@ -1106,6 +1119,21 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       }
     }
   };
+  struct Packing {
+    std::vector<Chart> charts;
+    std::vector<ChartPlacement> placements;
+    UVs corner_uv;
+    DistortionReport total;
+    std::vector<int> collapsed;
+    size_t notes = 0;
+    std::pair<bool, int> rank;  // overlapping, lost triangles
+    int round = 0;
+  };
+  std::optional<Packing> best;  // the best packing so far, once one has lost triangles
+  int last_round = 0;
+  const bool fixed_domains = std::any_of(atlas.charts.begin(), atlas.charts.end(), [](const Chart& c) {
+    return c.domain == "circle" || c.domain == "square" || c.domain == "rectangle" || c.domain == "annulus";
+  });
   for (int repack = 0;; ++repack) {
     std::vector<UVs> chart_uvs;
     std::vector<double> areas, uv_areas;
@@ -1127,23 +1155,43 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     }
     atlas.total = atlas_distortion(seg.mesh, atlas);
     collapsed.assign(atlas.charts.size(), 0);
-    if (atlas.total.flipped + atlas.total.degenerate == 0) break;
+    // Relaxed charts keep their triangles apart in the atlas as in their domain (the barrier
+    // holds their boundaries apart by far more than rounding); the fixed domains' crowded
+    // charts are tested for overlaps once packed, whatever they lost.
+    if (repack == 0 && atlas.total.flipped + atlas.total.degenerate == 0 && !fixed_domains) break;  // the usual way out
     for (size_t i = 0; i < atlas.charts.size(); ++i)
       for (int f : atlas.charts[i].face_source)
         collapsed[i] += orient2d(atlas.corner_uv.row(3 * f).transpose(), atlas.corner_uv.row(3 * f + 1).transpose(),
                                  atlas.corner_uv.row(3 * f + 2).transpose()) <= 0;
-    if (repack == kRepacks) break;
+    // A repacked atlas scales every chart anew, and one crowded far below the atlas's
+    // resolution but left as it was may then overlap itself (the paper's annulus on a thin
+    // torus at L2 1e14: 2 lost triangles in another chart before, itself overlapping after).
+    // Such charts are grown into disks too, and of the packings the best stays: atlases rank
+    // by whether they overlap, then by their lost triangles.
+    std::vector<std::vector<int>> chart_faces;
+    for (const Chart& c : atlas.charts) chart_faces.push_back(c.face_source);
+    std::vector<std::pair<int, int>> overlapping;
+    const std::pair<bool, int> rank{atlas_overlaps(atlas.corner_uv, chart_faces, &overlapping),
+                                    atlas.total.flipped + atlas.total.degenerate};
+    std::vector<char> overlaps(atlas.charts.size(), 0);
+    for (const auto& [a, b] : overlapping) overlaps[a] = overlaps[b] = 1;
+    last_round = repack;
+    if (!best || rank < best->rank)
+      best = Packing{atlas.charts, atlas.placements, atlas.corner_uv, atlas.total, collapsed, atlas.notes.size(), rank,
+                     repack};
+    if (rank == std::pair<bool, int>{false, 0} || repack == kRepacks) break;
     bool replaced = false;
     for (size_t i = 0, charts = atlas.charts.size(); i < charts; ++i) {
-      if (collapsed[i] == 0 || !atlas.charts[i].injectivity.injective()) continue;
+      if ((collapsed[i] == 0 && !overlaps[i]) || !atlas.charts[i].injectivity.injective()) continue;
       const Chart& c = atlas.charts[i];
       const DiskGrowthOptions halved{DiskGrowthOptions{}.max_curvature, c.distortion.area_3d / 2};
       std::vector<Chart> pieces = injective_disk_charts(
           seg, topology, c, grow_disks(seg.mesh, topology, c.face_source, halved), chart_options, kInjectiveDepth);
       if (pieces.empty()) continue;
       std::ostringstream note;
-      note << "chart of " << chart_name(c) << " (" << c.domain << ") lost " << collapsed[i]
-           << " triangles to rounding once packed: grown into " << pieces.size()
+      note << "chart of " << chart_name(c) << " (" << c.domain << ") "
+           << (collapsed[i] > 0 ? "lost " + std::to_string(collapsed[i]) + " triangles to rounding" : std::string("overlapped"))
+           << " once packed: grown into " << pieces.size()
            << " disk charts, normalized L2 stretch " << combined_l2(pieces);
       atlas.notes.push_back(note.str());
       atlas.charts[i] = std::move(pieces[0]);
@@ -1151,6 +1199,16 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
       replaced = true;
     }
     if (!replaced) break;
+  }
+  if (best && best->round != last_round) {  // a later packing did worse
+    atlas.charts = std::move(best->charts);
+    atlas.placements = std::move(best->placements);
+    atlas.corner_uv = std::move(best->corner_uv);
+    atlas.total = best->total;
+    collapsed = std::move(best->collapsed);
+    atlas.notes.resize(best->notes);
+    atlas.notes.push_back(std::string("charts grown into disks after losing triangles once packed made the atlas ") +
+                          "worse (overlapping, or more triangles lost): the packing before them kept");
   }
   // (seg.topology, hence `topology`, follows exact cuts that refined the mesh since the start.)
   std::vector<std::pair<int, int>> seams[2];
