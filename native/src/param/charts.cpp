@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
-#include <numeric>
 #include <memory>
+#include <numeric>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -121,10 +121,24 @@ void cut_handles(const Segmentation& seg, const Topology& topology, const std::v
                           std::to_string(cut) + " handle cycle(s)" + (left == 0 ? "" : ", not enough"));
 }
 
-// The chart's distortion and injectivity, measured on its uv.
-void measure(Chart& chart, const std::vector<int>& boundary) {
+// The chart's distortion and injectivity, measured on its uv. inner: the loops besides the
+// outer one `boundary` (an annulus's). Unflipped triangles inside a simple outer loop make a
+// disk injective, not a chart with holes: a free inner loop (the annulus's, collapsing on a
+// thin tube) can cross itself or lap over the ring round it, so such a chart is also tested
+// for inner loops that are not simple and for overlapping itself.
+void measure(Chart& chart, const std::vector<int>& boundary, const std::vector<std::vector<int>>& inner = {}) {
   chart.distortion = measure_distortion(chart.mesh, chart.uv, false);
   chart.injectivity = measured_injectivity(chart, boundary);
+  if (inner.empty() || !chart.injectivity.injective()) return;
+  bool simple = true;
+  for (const std::vector<int>& loop : inner) simple = simple && check_injective(Triangles(0, 3), chart.uv, loop).boundary_simple;
+  UVs corner(3 * chart.mesh.num_faces(), 2);
+  std::vector<int> all(chart.mesh.num_faces());
+  for (int f = 0; f < chart.mesh.num_faces(); ++f) {
+    all[f] = f;
+    for (int k = 0; k < 3; ++k) corner.row(3 * f + k) = chart.uv.row(chart.mesh.triangles(f, k));
+  }
+  if (!simple || atlas_overlaps(corner, {all})) chart.injectivity.boundary_simple = false;
 }
 
 // A disk chart mapped no further than its coarse chart (its uv has no rows yet), and what
@@ -290,19 +304,7 @@ Chart parameterize_cut_primitive(const Segmentation& seg, const Topology& topolo
     boundary = loops[0];
     chart.uv = map_annulus(chart, t, loops, options);
     if (options.relax) chart.notes.push_back("not relaxed: the annulus is the paper's fixed domain, kept for comparison");
-    measure(chart, boundary);
-    // Unflipped triangles inside a simple outer loop make a disk injective, not an annulus: its
-    // free inner loop, collapsing on a thin tube, can cross itself or lap over the ring round it.
-    if (chart.injectivity.injective()) {
-      UVs corner(3 * chart.mesh.num_faces(), 2);
-      std::vector<int> all(chart.mesh.num_faces());
-      for (int f = 0; f < chart.mesh.num_faces(); ++f) {
-        all[f] = f;
-        for (int k = 0; k < 3; ++k) corner.row(3 * f + k) = chart.uv.row(chart.mesh.triangles(f, k));
-      }
-      if (!check_injective(Triangles(0, 3), chart.uv, loops[1]).boundary_simple || atlas_overlaps(corner, {all}))
-        chart.injectivity.boundary_simple = false;
-    }
+    measure(chart, boundary, {loops.begin() + 1, loops.end()});
   } else if (k == 2 && !handles_cut) {
     t = cut_to_disk(chart, std::move(t), options);
     boundary = mesh_boundary_loops(t).front();
@@ -453,9 +455,8 @@ const char* chart_kind(const Chart& chart) { return chart.primitive < 0 ? "compo
 
 Chart parameterize_component(const Segmentation& seg, const Topology& topology, int component,
                              const ChartOptions& options) {
-  int components = component + 1;
+  int components = 0;
   for (const Primitive& p : seg.primitives) components = std::max(components, p.component + 1);
-  if (component < 0) throw InvalidInputError("parameterize_component: no component " + std::to_string(component));
   return chart_of_component(seg, topology, component, component_parts(seg, components), options, nullptr);
 }
 
@@ -753,6 +754,18 @@ std::vector<std::vector<int>> disks_of_disk(const Segmentation& seg, const Topol
   return disks;
 }
 
+// `disks` as charts of the primitive (or component) `of` names, mapped on both cores; empty
+// unless there are two or more and every one could be charted.
+std::vector<Chart> charted_disks(const Segmentation& seg, const Topology& topology, const Chart& of,
+                                 const std::vector<std::vector<int>>& disks, const ChartOptions& options) {
+  if (disks.size() < 2) return {};
+  std::vector<std::string> errors;
+  std::vector<Chart> grown =
+      chart_all(disks.size(), [&](size_t i) { return disk_chart(seg, topology, of, disks[i], options); }, &errors);
+  if (!std::all_of(errors.begin(), errors.end(), [](const std::string& e) { return e.empty(); })) return {};
+  return grown;
+}
+
 // `disks` (grown with the budget max_curvature) as charts of the primitive `of` names, on both
 // cores; empty unless there are two or more and every one maps injectively. A disk that still
 // stretches above ChartOptions::slit_above is grown again with half the budget, or failing
@@ -765,13 +778,8 @@ std::vector<std::vector<int>> disks_of_disk(const Segmentation& seg, const Topol
 std::vector<Chart> disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
                                const std::vector<std::vector<int>>& disks, const ChartOptions& options,
                                double max_curvature, int regrowths) {
-  if (disks.size() < 2) return {};
-  std::vector<std::string> errors;
-  std::vector<Chart> grown =
-      chart_all(disks.size(), [&](size_t i) { return disk_chart(seg, topology, of, disks[i], options); }, &errors);
-  const bool charted = std::all_of(errors.begin(), errors.end(), [](const std::string& e) { return e.empty(); }) &&
-                       std::all_of(grown.begin(), grown.end(), [](const Chart& g) { return g.injectivity.injective(); });
-  if (!charted) return {};
+  std::vector<Chart> grown = charted_disks(seg, topology, of, disks, options);
+  if (!std::all_of(grown.begin(), grown.end(), [](const Chart& g) { return g.injectivity.injective(); })) return {};
   if (options.slit_above <= 0 || regrowths == 0) return grown;
   std::vector<Chart> out;
   for (Chart& c : grown) {
@@ -813,13 +821,9 @@ std::vector<Chart> grown_disk_charts(const Segmentation& seg, const Topology& to
 std::vector<Chart> injective_disk_charts(const Segmentation& seg, const Topology& topology, const Chart& of,
                                          const std::vector<std::vector<int>>& disks, const ChartOptions& options,
                                          int depth) {
-  if (disks.size() < 2) return {};
-  std::vector<std::string> errors;
-  std::vector<Chart> grown =
-      chart_all(disks.size(), [&](size_t i) { return disk_chart(seg, topology, of, disks[i], options); }, &errors);
+  std::vector<Chart> grown = charted_disks(seg, topology, of, disks, options);
   std::vector<Chart> out;
   for (size_t i = 0; i < grown.size(); ++i) {
-    if (!errors[i].empty()) return {};
     if (grown[i].injectivity.injective()) {
       out.push_back(std::move(grown[i]));
       continue;
@@ -1069,26 +1073,32 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
   // that would not be injective falls back to one that is): on a double cone of 500 triangles
   // with --fixed-boundary its two cones had 30 and 36 flipped triangles, the paper's annulus
   // on thin tubes 41-49.
-  constexpr int kInjectiveDepth = 6;  // pieces down to 1/128 of the chart's area
-  for (size_t i = 0, charts = atlas.charts.size(); i < charts; ++i) {
+  // Replaces chart i by disks grown on it that map injectively, with a note of why (`what`)
+  // and with what; false, leaving the chart as it is, where there are none.
+  auto grow_injective = [&](size_t i, const std::string& what) {
     const Chart& c = atlas.charts[i];
-    if (c.injectivity.injective()) continue;
+    constexpr int kInjectiveDepth = 6;  // pieces down to 1/128 of the chart's area
     const DiskGrowthOptions halved{DiskGrowthOptions{}.max_curvature, c.distortion.area_3d / 2};
     std::vector<Chart> pieces = injective_disk_charts(
         seg, topology, c, grow_disks(seg.mesh, topology, c.face_source, halved), chart_options, kInjectiveDepth);
+    if (pieces.empty()) return false;
     std::ostringstream note;
-    note << "chart of " << chart_name(c) << " (" << c.domain << ") is not injective: " << c.injectivity.flipped
-         << " flipped and " << c.injectivity.degenerate << " degenerate triangles"
-         << (c.injectivity.boundary_simple ? "" : ", its boundary crossing itself");
-    if (pieces.empty()) {
-      note << "; it could not be grown into disks that all map injectively";
-    } else {
-      note << "; grown into " << pieces.size() << " disk charts that are, normalized L2 stretch "
-           << combined_l2(pieces);
-      atlas.charts[i] = std::move(pieces[0]);
-      for (size_t k = 1; k < pieces.size(); ++k) atlas.charts.push_back(std::move(pieces[k]));
-    }
+    note << "chart of " << chart_name(c) << " (" << c.domain << ") " << what << ": grown into " << pieces.size()
+         << " disk charts that map injectively, normalized L2 stretch " << combined_l2(pieces);
     atlas.notes.push_back(note.str());
+    atlas.charts[i] = std::move(pieces[0]);
+    for (size_t k = 1; k < pieces.size(); ++k) atlas.charts.push_back(std::move(pieces[k]));
+    return true;
+  };
+  for (size_t i = 0, charts = atlas.charts.size(); i < charts; ++i) {
+    const InjectivityReport& r = atlas.charts[i].injectivity;
+    if (r.injective()) continue;
+    std::ostringstream what;
+    what << "is not injective (" << r.flipped << " flipped and " << r.degenerate << " degenerate triangles"
+         << (r.boundary_simple ? "" : ", its boundary crossing itself") << ")";
+    if (!grow_injective(i, what.str()))
+      atlas.notes.push_back("chart of " + chart_name(atlas.charts[i]) + " (" + atlas.charts[i].domain + ") " + what.str() +
+                            ": it could not be grown into disks that all map injectively");
   }
   atlas.param_ms = ms_since(t0);
 
@@ -1155,11 +1165,12 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     }
     atlas.total = atlas_distortion(seg.mesh, atlas);
     collapsed.assign(atlas.charts.size(), 0);
+    const int lost = atlas.total.flipped + atlas.total.degenerate;
     // Relaxed charts keep their triangles apart in the atlas as in their domain (the barrier
     // holds their boundaries apart by far more than rounding); the fixed domains' crowded
     // charts are tested for overlaps once packed, whatever they lost.
-    if (repack == 0 && atlas.total.flipped + atlas.total.degenerate == 0 && !fixed_domains) break;  // the usual way out
-    for (size_t i = 0; i < atlas.charts.size(); ++i)
+    if (repack == 0 && lost == 0 && !fixed_domains) break;  // the usual way out
+    for (size_t i = 0; lost > 0 && i < atlas.charts.size(); ++i)
       for (int f : atlas.charts[i].face_source)
         collapsed[i] += orient2d(atlas.corner_uv.row(3 * f).transpose(), atlas.corner_uv.row(3 * f + 1).transpose(),
                                  atlas.corner_uv.row(3 * f + 2).transpose()) <= 0;
@@ -1171,33 +1182,24 @@ Atlas build_atlas(Segmentation& seg, const AtlasOptions& options) {
     std::vector<std::vector<int>> chart_faces;
     for (const Chart& c : atlas.charts) chart_faces.push_back(c.face_source);
     std::vector<std::pair<int, int>> overlapping;
-    const std::pair<bool, int> rank{atlas_overlaps(atlas.corner_uv, chart_faces, &overlapping),
-                                    atlas.total.flipped + atlas.total.degenerate};
+    const std::pair<bool, int> rank{atlas_overlaps(atlas.corner_uv, chart_faces, &overlapping), lost};
     std::vector<char> overlaps(atlas.charts.size(), 0);
     for (const auto& [a, b] : overlapping) overlaps[a] = overlaps[b] = 1;
     last_round = repack;
-    if (!best || rank < best->rank)
+    const bool better = !best || rank < best->rank;
+    if (better && (rank == std::pair<bool, int>{false, 0} || repack == kRepacks)) {
+      best.reset();  // this packing stays
+      break;
+    }
+    if (repack == kRepacks) break;  // the best before is put back below
+    if (better)
       best = Packing{atlas.charts, atlas.placements, atlas.corner_uv, atlas.total, collapsed, atlas.notes.size(), rank,
                      repack};
-    if (rank == std::pair<bool, int>{false, 0} || repack == kRepacks) break;
     bool replaced = false;
-    for (size_t i = 0, charts = atlas.charts.size(); i < charts; ++i) {
-      if ((collapsed[i] == 0 && !overlaps[i]) || !atlas.charts[i].injectivity.injective()) continue;
-      const Chart& c = atlas.charts[i];
-      const DiskGrowthOptions halved{DiskGrowthOptions{}.max_curvature, c.distortion.area_3d / 2};
-      std::vector<Chart> pieces = injective_disk_charts(
-          seg, topology, c, grow_disks(seg.mesh, topology, c.face_source, halved), chart_options, kInjectiveDepth);
-      if (pieces.empty()) continue;
-      std::ostringstream note;
-      note << "chart of " << chart_name(c) << " (" << c.domain << ") "
-           << (collapsed[i] > 0 ? "lost " + std::to_string(collapsed[i]) + " triangles to rounding" : std::string("overlapped"))
-           << " once packed: grown into " << pieces.size()
-           << " disk charts, normalized L2 stretch " << combined_l2(pieces);
-      atlas.notes.push_back(note.str());
-      atlas.charts[i] = std::move(pieces[0]);
-      for (size_t k = 1; k < pieces.size(); ++k) atlas.charts.push_back(std::move(pieces[k]));
-      replaced = true;
-    }
+    for (size_t i = 0, charts = atlas.charts.size(); i < charts; ++i)
+      if ((collapsed[i] > 0 || overlaps[i]) && atlas.charts[i].injectivity.injective())
+        replaced |= grow_injective(i, collapsed[i] > 0 ? "lost " + std::to_string(collapsed[i]) + " triangles to rounding once packed"
+                                                       : std::string("overlapped once packed"));
     if (!replaced) break;
   }
   if (best && best->round != last_round) {  // a later packing did worse
